@@ -1,0 +1,318 @@
+"""Named closed-loop scenarios: initial offset, assembly angle, current and sensor noise.
+
+A :class:`Scenario` says *where the vehicle starts and what disturbs it*; it holds no controller
+and no plant parameters. States are in the paper order of :mod:`odyssey_sim.conventions`::
+
+    x = [X, Z, theta, Xdot, Zdot, thetadot]      (m, m, rad, m/s, m/s, rad/s)
+
+with ``Z`` down and ``theta`` positive nose-up; the hover set-point is the origin.
+
+Registered scenarios (:data:`SCENARIOS`, look-up with :func:`get_scenario`)
+--------------------------------------------------------------------------
+``default``
+    The kind of displacement the paper's Figs. 2 and 4 show ("a few tenths of a metre in surge
+    and heave and a few degrees of pitch"): ``X0 = 0.3 m``, ``Z0 = 0.3 m`` (0.3 m deeper than the
+    set-point), ``theta0 = 5 deg`` nose-up, zero velocities, assembly angle ``alpha0 = 0``
+    (thrust pointing forward), no current, no noise, 30 s.
+``assembly-90``
+    The ``default`` offset with ``alpha0 = pi/2`` (thrust pointing down): the paper's "the
+    response also depends ... on the initial angle of the thruster" (§3, Fig. 2 discussion).
+``current``
+    The ``default`` offset in a steady inertial surge current of 0.10 m/s (water moving towards
+    ``+X``).
+``noisy``
+    The ``default`` offset with measurement noise, standard deviations **[G]** (a guess at a
+    DVL / depth-sensor / AHRS-grade suite, not a datasheet): 5 mm on ``X`` and ``Z``, 0.2 deg on
+    ``theta``, 5 mm/s on ``Xdot`` and ``Zdot``, 0.5 deg/s on ``thetadot``.
+``surge-only``
+    ``X0 = 0.3 m`` only.
+``pitch-only``
+    ``theta0 = 5 deg`` nose-up only.
+
+Measurement noise
+-----------------
+:meth:`Scenario.noise_generator` returns a :class:`MeasurementNoise` built on
+``numpy.random.default_rng(seed)`` (PCG64). Each :meth:`MeasurementNoise.sample` draws exactly
+six standard normals ``z`` (one per paper state, in state order) and returns
+``noise_std * z``, so:
+
+* the same seed gives a bitwise-identical sequence; different seeds give different sequences;
+* the ``k``-th sample of channel ``i`` is ``noise_std[i] * z[k, i]`` whatever the other
+  channels' standard deviations are (changing one channel's std does not reshuffle the others);
+* a channel with zero std returns exactly ``+0.0`` (the draw is still consumed, so the stream
+  position depends only on the number of samples taken). :attr:`MeasurementNoise.enabled` is
+  ``False`` when every std is zero, so a simulator may skip adding noise altogether — the
+  result is identical either way, because the noise of a zero-std channel is exactly zero.
+"""
+
+from __future__ import annotations
+
+import dataclasses
+import math
+from collections.abc import Sequence
+from dataclasses import dataclass
+
+import numpy as np
+
+from odyssey_sim.conventions import STATE_NAMES
+from odyssey_sim.errors import InputError
+
+__all__ = [
+    "MeasurementNoise",
+    "SCENARIOS",
+    "Scenario",
+    "get_scenario",
+    "list_scenarios",
+]
+
+
+def _vector(value: object, length: int, field_name: str) -> tuple[float, ...]:
+    """Validate a finite real vector of a given length; return it as a tuple of floats."""
+    try:
+        arr = np.asarray(value, dtype=float)
+    except (TypeError, ValueError) as exc:
+        raise InputError(f"scenario field {field_name!r} must be a real vector: {exc}") from None
+    if arr.shape != (length,):
+        raise InputError(
+            f"scenario field {field_name!r} must have shape ({length},), got {arr.shape}"
+        )
+    if not np.all(np.isfinite(arr)):
+        raise InputError(f"scenario field {field_name!r} must be finite, got {arr.tolist()}")
+    return tuple(float(v) for v in arr)
+
+
+def _real(value: object, field_name: str) -> float:
+    """Validate a finite real scalar (``bool`` refused)."""
+    if isinstance(value, bool) or not isinstance(value, (int, float, np.integer, np.floating)):
+        raise InputError(f"scenario field {field_name!r} must be a real number, got {value!r}")
+    out = float(value)
+    if not math.isfinite(out):
+        raise InputError(f"scenario field {field_name!r} must be finite, got {value!r}")
+    return out
+
+
+class MeasurementNoise:
+    """Reproducible additive measurement noise on the paper state.
+
+    Parameters
+    ----------
+    std : sequence of 6 float
+        Standard deviation per paper state ``[X, Z, theta, Xdot, Zdot, thetadot]``
+        (m, m, rad, m/s, m/s, rad/s), each ``>= 0``.
+    seed : int
+        Non-negative seed of ``numpy.random.default_rng`` (PCG64).
+
+    Notes
+    -----
+    Each :meth:`sample` consumes six standard normals ``z_k`` and returns
+    ``n_k = std * z_k`` (zero-std channels exactly ``+0.0``). :meth:`sample_many` ``(m)`` returns
+    the same values as ``m`` successive :meth:`sample` calls.
+    """
+
+    def __init__(self, std: Sequence[float], seed: int) -> None:
+        if isinstance(seed, bool) or not isinstance(seed, (int, np.integer)) or seed < 0:
+            raise InputError(f"noise seed must be a non-negative integer, got {seed!r}")
+        self._std = np.array(_vector(std, 6, "noise_std"))
+        if np.any(self._std < 0):
+            raise InputError(f"scenario field 'noise_std' must be >= 0, got {self._std.tolist()}")
+        self._seed = int(seed)
+        self._rng = np.random.default_rng(self._seed)
+        self._active = self._std > 0
+
+    @property
+    def seed(self) -> int:
+        """The seed this generator was built with."""
+        return self._seed
+
+    @property
+    def std(self) -> np.ndarray:
+        """Standard deviations (a copy), paper state order."""
+        return self._std.copy()
+
+    @property
+    def enabled(self) -> bool:
+        """``False`` when every standard deviation is zero (all samples are exactly zero)."""
+        return bool(np.any(self._active))
+
+    def sample(self) -> np.ndarray:
+        """One noise vector (6,), in paper state order and units."""
+        z = self._rng.standard_normal(6)
+        return np.where(self._active, self._std * z, 0.0)
+
+    def sample_many(self, count: int) -> np.ndarray:
+        """``count`` noise vectors (count, 6): identical to ``count`` calls of :meth:`sample`."""
+        if isinstance(count, bool) or not isinstance(count, (int, np.integer)) or count < 0:
+            raise InputError(f"noise sample count must be a non-negative integer, got {count!r}")
+        z = self._rng.standard_normal((int(count), 6))
+        return np.where(self._active, self._std * z, 0.0)
+
+    def corrupt(self, state: np.ndarray) -> np.ndarray:
+        """The measured state ``state + sample()`` (a new array; ``state`` untouched)."""
+        return np.asarray(state, dtype=float) + self.sample()
+
+
+@dataclass(frozen=True)
+class Scenario:
+    """Initial condition and disturbances of one closed-loop run.
+
+    Parameters
+    ----------
+    name : str
+        Registry key (non-empty).
+    description : str
+        One line for humans.
+    initial_state : sequence of 6 float
+        ``x(0) = [X, Z, theta, Xdot, Zdot, thetadot]`` (m, m, rad, m/s, m/s, rad/s), paper frame.
+    initial_assembly_angle : float
+        ``alpha(0)`` (rad): thrust along ``(cos alpha, sin alpha)`` in body ``(x, z)``.
+    current : sequence of 2 float
+        Steady inertial water current, paper-frame ``(X, Z)`` components (m/s; ``Z`` down).
+    noise_std : sequence of 6 float
+        Measurement-noise standard deviations per paper state (``>= 0``; zeros = no noise).
+    duration_s : float
+        Default run length (s, ``> 0``).
+
+    Every field is validated on construction (also by :func:`dataclasses.replace`); a bad value
+    raises :class:`~odyssey_sim.errors.InputError` naming the field. Vectors are stored as
+    tuples of floats, so a scenario is immutable and hashable.
+    """
+
+    name: str
+    description: str
+    initial_state: tuple[float, ...]
+    initial_assembly_angle: float = 0.0
+    current: tuple[float, float] = (0.0, 0.0)
+    noise_std: tuple[float, ...] = (0.0,) * 6
+    duration_s: float = 30.0
+
+    def __post_init__(self) -> None:
+        if not isinstance(self.name, str) or not self.name.strip():
+            raise InputError(f"scenario field 'name' must be a non-empty string, got {self.name!r}")
+        if not isinstance(self.description, str):
+            raise InputError(
+                f"scenario field 'description' must be a string, got {self.description!r}"
+            )
+        set_ = object.__setattr__
+        set_(self, "initial_state", _vector(self.initial_state, 6, "initial_state"))
+        set_(
+            self,
+            "initial_assembly_angle",
+            _real(self.initial_assembly_angle, "initial_assembly_angle"),
+        )
+        set_(self, "current", _vector(self.current, 2, "current"))
+        noise = _vector(self.noise_std, 6, "noise_std")
+        if any(s < 0 for s in noise):
+            raise InputError(f"scenario field 'noise_std' must be >= 0, got {list(noise)}")
+        set_(self, "noise_std", noise)
+        duration = _real(self.duration_s, "duration_s")
+        if duration <= 0:
+            raise InputError(f"scenario field 'duration_s' must be > 0, got {self.duration_s!r}")
+        set_(self, "duration_s", duration)
+
+    @property
+    def x0(self) -> np.ndarray:
+        """``initial_state`` as a new float array (6,)."""
+        return np.array(self.initial_state, dtype=float)
+
+    @property
+    def current_vector(self) -> np.ndarray:
+        """``current`` as a new float array (2,), paper ``(X, Z)`` (m/s)."""
+        return np.array(self.current, dtype=float)
+
+    @property
+    def has_noise(self) -> bool:
+        """Whether any measurement-noise standard deviation is positive."""
+        return any(s > 0 for s in self.noise_std)
+
+    def noise_generator(self, seed: int = 0) -> MeasurementNoise:
+        """A fresh, reproducible :class:`MeasurementNoise` for this scenario's ``noise_std``."""
+        return MeasurementNoise(self.noise_std, seed)
+
+    def replace(self, **changes: object) -> Scenario:
+        """A copy with some fields changed (validated again)."""
+        return dataclasses.replace(self, **changes)
+
+    def describe(self) -> dict[str, object]:
+        """JSON-serialisable description (for recordings and metrics files)."""
+        return {
+            "name": self.name,
+            "description": self.description,
+            "initial_state": dict(zip(STATE_NAMES, self.initial_state, strict=True)),
+            "initial_assembly_angle": self.initial_assembly_angle,
+            "current": {"X": self.current[0], "Z": self.current[1]},
+            "noise_std": dict(zip(STATE_NAMES, self.noise_std, strict=True)),
+            "duration_s": self.duration_s,
+        }
+
+
+# ---- the named scenarios -------------------------------------------------------------------
+#: Default offset: X0 = 0.3 m, Z0 = 0.3 m, theta0 = 5 deg nose-up, at rest (Figs. 2 and 4 scale).
+DEFAULT_OFFSET: tuple[float, ...] = (0.3, 0.3, math.radians(5.0), 0.0, 0.0, 0.0)
+#: [G] DVL / depth / AHRS-grade noise: 5 mm, 5 mm, 0.2 deg, 5 mm/s, 5 mm/s, 0.5 deg/s.
+SENSOR_NOISE_STD: tuple[float, ...] = (
+    0.005,
+    0.005,
+    math.radians(0.2),
+    0.005,
+    0.005,
+    math.radians(0.5),
+)
+
+_SCENARIO_LIST = (
+    Scenario(
+        "default",
+        "X0 = 0.3 m, Z0 = 0.3 m, theta0 = 5 deg nose-up, at rest, alpha0 = 0 (Figs. 2/4 scale)",
+        DEFAULT_OFFSET,
+    ),
+    Scenario(
+        "assembly-90",
+        "default offset, initial assembly angle pi/2 (thrust pointing down)",
+        DEFAULT_OFFSET,
+        initial_assembly_angle=math.pi / 2,
+    ),
+    Scenario(
+        "current",
+        "default offset in a steady 0.10 m/s surge current (+X)",
+        DEFAULT_OFFSET,
+        current=(0.10, 0.0),
+    ),
+    Scenario(
+        "noisy",
+        "default offset, [G] sensor noise 5 mm, 0.2 deg, 5 mm/s, 0.5 deg/s (1 sigma)",
+        DEFAULT_OFFSET,
+        noise_std=SENSOR_NOISE_STD,
+    ),
+    Scenario(
+        "surge-only",
+        "X0 = 0.3 m only, at rest",
+        (0.3, 0.0, 0.0, 0.0, 0.0, 0.0),
+    ),
+    Scenario(
+        "pitch-only",
+        "theta0 = 5 deg nose-up only, at rest",
+        (0.0, 0.0, math.radians(5.0), 0.0, 0.0, 0.0),
+    ),
+)
+
+#: Registry of named scenarios, in definition order.
+SCENARIOS: dict[str, Scenario] = {s.name: s for s in _SCENARIO_LIST}
+
+
+def list_scenarios() -> list[str]:
+    """Names of the registered scenarios, in definition order."""
+    return list(SCENARIOS)
+
+
+def get_scenario(name: str) -> Scenario:
+    """The registered scenario called ``name``.
+
+    Raises
+    ------
+    InputError
+        Unknown name; the message lists the known names.
+    """
+    try:
+        return SCENARIOS[name]
+    except (KeyError, TypeError):
+        known = ", ".join(SCENARIOS)
+        raise InputError(f"unknown scenario {name!r}; known scenarios: {known}") from None
