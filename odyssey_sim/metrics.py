@@ -1,0 +1,426 @@
+"""Settling metrics of one closed-loop run, with the JSON keys fixed by ``DESIGN.md``.
+
+:func:`compute_metrics` turns a :class:`~odyssey_sim.trajectory.Trajectory` into a plain
+``dict`` (JSON-serialisable: ``str``, ``float``, ``int``, ``bool``, ``None`` only — never a
+numpy type, never NaN) with exactly these keys::
+
+    controller, cycle_s, duration_s, settling_time_s {X, Z, theta}, overshoot {X, Z, theta},
+    peak_thrust_N, thrust_effort_Ns, azimuth_travel_rad, thrust_reversals,
+    final_error {X, Z, theta}, diverged
+
+Definitions (all sample-based, on the logged samples ``t_0 < t_1 < ... < t_{N-1}``; ``x_i`` is
+the true paper state ``X`` (m), ``Z`` (m) or ``theta`` (rad), the set-point is ``x_i = 0``)
+------------------------------------------------------------------------------------------
+Settling band (:class:`SettlingBand`, defined once here)
+    ``b_i = max(rel * |x_i(t_0)|, floor_i)`` with ``rel = 0.02`` (2 % of the initial offset)
+    and floors 1 cm for ``X`` and ``Z`` and 0.1 deg for ``theta``.
+Settling time ``settling_time_s[i]`` (s)
+    ``T_i = t_k - t_0`` for the smallest ``k`` such that ``|x_i(t_j)| <= b_i`` for every
+    ``j >= k``: the earliest sample after which the state stays in its band to the end of the
+    run. A state inside its band at every sample (including one that *starts* inside) has
+    ``T_i = 0``; one that starts inside, leaves and comes back settles when it comes back.
+    ``None`` ("never settled") when the last sample is outside the band, when the column is
+    non-finite, and for every state of a diverged run.
+Overshoot ``overshoot[i]`` (dimensionless)
+    ``OS_i = max(0, max_t(-sign(x_i(t_0)) x_i(t))) / |x_i(t_0)|``: the largest excursion to the
+    side of zero opposite the initial offset, as a fraction of the offset (0 if it never
+    crosses). ``None`` when ``|x_i(t_0)| < floor_i`` (no meaningful offset to scale by, e.g. ``Z``
+    and ``theta`` of the ``surge-only`` scenario) or when the column is non-finite.
+``peak_thrust_N`` (N)
+    ``max_k |F(t_k)|`` with ``F`` the applied body force ``Trajectory.applied_force`` (N, 2),
+    ``|.|`` the Euclidean norm.
+``thrust_effort_Ns`` (N s)
+    ``int |F| dt`` by the trapezoid rule over the samples (0 for a single sample).
+``azimuth_travel_rad`` (rad)
+    ``int |d psi/dt| dt = sum_k |psi(t_{k+1}) - psi(t_k)|``, the total variation of
+    ``Trajectory.azimuth``. That series is unwrapped by contract (the Trajectory docstring);
+    it is *not* re-unwrapped here, so a genuine jump of the force direction is counted in full.
+``thrust_reversals`` (count)
+    Sign changes of the total vectored thrust level ``u_t(t_k) = sum(thrust_actual[k])``,
+    counting only samples with ``|u_t| > d``, deadband ``d = max(0.01 * max_k |u_t|, 0.5 N)``
+    (:class:`ReversalDeadband`): a pass through zero that stays inside the deadband does not
+    count, nor does chatter around zero. An ideal-force run (``thrust_actual`` all zeros) has 0.
+``final_error[i]``
+    ``|x_i(t_{N-1})|`` (m or rad); ``None`` when non-finite.
+``diverged``
+    The caller's flag, forced ``True`` when the state, applied force, thrust or azimuth series
+    contains a non-finite value; metrics built on a non-finite series are ``None``.
+``duration_s``
+    ``t_{N-1} - t_0`` (s).
+
+:func:`acceptable` is the pass/fail rule used by the cycle-time sweeps ("the controller is
+acceptable at this cycle time"): not diverged and every one of ``X``, ``Z``, ``theta`` settled
+within the run (optionally by a given time).
+"""
+
+from __future__ import annotations
+
+import math
+from collections.abc import Mapping, Sequence
+from dataclasses import dataclass
+
+import numpy as np
+
+from odyssey_sim.errors import InputError
+from odyssey_sim.trajectory import Trajectory
+
+__all__ = [
+    "DEFAULT_BAND",
+    "DEFAULT_DEADBAND",
+    "METRIC_KEYS",
+    "POSE_STATES",
+    "ReversalDeadband",
+    "SettlingBand",
+    "acceptable",
+    "azimuth_travel",
+    "compute_metrics",
+    "format_metrics_table",
+    "overshoot",
+    "settling_time",
+    "sign_changes",
+    "thrust_effort",
+]
+
+#: The metrics JSON keys of DESIGN.md, in order.
+METRIC_KEYS: tuple[str, ...] = (
+    "controller",
+    "cycle_s",
+    "duration_s",
+    "settling_time_s",
+    "overshoot",
+    "peak_thrust_N",
+    "thrust_effort_Ns",
+    "azimuth_travel_rad",
+    "thrust_reversals",
+    "final_error",
+    "diverged",
+)
+#: The scored pose states, with their column in the paper state.
+POSE_STATES: tuple[str, ...] = ("X", "Z", "theta")
+_POSE_COLUMNS = {"X": 0, "Z": 1, "theta": 2}
+
+
+def _check_nonneg(value: float, name: str, *, positive: bool = False) -> float:
+    if isinstance(value, bool) or not isinstance(value, (int, float, np.integer, np.floating)):
+        raise InputError(f"{name!r} must be a real number, got {value!r}")
+    out = float(value)
+    if not math.isfinite(out) or out < 0 or (positive and out == 0):
+        raise InputError(
+            f"{name!r} must be finite and {'> 0' if positive else '>= 0'}, got {value!r}"
+        )
+    return out
+
+
+@dataclass(frozen=True)
+class SettlingBand:
+    """The settling band, defined once: ``b_i = max(rel * |x_i(0)|, floor_i)``.
+
+    Parameters
+    ----------
+    rel : float
+        Fraction of the initial offset ``|x_i(t_0)|`` (default 0.02, i.e. 2 %).
+    floor_X, floor_Z : float
+        Absolute floors for ``X`` and ``Z`` (m, default 0.01 = 1 cm).
+    floor_theta : float
+        Absolute floor for ``theta`` (rad, default 0.1 deg).
+
+    The floors also decide when an overshoot is defined: only for ``|x_i(0)| >= floor_i``.
+    """
+
+    rel: float = 0.02
+    floor_X: float = 0.01
+    floor_Z: float = 0.01
+    floor_theta: float = math.radians(0.1)
+
+    def __post_init__(self) -> None:
+        _check_nonneg(self.rel, "rel")
+        for name in ("floor_X", "floor_Z", "floor_theta"):
+            _check_nonneg(getattr(self, name), name, positive=True)
+
+    def floor(self, state: str) -> float:
+        """Absolute floor of ``state`` (``"X"``, ``"Z"`` or ``"theta"``; m or rad)."""
+        if state not in _POSE_COLUMNS:
+            raise InputError(f"settling band state must be one of {POSE_STATES}, got {state!r}")
+        return float(getattr(self, f"floor_{state}"))
+
+    def width(self, state: str, initial: float) -> float:
+        """Half-width ``b_i = max(rel * |initial|, floor_i)`` of the band around zero."""
+        return max(self.rel * abs(float(initial)), self.floor(state))
+
+
+@dataclass(frozen=True)
+class ReversalDeadband:
+    """Deadband of the thrust-reversal count: ``d = max(rel * max|u_t|, floor_N)``.
+
+    Parameters
+    ----------
+    rel : float
+        Fraction of the run's peak ``|u_t|`` (default 0.01, i.e. 1 %).
+    floor_N : float
+        Absolute floor (N, default 0.5).
+    """
+
+    rel: float = 0.01
+    floor_N: float = 0.5
+
+    def __post_init__(self) -> None:
+        _check_nonneg(self.rel, "rel")
+        _check_nonneg(self.floor_N, "floor_N")
+
+    def width(self, level: np.ndarray) -> float:
+        """The deadband ``d`` (N) for the thrust-level series ``level``."""
+        peak = float(np.max(np.abs(level))) if np.size(level) else 0.0
+        return max(self.rel * peak, self.floor_N)
+
+
+DEFAULT_BAND = SettlingBand()
+DEFAULT_DEADBAND = ReversalDeadband()
+
+
+# ---- the individual metrics (plain functions over arrays) ------------------------------------
+def settling_time(t: np.ndarray, x: np.ndarray, band: float) -> float | None:
+    """Earliest ``t_k - t_0`` after which ``|x| <= band`` holds at every later sample.
+
+    Returns 0 when every sample is inside, ``None`` when the last sample is outside (or any
+    sample is non-finite).
+    """
+    t = np.asarray(t, dtype=float)
+    x = np.asarray(x, dtype=float)
+    if not np.all(np.isfinite(x)):
+        return None
+    outside = np.abs(x) > band
+    if outside[-1]:
+        return None
+    idx = np.flatnonzero(outside)
+    k = 0 if idx.size == 0 else int(idx[-1]) + 1
+    return float(t[k] - t[0])
+
+
+def overshoot(x: np.ndarray, floor: float) -> float | None:
+    """Largest excursion past zero, opposite to ``x[0]``, as a fraction of ``|x[0]|``.
+
+    ``None`` when ``|x[0]| < floor`` or any sample is non-finite; 0 when it never crosses.
+    """
+    x = np.asarray(x, dtype=float)
+    if not np.all(np.isfinite(x)):
+        return None
+    x0 = float(x[0])
+    if abs(x0) < floor:
+        return None
+    excursion = float(np.max(-math.copysign(1.0, x0) * x))
+    return max(0.0, excursion) / abs(x0)
+
+
+def thrust_effort(t: np.ndarray, force: np.ndarray) -> float:
+    """``int |F| dt`` (trapezoid) of an (N, 2) force history (N s)."""
+    mag = np.linalg.norm(np.asarray(force, dtype=float), axis=1)
+    t = np.asarray(t, dtype=float)
+    if mag.size < 2:
+        return 0.0
+    return float(np.sum(0.5 * (mag[1:] + mag[:-1]) * np.diff(t)))
+
+
+def azimuth_travel(azimuth: np.ndarray) -> float:
+    """Total variation ``sum |diff(azimuth)|`` of an unwrapped angle series (rad)."""
+    a = np.asarray(azimuth, dtype=float)
+    return float(np.sum(np.abs(np.diff(a)))) if a.size > 1 else 0.0
+
+
+def sign_changes(level: np.ndarray, deadband: float) -> int:
+    """Number of sign changes of ``level`` among the samples with ``|level| > deadband``."""
+    level = np.asarray(level, dtype=float)
+    signs = np.sign(level[np.abs(level) > deadband])
+    return int(np.count_nonzero(signs[1:] != signs[:-1])) if signs.size > 1 else 0
+
+
+# ---- the metrics dict -------------------------------------------------------------------------
+def _column(traj: Trajectory, name: str, shape_tail: tuple[int, ...], n: int) -> np.ndarray:
+    try:
+        arr = np.asarray(getattr(traj, name), dtype=float)
+    except (TypeError, ValueError) as exc:
+        raise InputError(f"trajectory field {name!r} is not numeric: {exc}") from None
+    if arr.shape != (n, *shape_tail):
+        raise InputError(
+            f"trajectory field {name!r} must have shape {(n, *shape_tail)}, got {arr.shape}"
+        )
+    return arr
+
+
+def _finite(arr: np.ndarray) -> bool:
+    return bool(np.all(np.isfinite(arr)))
+
+
+def compute_metrics(
+    traj: Trajectory,
+    controller: str,
+    cycle_s: float | None,
+    *,
+    diverged: bool = False,
+    band: SettlingBand = DEFAULT_BAND,
+    deadband: ReversalDeadband = DEFAULT_DEADBAND,
+) -> dict[str, object]:
+    """Score one run. See the module docstring for every definition.
+
+    Parameters
+    ----------
+    traj : Trajectory
+        The run; uses ``t``, ``state``, ``applied_force``, ``thrust_actual`` and ``azimuth``.
+    controller : str
+        Controller name (reported as given).
+    cycle_s : float or None
+        Cycle time ``Delta t`` (s, > 0), ``None`` for a continuous-time controller.
+    diverged : bool
+        The simulator's divergence flag; forced ``True`` on any non-finite scored series.
+    band : SettlingBand
+        Settling band (default :data:`DEFAULT_BAND`).
+    deadband : ReversalDeadband
+        Thrust-reversal deadband (default :data:`DEFAULT_DEADBAND`).
+
+    Returns
+    -------
+    dict
+        Exactly the keys :data:`METRIC_KEYS`; plain Python values, ``None`` instead of NaN.
+
+    Raises
+    ------
+    InputError
+        Empty trajectory, wrong array shapes, non-finite or non-increasing times, a bad
+        controller name or cycle time.
+    """
+    if not isinstance(controller, str) or not controller:
+        raise InputError(f"controller name must be a non-empty string, got {controller!r}")
+    if cycle_s is not None:
+        cycle_s = _check_nonneg(cycle_s, "cycle_s", positive=True)
+    if not isinstance(band, SettlingBand):
+        raise InputError(f"band must be a SettlingBand, got {band!r}")
+    if not isinstance(deadband, ReversalDeadband):
+        raise InputError(f"deadband must be a ReversalDeadband, got {deadband!r}")
+
+    t = np.asarray(traj.t, dtype=float)
+    if t.ndim != 1 or t.size < 1:
+        raise InputError(f"trajectory time must be a non-empty 1-D array, got shape {t.shape}")
+    if not _finite(t) or np.any(np.diff(t) <= 0):
+        raise InputError("trajectory time must be finite and strictly increasing")
+    n = t.size
+    state = _column(traj, "state", (6,), n)
+    force = _column(traj, "applied_force", (2,), n)
+    thrust = _column(traj, "thrust_actual", (2,), n)
+    azimuth = _column(traj, "azimuth", (), n)
+
+    force_ok, thrust_ok, azimuth_ok = _finite(force), _finite(thrust), _finite(azimuth)
+    div = bool(diverged) or not (_finite(state[:, :6]) and force_ok and thrust_ok and azimuth_ok)
+
+    settling: dict[str, float | None] = {}
+    over: dict[str, float | None] = {}
+    final: dict[str, float | None] = {}
+    for name in POSE_STATES:
+        x = state[:, _POSE_COLUMNS[name]]
+        settling[name] = None if div else settling_time(t, x, band.width(name, x[0]))
+        over[name] = overshoot(x, band.floor(name))
+        final[name] = float(abs(x[-1])) if math.isfinite(x[-1]) else None
+
+    level = thrust.sum(axis=1)
+    return {
+        "controller": controller,
+        "cycle_s": cycle_s,
+        "duration_s": float(t[-1] - t[0]),
+        "settling_time_s": settling,
+        "overshoot": over,
+        "peak_thrust_N": float(np.max(np.linalg.norm(force, axis=1))) if force_ok else None,
+        "thrust_effort_Ns": thrust_effort(t, force) if force_ok else None,
+        "azimuth_travel_rad": azimuth_travel(azimuth) if azimuth_ok else None,
+        "thrust_reversals": sign_changes(level, deadband.width(level)) if thrust_ok else None,
+        "final_error": final,
+        "diverged": div,
+    }
+
+
+def _pose_dict(metrics: Mapping[str, object], key: str) -> Mapping[str, object]:
+    value = metrics.get(key)
+    if not isinstance(value, Mapping) or any(s not in value for s in POSE_STATES):
+        raise InputError(f"metrics {key!r} must be a mapping with keys {POSE_STATES}")
+    return value
+
+
+def acceptable(metrics: Mapping[str, object], *, max_settling_s: float | None = None) -> bool:
+    """Whether a run counts as "acceptable" (the cycle-time sweep's pass/fail rule).
+
+    ``True`` iff the run did not diverge and each of ``X``, ``Z``, ``theta`` settled within the
+    run (``settling_time_s[i]`` is not ``None``), and — when ``max_settling_s`` is given — each
+    settling time is ``<= max_settling_s``.
+    """
+    if metrics["diverged"]:
+        return False
+    times = _pose_dict(metrics, "settling_time_s")
+    for name in POSE_STATES:
+        ts = times[name]
+        if ts is None:
+            return False
+        if max_settling_s is not None and float(ts) > max_settling_s:
+            return False
+    return True
+
+
+def _cell(value: object, spec: str, width: int, none: str = "-") -> str:
+    """Format ``value`` to fit ``width`` characters (scientific notation if too wide)."""
+    if value is None:
+        return none
+    text = format(value, spec)
+    if len(text) > width and isinstance(value, (int, float)):
+        text = format(float(value), f".{max(width - 7, 0)}e")
+    return text
+
+
+_TABLE_COLUMNS: tuple[tuple[str, int], ...] = (
+    ("controller", 20),
+    ("cycle_s", 7),
+    ("Ts_X", 7),
+    ("Ts_Z", 7),
+    ("Ts_th", 7),
+    ("OS_X", 7),
+    ("OS_Z", 7),
+    ("OS_th", 7),
+    ("peak_N", 8),
+    ("effort_Ns", 10),
+    ("az_rad", 8),
+    ("rev", 7),
+    ("div", 4),
+    ("ok", 3),
+)
+
+
+def format_metrics_table(runs: Sequence[Mapping[str, object]]) -> str:
+    """Fixed-width text table, one row per run (a header and a rule first).
+
+    Settling times (s) show ``never`` when not settled; other missing values show ``-``.
+    Overshoots are fractions of the initial offset. ``ok`` is :func:`acceptable`.
+    """
+    widths = [w for _, w in _TABLE_COLUMNS]
+    header = " ".join(
+        f"{name:<{w}}" if i == 0 else f"{name:>{w}}" for i, (name, w) in enumerate(_TABLE_COLUMNS)
+    )
+    lines = [header, "-" * len(header)]
+    for m in runs:
+        ts, os_ = _pose_dict(m, "settling_time_s"), _pose_dict(m, "overshoot")
+        cells = [
+            str(m["controller"])[: widths[0]],
+            _cell(m["cycle_s"], ".2f", widths[1], "cont"),
+            *(
+                _cell(ts[s], ".2f", w, "never")
+                for s, w in zip(POSE_STATES, widths[2:5], strict=True)
+            ),
+            *(_cell(os_[s], ".3f", w) for s, w in zip(POSE_STATES, widths[5:8], strict=True)),
+            _cell(m["peak_thrust_N"], ".1f", widths[8]),
+            _cell(m["thrust_effort_Ns"], ".1f", widths[9]),
+            _cell(m["azimuth_travel_rad"], ".1f", widths[10]),
+            _cell(m["thrust_reversals"], "d", widths[11]),
+            "yes" if m["diverged"] else "no",
+            "yes" if acceptable(m) else "no",
+        ]
+        lines.append(
+            " ".join(
+                f"{c:<{w}}" if i == 0 else f"{c:>{w}}"
+                for i, (c, (_, w)) in enumerate(zip(cells, _TABLE_COLUMNS, strict=True))
+            )
+        )
+    return "\n".join(lines)
