@@ -41,6 +41,8 @@ from numpy.typing import ArrayLike, NDArray
 from scipy.integrate import quad_vec
 from scipy.linalg import expm
 
+from odyssey_sim.errors import InputError
+
 FloatArray = NDArray[np.float64]
 
 #: Relative tolerance used to check that ``sum(widths)`` equals a given ``dt``.
@@ -53,29 +55,29 @@ def _finite_matrix(value: ArrayLike, name: str) -> FloatArray:
     try:
         arr = np.asarray(value, dtype=float)
     except (TypeError, ValueError) as exc:
-        raise ValueError(f"{name} must be a real numeric matrix: {exc}") from None
+        raise InputError(f"{name} must be a real numeric matrix: {exc}") from None
     if arr.ndim == 1:
         arr = arr.reshape(-1, 1)
     if arr.ndim != 2:
-        raise ValueError(f"{name} must be a 2-D matrix, got an array of shape {arr.shape}")
+        raise InputError(f"{name} must be a 2-D matrix, got an array of shape {arr.shape}")
     if not np.all(np.isfinite(arr)):
-        raise ValueError(f"{name} contains NaN or inf entries")
+        raise InputError(f"{name} contains NaN or inf entries")
     return arr
 
 
 def _square(A: ArrayLike, name: str = "A") -> FloatArray:
     arr = _finite_matrix(A, name)
     if arr.shape[0] != arr.shape[1] or arr.shape[0] == 0:
-        raise ValueError(f"{name} must be square and non-empty, got shape {arr.shape}")
+        raise InputError(f"{name} must be square and non-empty, got shape {arr.shape}")
     return arr
 
 
 def _input_matrix(B: ArrayLike, p: int, name: str) -> FloatArray:
     arr = _finite_matrix(B, name)
     if arr.shape[0] != p:
-        raise ValueError(f"{name} must have {p} rows (the size of A), got shape {arr.shape}")
+        raise InputError(f"{name} must have {p} rows (the size of A), got shape {arr.shape}")
     if arr.shape[1] < 1:
-        raise ValueError(f"{name} must have at least one column, got shape {arr.shape}")
+        raise InputError(f"{name} must have at least one column, got shape {arr.shape}")
     return arr
 
 
@@ -83,9 +85,9 @@ def _positive_scalar(value: float, name: str) -> float:
     try:
         x = float(value)
     except (TypeError, ValueError):
-        raise ValueError(f"{name} must be a real number, got {value!r}") from None
+        raise InputError(f"{name} must be a real number, got {value!r}") from None
     if not math.isfinite(x) or x <= 0.0:
-        raise ValueError(f"{name} must be a finite number > 0, got {value!r}")
+        raise InputError(f"{name} must be a finite number > 0, got {value!r}")
     return x
 
 
@@ -94,19 +96,19 @@ def _widths(widths: ArrayLike, dt: float | None, n: int | None = None) -> FloatA
     try:
         w = np.asarray(widths, dtype=float).reshape(-1)
     except (TypeError, ValueError):
-        raise ValueError(f"widths must be a sequence of numbers, got {widths!r}") from None
+        raise InputError(f"widths must be a sequence of numbers, got {widths!r}") from None
     if w.size < 1:
-        raise ValueError("widths must hold at least one sub-interval width (n >= 1)")
+        raise InputError("widths must hold at least one sub-interval width (n >= 1)")
     if not np.all(np.isfinite(w)):
-        raise ValueError("widths contains NaN or inf entries")
+        raise InputError("widths contains NaN or inf entries")
     if np.any(w <= 0.0):
-        raise ValueError(f"widths must all be > 0 s, got {w.tolist()}")
+        raise InputError(f"widths must all be > 0 s, got {w.tolist()}")
     if n is not None and w.size != n:
-        raise ValueError(f"widths has {w.size} entries but there are {n} input matrices in Bs")
+        raise InputError(f"widths has {w.size} entries but there are {n} input matrices in Bs")
     if dt is not None:
         dt = _positive_scalar(dt, "dt")
         if abs(w.sum() - dt) > WIDTH_SUM_RTOL * dt:
-            raise ValueError(f"widths sum to {w.sum()!r} s but must sum to the cycle dt = {dt!r} s")
+            raise InputError(f"widths sum to {w.sum()!r} s but must sum to the cycle dt = {dt!r} s")
     return w
 
 
@@ -114,7 +116,7 @@ def even_widths(dt: float, n: int) -> FloatArray:
     """``n`` equal sub-interval widths ``dt / n`` (s) of a cycle ``dt`` (s)."""
     dt = _positive_scalar(dt, "dt")
     if int(n) != n or n < 1:
-        raise ValueError(f"n (number of sub-intervals) must be an integer >= 1, got {n!r}")
+        raise InputError(f"n (number of sub-intervals) must be an integer >= 1, got {n!r}")
     return np.full(int(n), dt / int(n))
 
 
@@ -191,10 +193,10 @@ def split_zoh(
     A = _square(A)
     p = A.shape[0]
     if isinstance(Bs, np.ndarray) and Bs.ndim == 2:
-        raise ValueError("Bs must be a sequence of input matrices (use [B] for n = 1)")
+        raise InputError("Bs must be a sequence of input matrices (use [B] for n = 1)")
     Bs_list = list(Bs)
     if len(Bs_list) < 1:
-        raise ValueError("Bs must hold at least one input matrix (n >= 1), got none")
+        raise InputError("Bs must hold at least one input matrix (n >= 1), got none")
     mats = [_input_matrix(B, p, f"Bs[{i}]") for i, B in enumerate(Bs_list)]
     w = _widths(widths, dt, n=len(mats))
     holds = [_van_loan_hold(A, B, wi) for B, wi in zip(mats, w, strict=True)]
@@ -212,7 +214,7 @@ def _direction_columns(Bc: ArrayLike, Bs_: ArrayLike, p: int) -> tuple[FloatArra
     bc = _input_matrix(Bc, p, "Bc")
     bs = _input_matrix(Bs_, p, "Bs")
     if bc.shape != bs.shape:
-        raise ValueError(f"Bc and Bs must have the same shape, got {bc.shape} and {bs.shape}")
+        raise InputError(f"Bc and Bs must have the same shape, got {bc.shape} and {bs.shape}")
     return bc, bs
 
 
@@ -259,7 +261,7 @@ def rotating_zoh_constant_rate(
     dt = float(w.sum())
     omega = 2.0 * math.pi / dt if rate is None else float(rate)
     if not math.isfinite(omega) or not math.isfinite(float(alpha0)):
-        raise ValueError(f"rate and alpha0 must be finite, got {rate!r}, {alpha0!r}")
+        raise InputError(f"rate and alpha0 must be finite, got {rate!r}, {alpha0!r}")
     q = bc.shape[1]
     # state [x (p); ζ_c (q); ζ_s (q)]: each column pair of (Bc, Bs) has its own oscillator copy
     M = np.zeros((p + 2 * q, p + 2 * q))
@@ -315,7 +317,7 @@ def rotating_zoh(
     bc, bs = _direction_columns(Bc, Bs, p)
     w = _widths(widths, None)
     if not callable(alpha):
-        raise ValueError("alpha must be a callable alpha(t) -> angle (rad)")
+        raise InputError("alpha must be a callable alpha(t) -> angle (rad)")
     ends = np.cumsum(w)
     starts = ends - w
     blocks = []
@@ -329,7 +331,7 @@ def rotating_zoh(
             integrand, t0, t1, epsabs=epsabs, epsrel=epsrel, norm="max", full_output=True
         )
         if not info.success:
-            raise ValueError(f"quadrature did not reach the tolerance on [{t0}, {t1}] s: {err}")
+            raise InputError(f"quadrature did not reach the tolerance on [{t0}, {t1}] s: {err}")
         blocks.append(expm(A * (ends[-1] - t1)) @ val)
     return expm(A * ends[-1]), np.hstack(blocks)
 
@@ -365,10 +367,10 @@ def fixed_direction_inputs(
     bc = _finite_matrix(Bc, "Bc")
     bs = _finite_matrix(Bs, "Bs")
     if bc.shape != bs.shape:
-        raise ValueError(f"Bc and Bs must have the same shape, got {bc.shape} and {bs.shape}")
+        raise InputError(f"Bc and Bs must have the same shape, got {bc.shape} and {bs.shape}")
     at = float(at)
     if not 0.0 <= at <= 1.0:
-        raise ValueError(f"at must be a fraction of the sub-interval in [0, 1], got {at!r}")
+        raise InputError(f"at must be a fraction of the sub-interval in [0, 1], got {at!r}")
     if alpha is None:
         alpha = constant_rate_azimuth(float(w.sum()))
     starts = np.concatenate(([0.0], np.cumsum(w)[:-1]))
