@@ -117,6 +117,7 @@ class Hydrodynamics:
         m_added_full[:6, :6] = m_a
         self.m_added_full = m_added_full
         self.m_total_inv = np.linalg.inv(m_body + m_added_full)
+        self.m_locked_inv = np.linalg.inv((m_body + m_added_full)[:6, :6])
         self._apply_fast = _compile_apply(self)
 
     @staticmethod
@@ -163,13 +164,16 @@ class Hydrodynamics:
             g[3:] += np.cross(self.cb_mj, f_b)
         return g
 
-    def solve(self, data: mujoco.MjData) -> tuple[np.ndarray, np.ndarray]:
+    def solve(
+        self, data: mujoco.MjData, lock_assembly: bool = False
+    ) -> tuple[np.ndarray, np.ndarray]:
         """Generalized acceleration with added mass as inertia, and the matching applied force.
 
         Reference implementation with NumPy (readable; :meth:`apply` is the fast scalar twin,
         tested against this). Needs ``qfrc_actuator``, ``qfrc_passive``, ``qfrc_bias`` and
         ``xmat`` up to date (after ``mj_step1`` + ``mj_fwdActuation``, or ``mj_forward``).
-        Returns ``(qacc, qfrc_applied)``.
+        Returns ``(qacc, qfrc_applied)``. With ``lock_assembly`` the hinge acceleration is held
+        at zero (the servo as a rigid lock: the assembly's inertia then moves with the hull).
         """
         rot = data.xmat[self.hull_id].reshape(3, 3)
         qvel = data.qvel
@@ -178,7 +182,11 @@ class Hydrodynamics:
         rhs = f_mj.copy()
         rhs[:3] = rot.T @ f_mj[:3]
         rhs[:6] += g
-        acc_body = self.m_total_inv @ rhs
+        if lock_assembly:
+            acc_body = np.zeros(self.nv)
+            acc_body[:6] = self.m_locked_inv @ rhs[:6]
+        else:
+            acc_body = self.m_total_inv @ rhs
         qfrc = -self.m_added_full @ acc_body
         qfrc[:6] += g
         qfrc[:3] = rot @ qfrc[:3]

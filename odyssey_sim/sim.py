@@ -285,7 +285,8 @@ class Simulator:
 
         Runs MuJoCo's forward dynamics and this module's hydrodynamic acceleration solve (the
         same code path as :meth:`step`), without integrating. Thrust lag is bypassed (the
-        actuator activation is set to the command). The assembly is held at zero relative rate.
+        actuator activation is set to the command). The assembly is locked to the hull (zero
+        relative rate and acceleration), as its stiff velocity servo holds it at low frequency.
         """
         m, d = self.model, self.data
         self.reset(state)
@@ -298,7 +299,7 @@ class Simulator:
                 if adr >= 0:
                     d.act[adr] = d.ctrl[self._act[name]]
         mujoco.mj_forward(m, d)
-        qacc, _ = self.hydro.solve(d)
+        qacc, _ = self.hydro.solve(d, lock_assembly=True)
         # Paper-state derivative for pure longitudinal motion: position rates from qvel, and
         # accelerations from qacc (world-frame translation, body-frame rotation).
         x = self.paper_state()
