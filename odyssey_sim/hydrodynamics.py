@@ -118,6 +118,9 @@ class Hydrodynamics:
         self.m_added_full = m_added_full
         self.m_total_inv = np.linalg.inv(m_body + m_added_full)
         self.m_locked_inv = np.linalg.inv((m_body + m_added_full)[:6, :6])
+        #: External body wrench [force; moment] at the CG, MuJoCo body frame (N, N m): a
+        #: disturbance that, unlike ``xfrc_applied``, the added-mass inertia acts on too.
+        self.external_wrench = np.zeros(6)
         self._apply_fast = _compile_apply(self)
 
     @staticmethod
@@ -177,7 +180,7 @@ class Hydrodynamics:
         """
         rot = data.xmat[self.hull_id].reshape(3, 3)
         qvel = data.qvel
-        g = self.wrench(rot, rot.T @ qvel[:3], qvel[3:6])
+        g = self.wrench(rot, rot.T @ qvel[:3], qvel[3:6]) + self.external_wrench
         f_mj = data.qfrc_actuator + data.qfrc_passive - data.qfrc_bias
         rhs = f_mj.copy()
         rhs[:3] = rot.T @ f_mj[:3]
@@ -230,7 +233,7 @@ def _compile_apply(h: Hydrodynamics):
         "    ur = r00 * dx + r10 * dy + r20 * dz",
         "    vr = r01 * dx + r11 * dy + r21 * dz",
         "    wr = r02 * dx + r12 * dy + r22 * dz",
-        "    g0 = g1 = g2 = g3 = g4 = g5 = 0.0",
+        "    g0, g1, g2, g3, g4, g5 = ext.tolist()",
     ]
     ma = h.m_added
     if sw.added_mass:
@@ -297,6 +300,6 @@ def _compile_apply(h: Hydrodynamics):
         "r00 * q0 + r01 * q1 + r02 * q2, r10 * q0 + r11 * q1 + r12 * q2, "
         f"r20 * q0 + r21 * q1 + r22 * q2, q3, q4, q5{rest})",
     ]
-    namespace: dict[str, object] = {}
+    namespace: dict[str, object] = {"ext": h.external_wrench}
     exec("\n".join(lines), namespace)  # noqa: S102 - generated from our own coefficients
     return namespace["apply"]

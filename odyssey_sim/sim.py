@@ -158,6 +158,7 @@ class Simulator:
         self._angle_ref_rate = 0.0
         self._rate_cmd = 0.0
         self._command_time = 0.0
+        self.hydro.external_wrench[:] = 0.0
         mujoco.mj_forward(m, d)
 
     @property
@@ -233,6 +234,19 @@ class Simulator:
         self._angle_ref_rate = cmd.assembly_rate
         self._rate_cmd = cmd.assembly_rate
         self._command_time = self.time
+
+    def set_body_wrench(
+        self, force: tuple[float, float, float], moment: tuple[float, float, float] = (0, 0, 0)
+    ) -> None:
+        """Hold an external wrench at the CG, Fossen body frame (N, N m), e.g. a disturbance.
+
+        It goes through the hydrodynamic solve, so the added-mass inertia resists it (MuJoCo's
+        ``xfrc_applied`` would bypass that and must stay zero).
+        """
+        wrench = np.concatenate((FLIP @ np.asarray(force, float), FLIP @ np.asarray(moment, float)))
+        if not np.all(np.isfinite(wrench)):
+            raise InputError(f"body wrench must be finite, got {force!r}, {moment!r}")
+        self.hydro.external_wrench[:] = wrench
 
     def assembly_reference(self) -> float:
         """The drive's current angle reference (rad), NaN when rate-commanded."""
