@@ -1,0 +1,69 @@
+"""Plant throughput: our step (MuJoCo + hydrodynamics) vs a bare ``mj_step`` loop, same run.
+
+Reports simulated seconds per wall second for both and their ratio (target >= 0.25, i.e. the
+hydrodynamics cost at most 4x the bare loop). Usage: ``python benchmarks/bench_plant.py``.
+"""
+
+from __future__ import annotations
+
+import argparse
+import json
+import time
+
+import mujoco
+import numpy as np
+
+from controllers.base import PlantCommand
+from odyssey_sim.mjcf_builder import build_odyssey_mjcf
+from odyssey_sim.sim import Simulator
+
+
+def _best_rate(run, steps: int, repeats: int) -> float:
+    """Best of ``repeats`` timings, in steps per wall second."""
+    best = np.inf
+    for _ in range(repeats):
+        t0 = time.perf_counter()
+        run(steps)
+        best = min(best, time.perf_counter() - t0)
+    return steps / best
+
+
+def measure(steps: int = 50_000, repeats: int = 3) -> dict[str, float]:
+    sim = Simulator()
+    sim.reset(np.array([0.3, 0.3, 0.1, 0.0, 0.0, 0.0]))
+    sim.apply_command(PlantCommand(vectored_thrust=40.0, assembly_rate=2 * np.pi))
+    model = mujoco.MjModel.from_xml_string(build_odyssey_mjcf(timestep=sim.dt))
+    data = mujoco.MjData(model)
+    data.ctrl[:] = sim.data.ctrl
+
+    def bare(n: int) -> None:
+        for _ in range(n):
+            mujoco.mj_step(model, data)
+
+    plant_rate = _best_rate(sim.step, steps, repeats)
+    bare_rate = _best_rate(bare, steps, repeats)
+    dt = sim.dt
+    return {
+        "timestep_s": dt,
+        "plant_steps_per_s": plant_rate,
+        "bare_steps_per_s": bare_rate,
+        "plant_realtime_factor": plant_rate * dt,
+        "bare_realtime_factor": bare_rate * dt,
+        "ratio_plant_over_bare": plant_rate / bare_rate,
+    }
+
+
+def main() -> None:
+    parser = argparse.ArgumentParser(description=__doc__.splitlines()[0])
+    parser.add_argument("--steps", type=int, default=50_000)
+    parser.add_argument("--repeats", type=int, default=3)
+    args = parser.parse_args()
+    r = measure(args.steps, args.repeats)
+    print(f"plant with hydrodynamics: {r['plant_realtime_factor']:8.1f} x real time")
+    print(f"bare mj_step loop:        {r['bare_realtime_factor']:8.1f} x real time")
+    print(f"ratio (target >= 0.25):   {r['ratio_plant_over_bare']:8.3f}")
+    print(json.dumps(r))
+
+
+if __name__ == "__main__":
+    main()
