@@ -1,0 +1,320 @@
+"""Independent 6-DOF reference model of Odyssey IV in Fossen's vector form (tests only).
+
+Written from :class:`~odyssey_sim.params.VehicleParams` alone: no MuJoCo, and nothing from
+``odyssey_sim.hydrodynamics`` or ``odyssey_sim.sim``. Fossen (2021), body frame ``b`` at the
+CG (x forward, y starboard, z down), NED inertial frame, unit quaternion ``q = [eta, eps]``
+(NED-from-body)::
+
+    p_dot = R(q) nu_1,          q_dot = 1/2 [-eps^T; eta I + S(eps)] nu_2
+
+    M_RB nu_dot + C_RB(nu) nu + M_A nu_r_dot + C_A(nu_r) nu_r + D(nu_r) nu_r + g(eta)
+        = tau_fin(nu_r) + tau
+
+* ``nu_r = nu - [R^T v_c; 0]`` for a constant, irrotational current ``v_c`` (NED). Because
+  ``d/dt(R^T v_c) = -S(nu_2) R^T v_c``, ``nu_r_dot = nu_dot + [nu_2 x R^T v_c; 0]``: the
+  added-mass inertia acts on the *relative* acceleration (Fossen eq. 10.3); with no current
+  this is ``M nu_dot`` with ``M = M_RB + M_A``.
+* ``C_RB(nu) = [[0, -m S(nu_1)], [-m S(nu_1), -S(I_g nu_2)]]`` (about the CG, Fossen eq. 3.56
+  with ``r_g = 0``).
+* ``C_A(nu_r) = [[0, -S(A11 nu_1 + A12 nu_2)], [-S(A11 nu_1 + A12 nu_2),
+  -S(A21 nu_1 + A22 nu_2)]]`` with ``M_A = [[A11, A12], [A21, A22]]`` (Fossen eq. 6.43).
+* ``D(nu_r) = D_L + diag(d_q |nu_r|)``.
+* ``g(eta) = -[f_g + f_b; r_b x f_b]``, ``f_g = R^T [0, 0, W]``, ``f_b = -R^T [0, 0, B]``,
+  ``r_b = (0, 0, -BG)`` (Fossen eq. 4.6 with ``r_g = 0``).
+* Fin lift at ``r_f = (x_f, 0, 0)``: ``Z_f = -1/2 rho S C_La |u_r| (w_r - x_f q)``,
+  ``M_f = -x_f Z_f``.
+* ``tau``: a body-frame force ``f_a`` at the assembly point ``r_a`` (the ideal actuator,
+  moment ``r_a x f_a``) plus a body wrench at the CG.
+
+The whole vehicle is one rigid body (the MuJoCo assembly, held by its velocity servo at zero
+relative rate, moves with the hull). Options drop individual terms so that tests can show
+they have teeth (``coriolis="none"`` drops ``C_A``; ``coriolis="naive"`` also drops the
+frame-rotation part, i.e. it treats added mass as inertia on ``R^T d(R nu_1)/dt``, the error a
+simulator in world-frame coordinates makes without the Munk terms).
+"""
+
+from __future__ import annotations
+
+from dataclasses import dataclass, field
+
+import numpy as np
+from scipy.integrate import solve_ivp
+
+from odyssey_sim.params import VehicleParams
+
+RTOL = 1e-10
+ATOL = 1e-12
+
+
+def skew(a: np.ndarray) -> np.ndarray:
+    """Fossen's ``S(a)``: ``S(a) b = a x b``."""
+    return np.array([[0.0, -a[2], a[1]], [a[2], 0.0, -a[0]], [-a[1], a[0], 0.0]])
+
+
+def quat_rotation(q: np.ndarray) -> np.ndarray:
+    """``R(q) = I + 2 eta S(eps) + 2 S(eps)^2`` (Fossen eq. 2.72), NED-from-body."""
+    q = np.asarray(q, float) / np.linalg.norm(q)
+    s = skew(q[1:])
+    return np.eye(3) + 2.0 * q[0] * s + 2.0 * s @ s
+
+
+def quat_from_euler(phi: float, theta: float, psi: float) -> np.ndarray:
+    """Unit quaternion of ZYX Euler angles (Fossen eq. 2.83 equivalent)."""
+    cr, sr = np.cos(phi / 2), np.sin(phi / 2)
+    cp, sp = np.cos(theta / 2), np.sin(theta / 2)
+    cy, sy = np.cos(psi / 2), np.sin(psi / 2)
+    return np.array(
+        [
+            cr * cp * cy + sr * sp * sy,
+            sr * cp * cy - cr * sp * sy,
+            cr * sp * cy + sr * cp * sy,
+            cr * cp * sy - sr * sp * cy,
+        ]
+    )
+
+
+def euler_from_rotation(rot: np.ndarray) -> tuple[float, float, float]:
+    """ZYX Euler angles ``(phi, theta, psi)`` of a NED-from-body rotation (Fossen eq. 2.18)."""
+    theta = -np.arcsin(np.clip(rot[2, 0], -1.0, 1.0))
+    return (
+        float(np.arctan2(rot[2, 1], rot[2, 2])),
+        float(theta),
+        float(np.arctan2(rot[1, 0], rot[0, 0])),
+    )
+
+
+@dataclass
+class FossenReference:
+    """Reference 6-DOF ODE of the vehicle.
+
+    Parameters
+    ----------
+    params : the vehicle.
+    current : constant current in NED (m/s).
+    added_mass, damping, buoyancy, gravity, fin_lift : switch terms on/off.
+    coriolis : ``"full"`` (correct), ``"none"`` (no ``C_A``) or ``"naive"`` (see module doc).
+    """
+
+    params: VehicleParams
+    current: tuple[float, float, float] = (0.0, 0.0, 0.0)
+    added_mass: bool = True
+    damping: bool = True
+    buoyancy: bool = True
+    gravity: bool = True
+    fin_lift: bool = True
+    coriolis: str = "full"
+    # derived
+    m_rb: np.ndarray = field(init=False, repr=False)
+    m_a: np.ndarray = field(init=False, repr=False)
+    m_inv: np.ndarray = field(init=False, repr=False)
+
+    def __post_init__(self) -> None:
+        p = self.params
+        if self.coriolis not in ("full", "none", "naive"):
+            raise ValueError(f"coriolis must be full, none or naive, got {self.coriolis!r}")
+        # Built here from the scalar fields (not from params' matrix helpers), Fossen signs.
+        self.m_rb = np.diag([p.mass, p.mass, p.mass, p.ixx, p.iyy, p.izz])
+        m_a = np.zeros((6, 6))
+        if self.added_mass:
+            m_a = -np.diag([p.x_udot, p.y_vdot, p.z_wdot, p.k_pdot, p.m_qdot, p.n_rdot])
+            m_a[2, 4] = -p.z_qdot
+            m_a[4, 2] = -p.m_wdot
+        self.m_a = m_a
+        self.m_inv = np.linalg.inv(self.m_rb + m_a)
+        d_l = -np.diag([p.x_u, p.y_v, p.z_w, p.k_p, p.m_q, p.n_r])
+        d_l[2, 4] = -p.z_q
+        d_l[4, 2] = -p.m_w
+        self.d_l = d_l
+        self.d_q = -np.array([p.x_uu, p.y_vv, p.z_ww, p.k_pp, p.m_qq, p.n_rr])
+        self.i_g = np.diag([p.ixx, p.iyy, p.izz])
+        self.v_c = np.asarray(self.current, float)
+        self.weight = p.mass * p.gravity if self.gravity else 0.0
+        self.buoy = (p.mass * p.gravity + p.net_buoyancy) if self.buoyancy else 0.0
+        self.r_b = np.array([0.0, 0.0, -p.bg])
+        self.r_a = np.array([p.assembly_x, 0.0, p.assembly_z])
+        self.fin_gain = 0.5 * p.rho * p.fin_area * p.fin_lift_slope if self.fin_lift else 0.0
+
+    # ---- matrices ----------------------------------------------------------------------
+    def c_rb(self, nu: np.ndarray) -> np.ndarray:
+        m = self.params.mass
+        c = np.zeros((6, 6))
+        c[:3, 3:] = -m * skew(nu[:3])
+        c[3:, :3] = -m * skew(nu[:3])
+        c[3:, 3:] = -skew(self.i_g @ nu[3:])
+        return c
+
+    def c_a(self, nu_r: np.ndarray) -> np.ndarray:
+        a11, a12 = self.m_a[:3, :3], self.m_a[:3, 3:]
+        a21, a22 = self.m_a[3:, :3], self.m_a[3:, 3:]
+        s1 = skew(a11 @ nu_r[:3] + a12 @ nu_r[3:])
+        s2 = skew(a21 @ nu_r[:3] + a22 @ nu_r[3:])
+        c = np.zeros((6, 6))
+        c[:3, 3:] = -s1
+        c[3:, :3] = -s1
+        c[3:, 3:] = -s2
+        return c
+
+    def d(self, nu_r: np.ndarray) -> np.ndarray:
+        return self.d_l + np.diag(self.d_q * np.abs(nu_r))
+
+    def g(self, rot: np.ndarray) -> np.ndarray:
+        e_z = rot.T @ np.array([0.0, 0.0, 1.0])
+        f_g = self.weight * e_z
+        f_b = -self.buoy * e_z
+        return -np.concatenate((f_g + f_b, np.cross(self.r_b, f_b)))
+
+    def tau(self, force_at_assembly, wrench_cg) -> np.ndarray:
+        f = np.asarray(force_at_assembly, float)
+        tau = np.concatenate((f, np.cross(self.r_a, f)))
+        return tau + np.asarray(wrench_cg, float)
+
+    # ---- dynamics ----------------------------------------------------------------------
+    def nu_dot(
+        self,
+        quat: np.ndarray,
+        nu: np.ndarray,
+        force_at_assembly=(0.0, 0.0, 0.0),
+        wrench_cg=(0.0, 0.0, 0.0, 0.0, 0.0, 0.0),
+    ) -> np.ndarray:
+        """Body acceleration ``nu_dot`` (Fossen frame) at attitude ``quat`` and velocity ``nu``."""
+        rot = quat_rotation(quat)
+        nu = np.asarray(nu, float)
+        v_cb = rot.T @ self.v_c
+        nu_r = nu.copy()
+        nu_r[:3] -= v_cb
+        rhs = self.tau(force_at_assembly, wrench_cg) - self.c_rb(nu) @ nu - self.g(rot)
+        if self.damping:
+            rhs -= self.d(nu_r) @ nu_r
+        if self.fin_gain:
+            z_f = -self.fin_gain * abs(nu_r[0]) * (nu_r[2] - self.params.fin_x * nu_r[4])
+            rhs[2] += z_f
+            rhs[4] += -self.params.fin_x * z_f
+        if self.coriolis != "none" and self.coriolis != "naive":
+            rhs -= self.c_a(nu_r) @ nu_r
+        omega = nu[3:]
+        if self.coriolis == "naive":
+            # added mass acting on R^T d/dt(R nu_1) = nu_1_dot + w x nu_1, no Munk/Coriolis
+            rhs -= self.m_a[:, :3] @ np.cross(omega, nu[:3])
+        else:
+            # M_A nu_r_dot = M_A nu_dot + M_A [w x R^T v_c; 0] (current seen from the body)
+            rhs -= self.m_a[:, :3] @ np.cross(omega, v_cb)
+        return self.m_inv @ rhs
+
+    def rhs(self, t, y, force_at_assembly, wrench_cg) -> np.ndarray:
+        """State ``y = [n, e, d, eta, eps1, eps2, eps3, u, v, w, p, q, r]`` (13,)."""
+        quat = y[3:7]
+        nu = y[7:13]
+        rot = quat_rotation(quat)
+        eta, eps = quat[0], quat[1:]
+        w = nu[3:]
+        qdot = 0.5 * np.concatenate(([-eps @ w], eta * w + np.cross(eps, w)))
+        # keep |q| = 1 against integration drift (standard constraint stabilisation)
+        qdot += 10.0 * (1.0 - quat @ quat) * quat
+        return np.concatenate(
+            (rot @ nu[:3], qdot, self.nu_dot(quat, nu, force_at_assembly, wrench_cg))
+        )
+
+    def simulate(
+        self,
+        y0: np.ndarray,
+        segments: list[tuple[float, tuple, tuple]],
+        t_eval_step: float,
+    ) -> tuple[np.ndarray, np.ndarray]:
+        """Integrate over piecewise-constant inputs.
+
+        ``segments`` is a list of ``(duration, force_at_assembly, wrench_cg)``; each segment is
+        integrated separately (no discontinuity inside a DOP853 step). Returns ``(t, Y)``
+        sampled every ``t_eval_step`` from 0 (inclusive) to the end (inclusive).
+        """
+        y = np.asarray(y0, float)
+        ts, ys = [0.0], [y.copy()]
+        t0 = 0.0
+        for duration, f_a, w_cg in segments:
+            n = int(round(duration / t_eval_step))
+            t_eval = t0 + t_eval_step * np.arange(1, n + 1)
+            sol = solve_ivp(
+                self.rhs,
+                (t0, t0 + n * t_eval_step),
+                y,
+                method="DOP853",
+                rtol=RTOL,
+                atol=ATOL,
+                t_eval=t_eval,
+                args=(f_a, w_cg),
+            )
+            if not sol.success:
+                raise RuntimeError(sol.message)
+            ts.extend(sol.t)
+            ys.extend(sol.y.T)
+            y = sol.y[:, -1]
+            t0 = t0 + n * t_eval_step
+        return np.array(ts), np.array(ys)
+
+    # ---- invariants ------------------------------------------------------------------------
+    def kinetic_energy(self, nu: np.ndarray) -> float:
+        """``1/2 nu^T (M_RB + M_A) nu``."""
+        nu = np.asarray(nu, float)
+        return 0.5 * float(nu @ (self.m_rb + self.m_a) @ nu)
+
+    def impulse(self, pos: np.ndarray, quat: np.ndarray, nu: np.ndarray) -> np.ndarray:
+        """World (NED) linear and angular impulse (about the NED origin) of body + fluid."""
+        rot = quat_rotation(quat)
+        mom = (self.m_rb + self.m_a) @ np.asarray(nu, float)
+        p_w = rot @ mom[:3]
+        return np.concatenate((p_w, rot @ mom[3:] + np.cross(pos, p_w)))
+
+
+def paper_signals(y: np.ndarray) -> np.ndarray:
+    """``[X, Z, theta, Xdot, Zdot, thetadot]`` rows from reference states ``y`` (N, 13)."""
+    out = np.empty((len(y), 6))
+    for i, row in enumerate(np.atleast_2d(y)):
+        rot = quat_rotation(row[3:7])
+        phi, theta, _ = euler_from_rotation(rot)
+        vel = rot @ row[7:10]
+        q, r = row[11], row[12]
+        out[i] = [row[0], row[2], theta, vel[0], vel[2], q * np.cos(phi) - r * np.sin(phi)]
+    return out
+
+
+# ---- frame conversion of MuJoCo arrays (pure NumPy; the tests pass data.qpos / data.qvel) ----
+_FLIP = np.diag([1.0, -1.0, -1.0])
+
+
+def state_from_mujoco(qpos: np.ndarray, qvel: np.ndarray) -> np.ndarray:
+    """Reference state ``y`` (13,) from MuJoCo free-joint ``qpos[:7]``, ``qvel[:6]``.
+
+    MuJoCo: world x fwd, y port, z up; quaternion wxyz world-from-hull; ``qvel[:3]`` world
+    linear velocity, ``qvel[3:6]`` hull-frame angular velocity. The NED/Fossen frames are the
+    MuJoCo ones turned by pi about x, so the quaternion's y, z components change sign.
+    """
+    qpos = np.asarray(qpos, float)
+    qvel = np.asarray(qvel, float)
+    quat_mj = qpos[3:7] / np.linalg.norm(qpos[3:7])
+    quat = quat_mj * np.array([1.0, 1.0, -1.0, -1.0])
+    rot = quat_rotation(quat)
+    pos = _FLIP @ qpos[:3]
+    nu1 = rot.T @ (_FLIP @ qvel[:3])
+    nu2 = _FLIP @ qvel[3:6]
+    return np.concatenate((pos, quat, nu1, nu2))
+
+
+def mujoco_from_state(y: np.ndarray) -> tuple[np.ndarray, np.ndarray]:
+    """Inverse of :func:`state_from_mujoco`: ``(qpos[:7], qvel[:6])``."""
+    y = np.asarray(y, float)
+    quat = y[3:7] / np.linalg.norm(y[3:7])
+    rot = quat_rotation(quat)
+    qpos = np.concatenate((_FLIP @ y[:3], quat * np.array([1.0, 1.0, -1.0, -1.0])))
+    qvel = np.concatenate((_FLIP @ (rot @ y[7:10]), _FLIP @ y[10:13]))
+    return qpos, qvel
+
+
+def nu_dot_from_mujoco(qpos: np.ndarray, qvel: np.ndarray, qacc: np.ndarray) -> np.ndarray:
+    """Fossen ``nu_dot`` from MuJoCo ``qacc[:6]`` (world linear, hull-frame angular).
+
+    ``nu_1 = R^T v`` so ``nu_1_dot = R^T v_dot - w x nu_1`` (in the Fossen frame).
+    """
+    y = state_from_mujoco(qpos, qvel)
+    rot = quat_rotation(y[3:7])
+    nu1, w = y[7:10], y[10:13]
+    lin = rot.T @ (_FLIP @ np.asarray(qacc[:3], float)) - np.cross(w, nu1)
+    return np.concatenate((lin, _FLIP @ np.asarray(qacc[3:6], float)))
