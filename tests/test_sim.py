@@ -55,8 +55,9 @@ def test_divergence_is_detected_not_silent():
         sim.step(1)
 
 
-def test_divergence_from_unstable_timestep():
+def test_divergence_from_unstable_timestep(tmp_path, monkeypatch):
     """A timestep far above the servo's stability limit (dt < 2 I/kv = 20 ms) blows up."""
+    monkeypatch.chdir(tmp_path)  # MuJoCo writes MUJOCO_LOG.TXT into the working directory
     sim = Simulator(timestep=0.2)
     sim.apply_command(PlantCommand(assembly_rate=10.0, vectored_thrust=100.0))
     with pytest.raises(DivergenceError):
