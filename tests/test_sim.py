@@ -48,7 +48,8 @@ def test_hover_is_an_equilibrium():
     np.testing.assert_allclose(sim.paper_state(), 0.0, atol=1e-9)
 
 
-def test_divergence_is_detected_not_silent():
+def test_divergence_is_detected_not_silent(tmp_path, monkeypatch):
+    monkeypatch.chdir(tmp_path)  # MuJoCo writes MUJOCO_LOG.TXT into the working directory
     sim = Simulator()
     sim.data.qvel[0] = np.nan
     with pytest.raises(DivergenceError, match="t ="):
