@@ -414,7 +414,12 @@ def infer_weights(
     costs = np.array([cost2(p) for p in pts])
     best_lq, best_c = pts[int(np.argmin(costs))], float(costs.min())
     for i in np.argsort(costs)[:3]:
-        res = minimize(cost2, pts[i], method="Nelder-Mead", options={"xatol": 1e-6, "fatol": 1e-12, "maxfev": 200})
+        res = minimize(
+            cost2,
+            pts[i],
+            method="Nelder-Mead",
+            options={"xatol": 1e-6, "fatol": 1e-12, "maxfev": 200},
+        )
         if res.fun < best_c:
             best_lq, best_c = np.clip(res.x, lo - 3.0, hi + 3.0), float(res.fun)
 
