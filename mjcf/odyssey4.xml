@@ -16,7 +16,7 @@
         <geom contype="0" conaffinity="0" group="2" density="0"/>
       </default>
       <default class="thruster">
-        <general ctrlrange="-100 100" dyntype="filterexact" dynprm="0.068" actearly="true"/>
+        <general ctrlrange="-100 100" gainprm="1" dyntype="filterexact" dynprm="0.068" actearly="true"/>
       </default>
       <default class="cross_thruster">
         <general ctrlrange="-50 50" dyntype="filterexact" dynprm="0.068" actearly="true"/>

@@ -148,7 +148,7 @@ def build_odyssey_mjcf(
         <geom contype="0" conaffinity="0" group="2" density="0"/>
       </default>
       <default class="thruster">
-        <general ctrlrange="-{t_max} {t_max}" {lag}/>
+        <general ctrlrange="-{t_max} {t_max}" gainprm="{_fmt(p.thrust_gain)}" {lag}/>
       </default>
       <default class="cross_thruster">
         <general ctrlrange="-{c_max} {c_max}" {lag}/>

@@ -129,6 +129,9 @@ class VehicleParams:
     # Thruster force response: first-order lag. Paper §4 cites rise times of 0.1-0.2 s; a
     # first-order lag has a 10-90 % rise time of 2.2 tau, so tau = 0.15 s / 2.2 [F].
     thrust_time_constant: float = 0.068  # s [F]
+    # Thrust gain: delivered / commanded thrust of the vectored pair in steady state. 1 is the
+    # nominal calibration; robustness studies perturb it (propeller wear, inflow) [G].
+    thrust_gain: float = 1.0
     # Cross-body thrusters (bow and stern, pushing to starboard) [S] layout, [G] numbers.
     cross_thruster_x: float = 0.75  # m, at +-0.75 [G]
     max_cross_thrust: float = 50.0  # N [G]
@@ -152,7 +155,7 @@ class VehicleParams:
         positive = (
             "rho gravity mass length diameter ixx iyy izz assembly_mass assembly_inertia_axial "
             "assembly_inertia_transverse max_thrust_per_thruster max_slew_rate servo_kv servo_kp "
-            "max_cross_thrust ideal_force_limit fin_aspect_ratio"
+            "max_cross_thrust ideal_force_limit fin_aspect_ratio thrust_gain"
         ).split()
         for name in positive:
             if getattr(self, name) <= 0:

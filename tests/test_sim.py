@@ -148,3 +148,12 @@ def test_thrust_limit_per_thruster():
     sim.apply_command(PlantCommand(vectored_thrust=1e4))
     sim.step(1)
     np.testing.assert_allclose(sim.vectored_thrust(), DEFAULT_PARAMS.max_thrust_per_thruster)
+
+
+def test_thrust_gain_scales_delivered_thrust():
+    from odyssey_sim.params import DEFAULT_PARAMS
+
+    sim = Simulator(DEFAULT_PARAMS.replace(thrust_gain=0.8), thrust_lag=False)
+    sim.apply_command(PlantCommand(vectored_thrust=100.0))
+    sim.step(1)
+    np.testing.assert_allclose(sim.vectored_thrust(), 0.8 * 50.0)
