@@ -1,0 +1,383 @@
+"""Closed-loop runs: one controller against the MuJoCo plant on one scenario, scored.
+
+:func:`run_closed_loop` takes *any* :class:`controllers.base.Controller` (it never imports a
+concrete controller) and returns a :class:`RunResult` (trajectory, metrics, divergence flag).
+
+Timing
+------
+Physics step ``dt`` (s, default :data:`odyssey_sim.sim.DEFAULT_TIMESTEP`), run length
+``N = round(duration / dt)`` steps. The controller is called
+
+* every physics step when ``controller.update_period is None`` (a continuous-time controller:
+  zero-order hold over one ``dt``);
+* otherwise at the nominal times ``t_k = k · period``, scheduled on the physics-step grid at
+  step ``s_k = round(k · period / dt)``. The call therefore happens at ``s_k · dt``, within
+  ``dt/2`` of ``t_k`` (the timing error is at most ``dt / 2``, and it does not accumulate since
+  each ``s_k`` is rounded from the exact ``k · period``). Choosing ``dt`` dividing ``period``
+  (e.g. 2 ms for the 0.25 s sub-intervals of the default split-ZOH) makes it exact. A period
+  shorter than ``dt`` is refused.
+
+Each call gets :class:`~controllers.base.Measurement` of the true state plus, if the scenario
+has sensor noise, one :meth:`~odyssey_sim.scenarios.MeasurementNoise.sample` (seeded with
+``seed``: the same seed gives a bitwise-identical run). The command is held until the next call.
+
+Logging (every ``log_every`` steps, plus ``t_0`` and the final step)
+-------------------------------------------------------------------
+Row 0 is the initial state at ``t_0`` with the first command. Row ``j`` (``j >= 1``) is the
+state at the end of a physics step together with the forces MuJoCo *delivered during* that
+step (``actuator_force`` of its ``mj_fwdActuation``: lagged and clipped). Raw MuJoCo arrays are
+copied per row and converted to paper coordinates in one vectorised pass at the end (the same
+formulas as :meth:`odyssey_sim.sim.Simulator.paper_state` / ``body_velocity``, checked in
+``tests/test_runner.py``). Trajectory fields:
+
+* ``applied_force = sum(thrust_actual) · (cos α, sin α) + ideal_force_actual`` (N, body x, z);
+* ``azimuth``: the assembly angle α for runs that command the physical vectored thrusters; for
+  an ideal-force run (no vectored-thrust command at all, some ideal-force command) the unwrapped
+  ``atan2(u_V, u_U)`` of the *commanded* ideal force, evaluated only where
+  ``|u| > max(0.5 N, 0.01 · max|u|)`` and held at the last such value elsewhere (before the first
+  one: the first one), so the undefined direction of a vanishing force adds no travel.
+* ``subinterval``: ``PlantCommand.subinterval`` in force, -1 when ``None``.
+
+A :class:`~odyssey_sim.errors.DivergenceError` (from the plant or a non-finite command) ends
+the run: the trajectory is cut at the last good row and the metrics are computed on it with
+``diverged=True``.
+"""
+
+from __future__ import annotations
+
+import dataclasses
+import math
+from collections.abc import Callable, Iterable, Mapping
+from dataclasses import dataclass
+from typing import Any
+
+import mujoco
+import numpy as np
+
+from controllers.base import Controller, Measurement, PlantCommand
+from odyssey_sim.conventions import FLIP
+from odyssey_sim.errors import DivergenceError, InputError
+from odyssey_sim.metrics import compute_metrics
+from odyssey_sim.params import DEFAULT_PARAMS, VehicleParams
+from odyssey_sim.scenarios import Scenario, get_scenario
+from odyssey_sim.sim import DEFAULT_TIMESTEP, Simulator
+from odyssey_sim.trajectory import Trajectory
+
+__all__ = ["RunResult", "run_closed_loop", "sweep_cycle_times", "AZIMUTH_FORCE_FLOOR_N"]
+
+#: Absolute floor (N) of the force magnitude below which an ideal-force azimuth is held.
+AZIMUTH_FORCE_FLOOR_N = 0.5
+#: Relative part of that threshold (fraction of the run's peak commanded ideal force).
+AZIMUTH_FORCE_REL = 0.01
+
+
+@dataclass
+class RunResult:
+    """One closed-loop run: its trajectory, its metrics dict (DESIGN.md keys), divergence."""
+
+    trajectory: Trajectory
+    metrics: dict[str, Any]
+    diverged: bool
+
+
+def _duration(value: float | None, scenario: Scenario) -> float:
+    if value is None:
+        return scenario.duration_s
+    if isinstance(value, bool):
+        raise InputError(f"duration must be a number of seconds, got {value!r}")
+    try:
+        d = float(value)
+    except (TypeError, ValueError):
+        raise InputError(f"duration must be a number of seconds, got {value!r}") from None
+    if not math.isfinite(d) or d <= 0:
+        raise InputError(f"duration must be a finite number of seconds > 0, got {value!r}")
+    return d
+
+
+def _ids(model: mujoco.MjModel) -> dict[str, int]:
+    def act(name: str) -> int:
+        return mujoco.mj_name2id(model, mujoco.mjtObj.mjOBJ_ACTUATOR, name)
+
+    joint = mujoco.mj_name2id(model, mujoco.mjtObj.mjOBJ_JOINT, "assembly")
+    return {
+        "hull": mujoco.mj_name2id(model, mujoco.mjtObj.mjOBJ_BODY, "hull"),
+        "hinge_qpos": int(model.jnt_qposadr[joint]),
+        "hinge_dof": int(model.jnt_dofadr[joint]),
+        "port": act("thruster_port"),
+        "stbd": act("thruster_starboard"),
+        "ideal_u": act("ideal_u"),
+        "ideal_v": act("ideal_v"),
+    }
+
+
+def paper_coordinates(
+    qpos: np.ndarray, qvel: np.ndarray, xmat: np.ndarray
+) -> tuple[np.ndarray, np.ndarray]:
+    """Vectorised paper state (N, 6) and Fossen body velocity (N, 6) from raw MuJoCo rows.
+
+    ``qpos[:, 0:3]``, ``qvel[:, 0:6]`` are the hull free joint's; ``xmat`` (N, 9) the hull's
+    world rotation. Same formulas as :meth:`Simulator.paper_state` and
+    :meth:`Simulator.body_velocity` (see :mod:`odyssey_sim.conventions`): with
+    ``R_n = FLIP R FLIP``, ``theta = -asin(R_n[2, 0])``, ``phi = atan2(R_n[2, 1], R_n[2, 2])``,
+    ``thetadot = q cos(phi) - r sin(phi)``.
+    """
+    rot = xmat.reshape(-1, 3, 3)
+    rot_n = FLIP @ rot @ FLIP
+    theta = -np.arcsin(np.clip(rot_n[:, 2, 0], -1.0, 1.0))
+    phi = np.arctan2(rot_n[:, 2, 1], rot_n[:, 2, 2])
+    q_f, r_f = -qvel[:, 4], -qvel[:, 5]
+    thetadot = q_f * np.cos(phi) - r_f * np.sin(phi)
+    state = np.column_stack((qpos[:, 0], -qpos[:, 2], theta, qvel[:, 0], -qvel[:, 2], thetadot))
+    v_body = np.einsum("nji,nj->ni", rot, qvel[:, 0:3]) @ FLIP  # FLIP (R^T v), FLIP symmetric
+    w_body = qvel[:, 3:6] @ FLIP
+    return state, np.column_stack((v_body, w_body))
+
+
+def ideal_force_azimuth(force_cmd: np.ndarray) -> np.ndarray:
+    """Unwrapped ``atan2(u_V, u_U)`` (rad) of an (N, 2) force series, held where it is small.
+
+    Threshold ``max(AZIMUTH_FORCE_FLOOR_N, AZIMUTH_FORCE_REL · max |u|)`` (N). All zeros if the
+    force never exceeds it.
+    """
+    mag = np.hypot(force_cmd[:, 0], force_cmd[:, 1])
+    if mag.size == 0:
+        return np.zeros(0)
+    thresh = max(AZIMUTH_FORCE_FLOOR_N, AZIMUTH_FORCE_REL * float(mag.max()))
+    big = np.flatnonzero(mag > thresh)
+    if big.size == 0:
+        return np.zeros(mag.size)
+    ang = np.unwrap(np.arctan2(force_cmd[big, 1], force_cmd[big, 0]))
+    # index of the latest "big" sample at or before each row (the first one before it)
+    pos = np.searchsorted(big, np.arange(mag.size), side="right") - 1
+    return ang[np.maximum(pos, 0)]
+
+
+def run_closed_loop(
+    controller: Controller,
+    scenario: Scenario | str,
+    *,
+    params: VehicleParams = DEFAULT_PARAMS,
+    duration: float | None = None,
+    seed: int = 0,
+    timestep: float = DEFAULT_TIMESTEP,
+    thrust_lag: bool = True,
+    log_every: int = 1,
+) -> RunResult:
+    """Run ``controller`` against the MuJoCo plant on ``scenario`` and score it.
+
+    Parameters
+    ----------
+    controller : any :class:`~controllers.base.Controller`.
+    scenario : a :class:`~odyssey_sim.scenarios.Scenario` or a registered name.
+    params : plant parameters (the controller carries its own design parameters).
+    duration : run length (s, > 0), default the scenario's.
+    seed : noise seed (non-negative int), used only if the scenario has noise.
+    timestep : physics step (s). thrust_lag : the plant's first-order thrust lag on/off.
+    log_every : log one row every this many physics steps (integer >= 1).
+
+    Returns
+    -------
+    RunResult
+        ``metrics`` from :func:`odyssey_sim.metrics.compute_metrics` with the controller's name
+        and its ``describe()["cycle_s"]`` (``None`` for continuous controllers).
+
+    Raises
+    ------
+    InputError
+        Bad scenario, duration, seed, timestep, ``log_every``, or a controller update period
+        that is not a positive number >= ``timestep``.
+    """
+    if isinstance(scenario, str):
+        scenario = get_scenario(scenario)
+    if not isinstance(scenario, Scenario):
+        raise InputError(f"scenario must be a Scenario or a scenario name, got {scenario!r}")
+    if not isinstance(controller, Controller):
+        raise InputError(f"controller must be a controllers.base.Controller, got {controller!r}")
+    if isinstance(log_every, bool) or not isinstance(log_every, int) or log_every < 1:
+        raise InputError(f"log_every must be an integer >= 1, got {log_every!r}")
+    total = _duration(duration, scenario)
+    noise = scenario.noise_generator(seed) if scenario.has_noise else None
+
+    sim = Simulator(params, timestep=timestep, thrust_lag=thrust_lag, current=scenario.current)
+    dt = sim.dt
+    n_steps = max(1, int(round(total / dt)))
+    period = controller.update_period
+    if period is not None:
+        if isinstance(period, bool) or not (math.isfinite(period) and period > 0):
+            raise InputError(f"controller update period must be > 0 s, got {period!r}")
+        if period < dt * (1.0 - 1e-9):
+            raise InputError(
+                f"controller update period {period!r} s is shorter than the physics step {dt} s"
+            )
+    sim.reset(scenario.x0, scenario.initial_assembly_angle, 0.0)
+    ids = _ids(sim.model)
+    data = sim.data
+
+    rows = n_steps // log_every + 2
+    t_log = np.empty(rows)
+    qpos_log = np.empty((rows, sim.model.nq))
+    qvel_log = np.empty((rows, sim.model.nv))
+    xmat_log = np.empty((rows, 9))
+    force_log = np.empty((rows, sim.model.nu))
+    cmd_log = np.empty((rows, 3))  # vectored thrust total, ideal u_U, ideal u_V
+    ref_log = np.empty(rows)
+    sub_log = np.empty(rows, dtype=np.int64)
+    hull = ids["hull"]
+
+    cmd = PlantCommand()
+
+    def measure() -> Measurement:
+        m = sim.measurement()
+        if noise is not None:
+            m = dataclasses.replace(m, state=m.state + noise.sample())
+        return m
+
+    def log(row: int) -> None:
+        t_log[row] = data.time
+        qpos_log[row] = data.qpos
+        qvel_log[row] = data.qvel
+        xmat_log[row] = data.xmat[hull]
+        force_log[row] = data.actuator_force
+        cmd_log[row, 0] = cmd.vectored_thrust
+        cmd_log[row, 1] = cmd.ideal_force[0]
+        cmd_log[row, 2] = cmd.ideal_force[1]
+        ref_log[row] = sim.assembly_reference()
+        sub_log[row] = -1 if cmd.subinterval is None else cmd.subinterval
+
+    diverged = False
+    row = 0
+    try:
+        first = measure()
+        controller.reset(first)
+        k_update = 0
+        next_update = 0
+        i = 0
+        while i < n_steps:
+            if i == next_update:
+                meas = first if i == 0 else measure()
+                cmd = controller.update(meas)
+                if not isinstance(cmd, PlantCommand):
+                    raise InputError(
+                        f"controller {controller.name!r} returned {cmd!r}, not a PlantCommand"
+                    )
+                sim.apply_command(cmd)
+                k_update += 1
+                next_update = i + 1 if period is None else int(round(k_update * period / dt))
+                if i == 0:
+                    log(0)
+                    row = 1
+            next_log = (i // log_every + 1) * log_every
+            stop = min(next_update, next_log, n_steps)
+            sim.step(stop - i)
+            i = stop
+            if i == next_log or i == n_steps:
+                log(row)
+                row += 1
+    except DivergenceError:
+        diverged = True
+    if row == 0:  # diverged before the first row (non-finite first command)
+        log(0)
+        row = 1
+
+    traj = _trajectory(
+        ids,
+        t_log[:row],
+        qpos_log[:row],
+        qvel_log[:row],
+        xmat_log[:row],
+        force_log[:row],
+        cmd_log[:row],
+        ref_log[:row],
+        sub_log[:row],
+    )
+    info = controller.describe()
+    cycle_s = info.get("cycle_s") if isinstance(info, Mapping) else None
+    traj.meta = {
+        "controller": controller.name,
+        "controller_params": info,
+        "scenario": scenario.describe(),
+        "seed": int(seed),
+        "timestep_s": dt,
+        "thrust_lag": bool(thrust_lag),
+        "log_every": log_every,
+        "duration_s": total,
+        "diverged": diverged,
+    }
+    metrics = compute_metrics(traj, controller.name, cycle_s, diverged=diverged)
+    return RunResult(trajectory=traj, metrics=metrics, diverged=bool(metrics["diverged"]))
+
+
+def _trajectory(
+    ids: dict[str, int],
+    t: np.ndarray,
+    qpos: np.ndarray,
+    qvel: np.ndarray,
+    xmat: np.ndarray,
+    force: np.ndarray,
+    cmd: np.ndarray,
+    ref: np.ndarray,
+    sub: np.ndarray,
+) -> Trajectory:
+    state, nu = paper_coordinates(qpos, qvel, xmat)
+    alpha = qpos[:, ids["hinge_qpos"]].copy()
+    thrust_actual = force[:, [ids["port"], ids["stbd"]]]
+    ideal_actual = force[:, [ids["ideal_u"], ids["ideal_v"]]]
+    ideal_cmd = cmd[:, 1:3].copy()
+    thrust_cmd = np.column_stack((0.5 * cmd[:, 0], 0.5 * cmd[:, 0]))
+    level = thrust_actual.sum(axis=1)
+    applied = np.column_stack((level * np.cos(alpha), level * np.sin(alpha))) + ideal_actual
+    ideal_run = not np.any(cmd[:, 0] != 0.0) and np.any(ideal_cmd != 0.0)
+    azimuth = ideal_force_azimuth(ideal_cmd) if ideal_run else alpha.copy()
+    return Trajectory(
+        t=t.copy(),
+        state=state,
+        nu=nu,
+        pos_mj=qpos[:, 0:3].copy(),
+        quat_mj=qpos[:, 3:7].copy(),
+        assembly_angle=alpha,
+        assembly_angle_ref=ref.copy(),
+        assembly_rate=qvel[:, ids["hinge_dof"]].copy(),
+        thrust_cmd=thrust_cmd,
+        thrust_actual=thrust_actual,
+        ideal_force_cmd=ideal_cmd,
+        ideal_force_actual=ideal_actual,
+        applied_force=applied,
+        azimuth=azimuth,
+        subinterval=sub.copy(),
+    )
+
+
+def sweep_cycle_times(
+    controller: str | Callable[[float], Controller],
+    cycles: Iterable[float],
+    *,
+    scenario: Scenario | str = "default",
+    options: Mapping[str, object] | None = None,
+    **run_kwargs: Any,
+) -> list[dict[str, Any]]:
+    """Metrics of one run per cycle time (s), in the order given.
+
+    ``controller`` is a registered name (looked up lazily in :mod:`controllers.registry`,
+    with ``cycle=Δt`` and ``options`` as keyword options) or a factory ``Δt -> Controller``.
+    ``run_kwargs`` go to :func:`run_closed_loop` (``duration``, ``seed``, ``timestep``, ...).
+    Sequential; the CLI may parallelise over cycle times.
+    """
+    if isinstance(controller, str):
+        from controllers.registry import make_controller
+
+        name, opts = controller, dict(options or {})
+
+        def factory(cycle: float) -> Controller:
+            return make_controller(name, cycle=cycle, **opts)
+
+    elif callable(controller):
+        if options:
+            raise InputError("options are only used with a controller name")
+        factory = controller
+    else:
+        raise InputError(f"controller must be a name or a factory, got {controller!r}")
+    out = []
+    for cycle in cycles:
+        ctrl = factory(float(cycle))
+        out.append(run_closed_loop(ctrl, scenario, **run_kwargs).metrics)
+    return out
