@@ -6,7 +6,8 @@
      applied by odyssey_sim.sim.Simulator. In MuJoCo's viewer the vehicle is in vacuum. -->
 <mujoco model="odyssey4">
   <compiler angle="radian" autolimits="true"/>
-  <option timestep="0.002" integrator="Euler" density="0" viscosity="0"/>
+  <option timestep="0.002" integrator="Euler" gravity="0 0 -9.81"
+          density="0" viscosity="0"/>
 
   <default>
     <default class="odyssey4">

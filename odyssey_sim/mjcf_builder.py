@@ -138,7 +138,8 @@ def build_odyssey_mjcf(
      applied by odyssey_sim.sim.Simulator. In MuJoCo's viewer the vehicle is in vacuum. -->
 <mujoco model="odyssey4">
   <compiler angle="radian" autolimits="true"/>
-  <option timestep="{_fmt(timestep)}" integrator="Euler" density="0" viscosity="0"/>
+  <option timestep="{_fmt(timestep)}" integrator="Euler" gravity="0 0 {_fmt(-p.gravity)}"
+          density="0" viscosity="0"/>
 
   <default>
     <default class="odyssey4">

@@ -314,12 +314,8 @@ def test_neutral_vehicle_stays_put_at_hover():
     assert np.abs(acc).max() < 1e-9
 
 
-@pytest.mark.xfail(
-    strict=True,
-    reason="BUG: mjcf_builder never writes params.gravity into <option gravity>; MuJoCo keeps "
-    "9.81 while buoyancy uses params.gravity, so a 'neutral' vehicle sinks or rises",
-)
 def test_gravity_parameter_reaches_mujoco():
+    """params.gravity must reach MuJoCo's <option gravity>, else a 'neutral' vehicle sinks."""
     params = P.replace(gravity=9.0)
     sim = Simulator(params)
     assert sim.model.opt.gravity[2] == pytest.approx(-params.gravity)
