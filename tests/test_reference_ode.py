@@ -117,25 +117,55 @@ def test_longitudinal_trajectory_matches_reference(current):
     assert np.abs(y_mj[:, [1, 8, 10, 12]]).max() < 1e-9
 
 
-def test_six_dof_trajectory_matches_reference():
-    """Roll, yaw, sway and a 3-D current: the out-of-plane terms agree too (20 s, 1 %)."""
-    current = (0.08, -0.06, 0.04)
-    sim = Simulator(thrust_lag=False, current=current)
-    ref = FossenReference(sim.params, current=current)
-    quat_n = quat_from_euler(0.3, -0.2, 0.5)
-    y0 = np.concatenate(([0.2, -0.1, 0.3], quat_n, [0.1, -0.15, 0.08, 0.3, -0.1, 0.25]))
-    qpos, qvel = mujoco_from_state(y0)
+SIX_DOF_CURRENT = (0.08, -0.06, 0.04)
+SIX_DOF_Y0 = np.concatenate(
+    ([0.2, -0.1, 0.3], quat_from_euler(0.3, -0.2, 0.5), [0.1, -0.15, 0.08, 0.3, -0.1, 0.25])
+)
+SIX_DOF_NAMES = ("N", "E", "D", "phi", "theta", "psi", "u", "v", "w", "p", "q", "r")
+
+
+@pytest.fixture(scope="module")
+def six_dof_mujoco():
+    sim = Simulator(thrust_lag=False, current=SIX_DOF_CURRENT)
+    qpos, qvel = mujoco_from_state(SIX_DOF_Y0)
     sim.data.qpos[:7] = qpos
     sim.data.qvel[:6] = qvel
     mujoco.mj_forward(sim.model, sim.data)
-    y_mj = mujoco_run(sim, THRUST_SEQUENCE)
-    _, y_ref = reference_run(ref, y0, THRUST_SEQUENCE, sim.dt * SAMPLE_STEPS)
+    return sim, mujoco_run(sim, THRUST_SEQUENCE)
 
-    def signals(y):
-        eul = np.array([euler_from_rotation(quat_rotation(r[3:7])) for r in y])
-        return np.column_stack((y[:, :3], np.unwrap(eul, axis=0), y[:, 7:13]))
 
-    disc = relative_discrepancy(signals(y_mj), signals(y_ref))
-    names = ("N", "E", "D", "phi", "theta", "psi", "u", "v", "w", "p", "q", "r")
-    print("6-DOF discrepancy / range:", dict(zip(names, disc, strict=True)))
+def six_dof_signals(y):
+    eul = np.array([euler_from_rotation(quat_rotation(r[3:7])) for r in y])
+    return np.column_stack((y[:, :3], np.unwrap(eul, axis=0), y[:, 7:13]))
+
+
+def test_six_dof_trajectory_matches_reference(six_dof_mujoco):
+    """Roll, yaw, sway and a 3-D current: the out-of-plane terms agree too (20 s, 1 %)."""
+    sim, y_mj = six_dof_mujoco
+    ref = FossenReference(sim.params, current=SIX_DOF_CURRENT)
+    _, y_ref = reference_run(ref, SIX_DOF_Y0, THRUST_SEQUENCE, sim.dt * SAMPLE_STEPS)
+    disc = relative_discrepancy(six_dof_signals(y_mj), six_dof_signals(y_ref))
+    print("6-DOF discrepancy / range:", dict(zip(SIX_DOF_NAMES, disc, strict=True)))
     assert np.all(disc < 0.01), disc
+
+
+@pytest.mark.parametrize(
+    "wrong",
+    [
+        {"coriolis": "none"},  # Munk moment and added-mass Coriolis missing
+        {"fin_lift": False},  # fin lift missing
+        {"params": "bg"},  # righting arm 5 % off
+    ],
+)
+def test_trajectory_comparison_has_teeth(six_dof_mujoco, wrong):
+    """The same 1 % comparison rejects a reference with one term wrong."""
+    sim, y_mj = six_dof_mujoco
+    kwargs = dict(wrong)
+    params = sim.params
+    if kwargs.pop("params", None) == "bg":
+        params = params.replace(bg=1.05 * params.bg)
+    ref = FossenReference(params, current=SIX_DOF_CURRENT, **kwargs)
+    _, y_ref = reference_run(ref, SIX_DOF_Y0, THRUST_SEQUENCE, sim.dt * SAMPLE_STEPS)
+    disc = relative_discrepancy(six_dof_signals(y_mj), six_dof_signals(y_ref))
+    print(f"wrong reference {wrong}: worst discrepancy {disc.max():.3f}")
+    assert disc.max() > 0.01
