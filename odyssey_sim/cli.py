@@ -8,8 +8,13 @@ from __future__ import annotations
 
 import argparse
 import json
+import math
+import os
 import sys
+import tempfile
 from collections.abc import Callable, Sequence
+from pathlib import Path
+from typing import Any
 
 from odyssey_sim.errors import DivergenceError, InputError
 
@@ -61,7 +66,153 @@ def _cmd_linearize(args: argparse.Namespace) -> int:
     return EXIT_OK
 
 
-COMMANDS: dict[str, Callable[[argparse.Namespace], int]] = {"linearize": _cmd_linearize}
+# ---- run ----------------------------------------------------------------------------------
+DEFAULT_RRD = "odyssey-run.rrd"
+
+#: CLI flag -> controller option name (only passed when given).
+_RUN_OPTIONS = {
+    "cycle": "cycle",
+    "n": "n",
+    "a": "a",
+    "b": "b",
+    "design": "design",
+    "phase": "phase",
+    "sweep_amplitude": "sweep_amplitude",
+    "width": "width",
+    "signum": "signum",
+}
+
+
+def _check_writable_local(path: str) -> Path:
+    """A file we could create at ``path`` (parent is an existing writable folder, ``path`` not a
+    folder), else :class:`InputError`. Nothing is created."""
+    target = Path(path).expanduser()
+    if target.is_dir():
+        raise InputError(f"output path is a folder, not a file: {target}")
+    parent = target.parent if str(target.parent) else Path(".")
+    if not parent.is_dir():
+        raise InputError(f"output folder does not exist: {parent}")
+    if not os.access(parent, os.W_OK) or (target.exists() and not os.access(target, os.W_OK)):
+        raise InputError(f"output path is not writable: {target}")
+    return target
+
+
+def _recording_module() -> Any:
+    try:
+        from odyssey_sim import recording
+    except ImportError as exc:
+        raise InputError(f"Rerun recording is not available ({exc}); run with --no-rrd") from None
+    return recording
+
+
+def _write_json_atomic(path: Path, payload: object) -> None:
+    """Write JSON to a temp file in the same folder, then ``os.replace`` it onto ``path``."""
+    fd, tmp = tempfile.mkstemp(prefix=f".{path.name}.", suffix=".tmp", dir=path.parent)
+    try:
+        with os.fdopen(fd, "w") as fh:
+            json.dump(payload, fh, indent=2)
+            fh.write("\n")
+        os.replace(tmp, path)
+    except BaseException:
+        if os.path.exists(tmp):
+            os.unlink(tmp)
+        raise
+
+
+def _cmd_run(args: argparse.Namespace) -> int:
+    from controllers.registry import make_controller
+    from odyssey_sim.metrics import format_metrics_table
+    from odyssey_sim.runner import run_closed_loop
+    from odyssey_sim.scenarios import get_scenario
+
+    scenario = get_scenario(args.scenario)
+    if args.duration is not None and not (args.duration > 0 and math.isfinite(args.duration)):
+        raise InputError(f"--duration must be a number of seconds > 0, got {args.duration!r}")
+    if args.seed < 0:
+        raise InputError(f"--seed must be a non-negative integer, got {args.seed!r}")
+    options = {
+        opt: getattr(args, flag)
+        for flag, opt in _RUN_OPTIONS.items()
+        if getattr(args, flag) is not None
+    }
+    controller = make_controller(args.controller, **options)
+
+    rrd_path = None if args.no_rrd else (args.rrd or DEFAULT_RRD)
+    recording = _recording_module() if rrd_path is not None else None
+    rrd_target = recording.check_writable(rrd_path) if recording is not None else None
+    metrics_target = None
+    if args.metrics is not None:
+        check = recording.check_writable if recording is not None else _check_writable_local
+        metrics_target = Path(check(args.metrics))
+
+    result = run_closed_loop(
+        controller,
+        scenario,
+        duration=args.duration,
+        seed=args.seed,
+        timestep=args.timestep,
+        thrust_lag=not args.no_lag,
+        log_every=args.log_every,
+    )
+    metrics = dict(result.metrics)
+    print(format_metrics_table([metrics]))
+    if metrics_target is not None:
+        _write_json_atomic(metrics_target, metrics)
+        print(f"metrics written to {metrics_target}")
+    if recording is not None and rrd_target is not None:
+        saved = recording.save_recording(
+            result.trajectory, rrd_target, model=result.model, properties={"metrics": metrics}
+        )
+        print(f"recording written to {saved}; open it with: rerun {saved}")
+    if result.diverged:
+        print("odyssey-sim: the closed loop diverged", file=sys.stderr)
+        return EXIT_FAILURE
+    return EXIT_OK
+
+
+def _add_run_parser(sub: Any) -> None:
+    from odyssey_sim.sim import DEFAULT_TIMESTEP
+
+    run = sub.add_parser(
+        "run",
+        help="run one closed loop headlessly and print its metrics",
+        description="Run one controller against the MuJoCo plant on a scenario, print the "
+        f"metrics table, write the metrics JSON (--metrics) and a Rerun recording "
+        f"(--rrd, default {DEFAULT_RRD}; view it with `rerun {DEFAULT_RRD}`).",
+    )
+    run.add_argument(
+        "--controller",
+        default="split-zoh",
+        help="direct-lqr, nonlinear-thruster or split-zoh (default split-zoh)",
+    )
+    run.add_argument("--cycle", type=float, help="cycle time Δt (s, > 0; default 1.0)")
+    run.add_argument("--duration", type=float, help="run length (s; default: the scenario's)")
+    run.add_argument("--scenario", default="default", help="scenario name (default: default)")
+    run.add_argument("--seed", type=int, default=0, help="sensor-noise seed (default 0)")
+    run.add_argument("--metrics", metavar="PATH", help="write the metrics JSON here")
+    run.add_argument("--rrd", metavar="PATH", help=f"Rerun recording path (default {DEFAULT_RRD})")
+    run.add_argument("--no-rrd", action="store_true", help="do not write a recording")
+    run.add_argument("--n", type=int, help="split-zoh: sub-intervals per cycle (>= 1, default 4)")
+    run.add_argument("--a", type=float, help="split-zoh: thrust-level weight a (default 1e-4)")
+    run.add_argument("--b", type=float, help="split-zoh: thrust-change weight b (default 1e-2)")
+    run.add_argument("--design", choices=("exact", "quarter"), help="split-zoh design model")
+    run.add_argument("--phase", choices=("centered", "start"), help="split-zoh azimuth phase")
+    run.add_argument(
+        "--sweep-amplitude", type=float, help="split-zoh: sweep ᾱ cos(2πt/Δt) instead of spinning"
+    )
+    run.add_argument("--width", type=float, help="nonlinear-thruster: signum width (rad)")
+    run.add_argument("--signum", choices=("clip", "tanh"), help="nonlinear-thruster: smoothing")
+    run.add_argument(
+        "--timestep", type=float, default=DEFAULT_TIMESTEP, help="physics step (s, default 0.002)"
+    )
+    run.add_argument("--no-lag", action="store_true", help="switch the thrust lag off")
+    run.add_argument("--log-every", type=int, default=1, help="log every N physics steps")
+
+
+COMMANDS: dict[str, Callable[[argparse.Namespace], int]] = {
+    "linearize": _cmd_linearize,
+    "run": _cmd_run,
+}
 
 
 def build_parser() -> argparse.ArgumentParser:
@@ -77,6 +228,7 @@ def build_parser() -> argparse.ArgumentParser:
         "differences of the MuJoCo plant with our hydrodynamics.",
     )
     lin.add_argument("--json", action="store_true", help="print one JSON object")
+    _add_run_parser(sub)
     return parser
 
 

@@ -73,11 +73,13 @@ AZIMUTH_FORCE_REL = 0.01
 
 @dataclass
 class RunResult:
-    """One closed-loop run: its trajectory, its metrics dict (DESIGN.md keys), divergence."""
+    """One closed-loop run: its trajectory, its metrics dict (DESIGN.md keys), divergence, and
+    the compiled MuJoCo model the plant used (for recordings)."""
 
     trajectory: Trajectory
     metrics: dict[str, Any]
     diverged: bool
+    model: mujoco.MjModel | None = None
 
 
 def _duration(value: float | None, scenario: Scenario) -> float:
@@ -304,7 +306,9 @@ def run_closed_loop(
         "diverged": diverged,
     }
     metrics = compute_metrics(traj, controller.name, cycle_s, diverged=diverged)
-    return RunResult(trajectory=traj, metrics=metrics, diverged=bool(metrics["diverged"]))
+    return RunResult(
+        trajectory=traj, metrics=metrics, diverged=bool(metrics["diverged"]), model=sim.model
+    )
 
 
 def _trajectory(
