@@ -4,9 +4,13 @@ Step (DESIGN.md, exact added-mass route)::
 
     servo rate command  ->  mj_step1  ->  mj_fwdActuation  ->  Hydrodynamics.apply  ->  mj_step2
 
-MuJoCo's semi-implicit Euler integrator is used: the split step supports it, it uses the
-``qfrc_applied`` written in the same step, and it is symplectic for the conservative part
-(energy stays bounded, see ``tests/test_hydrodynamics.py``). RK4 cannot be split this way.
+MuJoCo's semi-implicit Euler integrator is used: the split step supports it and it uses the
+``qfrc_applied`` written in the same step (RK4 cannot be split this way). It is first order:
+with the gyroscopic and Munk terms explicit, a tumbling vehicle with damping off gains energy
+roughly in proportion to the step (0.12 % over 20 s for a moderate tumble, 0.95 % for a
+0.9 rad/s one at 2 ms; ``tests/test_hydrodynamics.py``). The slew limit is enforced on the drive's
+rate command; the actual relative rate can exceed it by the servo's finite stiffness while the
+hull reacts (2e-5 relative, measured in ``tests/test_slip_ring.py``).
 
 Physics step
 ------------
