@@ -7,9 +7,9 @@ run costs a small fraction of simulating it (``benchmarks/bench_recording.py``).
 
 Entity layout (timeline ``sim_time``: simulation time, duration semantics, seconds)
 ----------------------------------------------------------------------------------
-3-D scene (MuJoCo world frame, ``x`` forward, ``y`` port, ``z`` up: ``RIGHT_HAND_Z_UP``)::
+3-D scene (MuJoCo world frame, ``x`` forward, ``y`` port, ``z`` up: right-handed, z up)::
 
-    /world                       ViewCoordinates RIGHT_HAND_Z_UP (static)
+    /world                       ViewCoordinates FLU (static; see below)
     /world/setpoint              Points3D at the origin: the hover set-point (static)
     /world/trail                 LineStrips3D: the CG path of the whole run (static)
     /world/hull                  Transform3D columns: translation = pos_mj, quaternion = quat_mj
@@ -39,6 +39,10 @@ Time series (``Scalars``, float64; one entity per panel group, column ``i`` = ``
     /plots/split_zoh             [sub-interval index] (held; -1: not applicable)
     /plots/metrics               [running RMS of X (m), Z (m), theta (deg)]
     /plots/effort                [running int |F| dt (N s), running azimuth travel (rad)]
+
+View coordinates. The MuJoCo world is x Forward, y Left (port), z Up: ``rr.ViewCoordinates.FLU``.
+It is a right-handed z-up system, but Rerun's constant ``RIGHT_HAND_Z_UP`` means RFU (x right,
+y forward); both give the same up axis and handedness, FLU also names the forward axis right.
 
 Sampling. Held (zero-order-hold) signals — commands and the sub-interval index — are
 recorded at their change points (plus first and last sample) and drawn step-after: lossless.
@@ -102,6 +106,7 @@ __all__ = [
     "sample_indices",
     "save_recording",
     "series_values",
+    "time_ns",
 ]
 
 #: The simulation-time timeline name (duration semantics, seconds).
@@ -214,7 +219,7 @@ def _flatten(key: str, value: Any, out: dict[str, Any]) -> None:
         else:
             out[key] = [str(v) for v in arr.ravel()]
         if arr.ndim > 1:
-            out[f"{key}.shape"] = list(arr.shape)
+            out[f"{key}.shape"] = np.asarray(arr.shape, dtype=np.int64)
     else:
         out[key] = str(value)
 
@@ -583,6 +588,15 @@ def series_values(traj: Trajectory) -> dict[str, np.ndarray]:
     }
 
 
+def time_ns(t: np.ndarray) -> np.ndarray:
+    """Simulation times (s) as ``timedelta64[ns]``, rounded to the nearest nanosecond.
+
+    Rerun converts float seconds to nanoseconds by truncation (2.05 s -> 2049999999 ns), so
+    the conversion is done here, with rounding.
+    """
+    return np.round(np.asarray(t, dtype=float) * 1e9).astype(np.int64).astype("timedelta64[ns]")
+
+
 def _scalars(values: np.ndarray) -> Any:
     import rerun as rr
 
@@ -603,7 +617,7 @@ def _write(
     t_all = np.asarray(traj.t, dtype=float)
     t = t_all[idx]
     n = len(idx)
-    time_col = [rr.TimeColumn(TIMELINE, duration=t)]
+    time_col = [rr.TimeColumn(TIMELINE, duration=time_ns(t))]
 
     def send(entity: str, columns: Any) -> None:
         rec.send_columns(entity, indexes=time_col, columns=columns)
@@ -615,7 +629,7 @@ def _write(
     # -- static scene
     hull_id = _body_id(model, "hull")
     asm_id = _body_id(model, "assembly")
-    rec.log("world", rr.ViewCoordinates.RIGHT_HAND_Z_UP, static=True)
+    rec.log("world", rr.ViewCoordinates.FLU, static=True)  # right-handed, z up, x forward
     rec.log(
         "world/setpoint",
         rr.Points3D(
@@ -720,7 +734,7 @@ def _write(
         )
         rec.send_columns(
             f"plots/{entity}",
-            indexes=[rr.TimeColumn(TIMELINE, duration=t_ends)],
+            indexes=[rr.TimeColumn(TIMELINE, duration=time_ns(t_ends))],
             columns=rr.Scalars.columns(scalars=np.zeros(2)),
         )
     step_mode = rr.components.InterpolationMode.StepAfter
@@ -740,7 +754,7 @@ def _write(
         rows = change_indices(full) if held else idx
         rec.send_columns(
             f"plots/{entity}",
-            indexes=[rr.TimeColumn(TIMELINE, duration=t_all[rows])],
+            indexes=[rr.TimeColumn(TIMELINE, duration=time_ns(t_all[rows]))],
             columns=_scalars(full[rows]),
         )
     ref = np.asarray(traj.assembly_angle_ref, dtype=float)[idx]
@@ -753,7 +767,7 @@ def _write(
     if finite.any():
         rec.send_columns(
             "plots/assembly/reference",
-            indexes=[rr.TimeColumn(TIMELINE, duration=t[finite])],
+            indexes=[rr.TimeColumn(TIMELINE, duration=time_ns(t[finite]))],
             columns=rr.Scalars.columns(scalars=ref[finite]),
         )
 
