@@ -115,9 +115,10 @@ TIMELINE = "sim_time"
 ARROW_SCALE = 0.01
 #: At most this many points in the static CG trail (evenly decimated, last point kept).
 MAX_TRAIL_POINTS = 20_000
-#: Default highest recorded rate of smooth signals and 3-D poses (Hz): above any display rate,
-#: and fast enough for the 68 ms thrust lag; held (ZOH) signals are recorded losslessly anyway.
-DEFAULT_MAX_RATE_HZ = 100.0
+#: Default highest recorded rate of smooth signals and 3-D poses (Hz): about a display frame rate,
+#: >3 samples per 68 ms thrust lag, and keeps recording < 10 % of a bare 60 000-step simulation
+#: (benchmarks/bench_recording.py); held (ZOH) signals are recorded losslessly anyway.
+DEFAULT_MAX_RATE_HZ = 50.0
 
 _REPO_DIR = Path(odyssey_sim.__file__).resolve().parent.parent
 _THRUSTERS = (

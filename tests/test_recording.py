@@ -31,7 +31,7 @@ from odyssey_sim.recording import (
 from odyssey_sim.trajectory import Trajectory
 
 N = 2000
-DT = 0.01  # 100 Hz: at the default max rate, so every sample is recorded
+DT = 0.02  # 50 Hz: at the default max rate, so every sample is recorded
 
 
 def synthetic_trajectory(n: int = N, dt: float = DT) -> Trajectory:
@@ -173,7 +173,7 @@ def test_view_coordinates_mujoco_world(chunks):
 
 def test_scalar_columns_equal_trajectory_exactly(chunks, traj):
     times, rows = temporal(chunks, "/plots/position", "Scalars:scalars")
-    np.testing.assert_array_equal(times, ns(traj.t))  # every sample recorded at 100 Hz
+    np.testing.assert_array_equal(times, ns(traj.t))  # every sample recorded at 50 Hz
     values = np.asarray(rows, dtype=np.float64)
     assert values.shape == (N, 2)
     np.testing.assert_array_equal(values[:, 0], traj.state_column("X"))  # float64, bit-exact
