@@ -1,0 +1,200 @@
+"""Controllers and registry: designs, mappings, sequencing and bad input (no MuJoCo stepping)."""
+
+from __future__ import annotations
+
+import math
+
+import numpy as np
+import pytest
+from scipy.linalg import expm
+
+from controllers.base import Measurement
+from controllers.direct_lqr import DEFAULT_Q, DEFAULT_R, DirectLQR
+from controllers.nonlinear_thruster import NonlinearThruster, wrap_to_pi
+from controllers.registry import list_controllers, make_controller
+from controllers.split_zoh import SplitZOH, cycle_model
+from odyssey_sim.conventions import wrap_angle
+from odyssey_sim.discretize import even_widths, rotating_zoh_constant_rate
+from odyssey_sim.errors import InputError
+from odyssey_sim.linear_model import hover_linear_model, transmission_zeros
+from odyssey_sim.scenarios import DEFAULT_OFFSET
+
+
+def meas(state=(0.0,) * 6, t=0.0, alpha=0.0):
+    return Measurement(t=t, state=np.array(state, dtype=float), assembly_angle=alpha, assembly_rate=0)
+
+
+# ---- registry & bad input ------------------------------------------------------------------
+def test_registry_names():
+    assert list_controllers() == ["direct-lqr", "nonlinear-thruster", "split-zoh"]
+    for name in list_controllers():
+        assert make_controller(name).name == name
+
+
+@pytest.mark.parametrize(
+    "name, options, match",
+    [
+        ("pid", {}, "known controllers: direct-lqr, nonlinear-thruster, split-zoh"),
+        ("split-zoh", {"cycle": 0.0}, "cycle"),
+        ("split-zoh", {"cycle": -1.0}, "cycle"),
+        ("nonlinear-thruster", {"cycle": float("nan")}, "cycle"),
+        ("split-zoh", {"n": 0}, "n "),
+        ("split-zoh", {"n": 2.5}, "n "),
+        ("split-zoh", {"n": True}, "n "),
+        ("split-zoh", {"a": 0.0}, "a"),
+        ("split-zoh", {"b": -1e-3}, "b"),
+        ("split-zoh", {"Q": [1, 1, -1, 1, 1, 1]}, "positive semidefinite"),
+        ("direct-lqr", {"Q": [1, 1, -1, 1, 1, 1]}, "positive semidefinite"),
+        ("direct-lqr", {"R": [1.0, 0.0]}, "positive definite"),
+        ("direct-lqr", {"Q": [1, 1, np.nan, 1, 1, 1]}, "NaN"),
+        ("direct-lqr", {"cycle": 1.0}, "no option 'cycle'"),
+        ("split-zoh", {"design": "bogus"}, "design"),
+        ("nonlinear-thruster", {"width": 0.0}, "width"),
+    ],
+)
+def test_bad_input(name, options, match):
+    with pytest.raises(InputError, match=match):
+        make_controller(name, **options)
+
+
+# ---- direct LQR --------------------------------------------------------------------------------
+def test_direct_lqr_poles_near_paper_and_unsaturated():
+    """Slow |p| ~ 1 and fast |p| ~ 3.6 rad/s (paper §2); the linear response from the default
+    offset stays within the 200 N limit (the selection rule of the module docstring)."""
+    c = DirectLQR()
+    mags = np.abs(c.design.poles)
+    assert np.all(c.design.poles.real < 0)
+    assert 0.85 <= mags.min() <= 1.15, mags
+    assert 3.3 <= mags.max() <= 4.0, mags
+    # no closed-loop pole trapped at the transmission zeros
+    zeros = transmission_zeros(hover_linear_model())
+    assert np.min(np.abs(c.design.poles[:, None] - zeros[None, :])) > 0.3
+    step = expm(c.design.closed_loop * 0.01)
+    x, peak = np.array(DEFAULT_OFFSET), 0.0
+    for _ in range(3000):
+        peak = max(peak, float(np.linalg.norm(c.K @ x)))
+        x = step @ x
+    assert 150.0 < peak <= 200.0
+
+
+def test_direct_lqr_command_and_clip():
+    c = DirectLQR()
+    x = np.array([0.01, -0.02, 0.001, 0, 0, 0])
+    cmd = c.update(meas(x))
+    np.testing.assert_allclose(cmd.ideal_force, -c.K @ x, rtol=1e-12)
+    assert cmd.vectored_thrust == 0.0
+    big = c.update(meas([5.0, 5.0, 0, 0, 0, 0]))
+    assert math.hypot(*big.ideal_force) == pytest.approx(200.0)
+    u = -c.K @ np.array([5.0, 5.0, 0, 0, 0, 0])
+    assert math.atan2(big.ideal_force[1], big.ideal_force[0]) == pytest.approx(
+        math.atan2(u[1], u[0])
+    )
+    np.testing.assert_allclose(np.diag(c.Q), DEFAULT_Q)
+    np.testing.assert_allclose(np.diag(c.R), DEFAULT_R)
+
+
+# ---- nonlinear thruster (eq. 2) ---------------------------------------------------------------
+def test_wrap_to_pi_matches_conventions():
+    for a in np.r_[np.linspace(-20, 20, 2001), np.pi, -np.pi, 3 * np.pi]:
+        assert wrap_to_pi(float(a)) == wrap_angle(a)
+
+
+def test_nonlinear_mapping_direction_magnitude_rate():
+    c = NonlinearThruster(cycle=1.0)
+    assert c.max_rate == pytest.approx(2 * math.pi)
+    # X behind the set-point (X < 0) -> the LQR pushes forward: u_U > 0, reference 0
+    x = np.array([-0.01, 0, 0, 0, 0, 0])
+    u = -c.K @ x
+    ref, thrust, rate = c.mapping(x, 0.0)
+    assert ref == pytest.approx(math.atan2(u[1], u[0]))
+    assert abs(ref) < 0.05  # numpy order atan2(u_V, u_U): nearly forward
+    assert thrust == pytest.approx(np.hypot(*u)) and thrust >= 0
+    # shortest way: 3.0 rad ahead -> turn back at full rate; 3.5 rad ahead -> wrap, turn on
+    assert c.mapping(x, ref + 3.0)[2] == pytest.approx(-c.max_rate)
+    assert c.mapping(x, ref + 3.5)[2] == pytest.approx(c.max_rate)
+    # smoothed near zero: proportional in a band of +-width
+    assert c.mapping(x, ref + 0.5 * c.width)[2] == pytest.approx(-0.5 * c.max_rate)
+    t = NonlinearThruster(signum="tanh", width=0.1)
+    assert t.mapping(x, ref + 0.05)[2] == pytest.approx(-t.max_rate * math.tanh(0.5))
+    # thrust is applied along the current direction, never negative, even when pointing away
+    cmd = c.update(meas(x, alpha=ref + math.pi))
+    assert cmd.vectored_thrust == pytest.approx(thrust) and cmd.assembly_angle is None
+    assert c.update(meas(np.zeros(6))).assembly_rate == 0.0  # no force: hold
+
+
+# ---- split ZOH -------------------------------------------------------------------------------------
+def test_split_zoh_n1_is_accepted_but_has_no_stabilising_design():
+    """n = 1 is a valid option, but with one thrust level held over a whole turn the force
+    direction averages out (net impulse zero to first order) and python-control's DARE reports
+    eigenvalues on the unit circle for the default weights: the design raises InputError rather
+    than returning a useless gain. (n >= 2 works, below.)"""
+    with pytest.raises(InputError, match="no stabilising solution"):
+        SplitZOH(n=1)
+
+
+@pytest.mark.parametrize("n", [2, 3, 4, 6])
+def test_split_zoh_design_stabilises_any_n(n):
+    c = SplitZOH(n=n)
+    assert c.K.shape == (n, 7)
+    assert np.max(np.abs(c.lqr.poles)) < 1.0
+    assert c.update_period == pytest.approx(1.0 / n)
+
+
+def test_split_zoh_models():
+    m = hover_linear_model()
+    Bc, Bs = m.B[:, :1], m.B[:, 1:]
+    Phi, Gam = cycle_model(1.0, 4, design="exact")
+    P2, G2 = rotating_zoh_constant_rate(m.A, Bc, Bs, even_widths(1.0, 4), alpha0=-math.pi / 4)
+    np.testing.assert_allclose(Gam, G2, rtol=1e-12)
+    _, Gq = cycle_model(1.0, 4, design="quarter")
+    # quarter-axis: channel 1 on +U, 2 on +V, 3 on -U, 4 on -V (eq. 6)
+    w = 0.25
+    hold = expm(np.block([[m.A, m.B], [np.zeros((2, 8))]]) * w)[:6, 6:]
+    dirs = [(1, 0), (0, 1), (-1, 0), (0, -1)]
+    for i, d in enumerate(dirs):
+        expected = expm(m.A * w * (3 - i)) @ hold @ np.array(d, dtype=float)
+        np.testing.assert_allclose(Gq[:, i], expected, rtol=1e-9, atol=1e-15)
+    # exact centred channels = quarter ones scaled by ~sinc(pi/4) = 0.900 (dominant term)
+    ratio = np.linalg.norm(Gam, axis=0) / np.linalg.norm(Gq, axis=0)
+    np.testing.assert_allclose(ratio, math.sin(math.pi / 4) / (math.pi / 4), rtol=0.02)
+
+
+def test_split_zoh_sequencing_delay_state_and_phase_lock():
+    c = SplitZOH()
+    c.reset(meas(alpha=4 * math.pi + 0.1))  # two turns accrued: lock to the nearest equivalent
+    assert c.alpha_lock == pytest.approx(4 * math.pi - math.pi / 4)
+    x = np.array(DEFAULT_OFFSET)
+    cmds = [c.update(meas(x, t=0.25 * j)) for j in range(8)]
+    assert [k.subinterval for k in cmds] == [1, 2, 3, 4, 1, 2, 3, 4]
+    u0 = c.levels(x, 0.0)
+    np.testing.assert_allclose([k.vectored_thrust for k in cmds[:4]], u0)
+    np.testing.assert_allclose([k.vectored_thrust for k in cmds[4:]], c.levels(x, u0[-1]))
+    for j, k in enumerate(cmds):
+        assert k.assembly_rate == pytest.approx(2 * math.pi)
+        assert k.assembly_angle == pytest.approx(c.alpha_lock + 2 * math.pi * 0.25 * j)
+    assert len(c.history) == 2
+
+
+def test_split_zoh_sweep_option():
+    c = SplitZOH(sweep_amplitude=1.0)
+    assert c.update_period is None
+    c.reset(meas())
+    cmds = [c.update(meas(np.array(DEFAULT_OFFSET), t=0.002 * j)) for j in range(1000)]
+    ang = np.array([k.assembly_angle for k in cmds])
+    assert np.max(np.abs(ang)) <= 1.0 + 1e-12 and ang[0] == pytest.approx(1.0)
+    assert ang[125] == pytest.approx(0.0, abs=1e-9) and ang[250] == pytest.approx(-1.0)
+    assert ang[500] == pytest.approx(1.0)  # a new cycle starts at t = 1.0 s
+    assert [cmds[j].subinterval for j in (0, 124, 125, 999)] == [1, 1, 2, 4]
+    assert len(c.history) == 2  # t = 0 and t = 1.0 s (call 500 is t = 1.0 s)
+    assert np.max(np.abs(c.lqr.poles)) < 1.0
+
+
+def test_predict_is_the_discrete_closed_loop():
+    c = SplitZOH()
+    x0 = np.array(DEFAULT_OFFSET)
+    pred = c.predict(x0, 5)
+    x, d = x0.copy(), 0.0
+    for k in range(5):
+        u = np.clip(-c.K @ np.append(x, d), -200, 200)
+        x, d = c.Phi @ x + c.Gamma @ u, u[-1]
+        np.testing.assert_allclose(pred[k + 1], x)
