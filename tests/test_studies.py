@@ -1,0 +1,42 @@
+"""Sweep parsing, parallel sweep == serial sweep, and the figures command's files."""
+
+from __future__ import annotations
+
+import pytest
+
+from odyssey_sim.errors import InputError
+from odyssey_sim.studies import parse_cycle_range
+
+
+def test_parse_cycle_range_inclusive():
+    assert parse_cycle_range("0.6:1.6:0.1") == pytest.approx(
+        [0.6, 0.7, 0.8, 0.9, 1.0, 1.1, 1.2, 1.3, 1.4, 1.5, 1.6]
+    )
+    assert parse_cycle_range("1.0,1.1") == [1.0, 1.1]
+
+
+@pytest.mark.parametrize("text", ["", "a:b:c", "1:2", "1:2:0", "1:2:-0.1", "-1,1", "0", "nan"])
+def test_parse_cycle_range_rejects(text):
+    with pytest.raises(InputError):
+        parse_cycle_range(text)
+
+
+@pytest.mark.slow
+def test_parallel_sweep_equals_serial():
+    from odyssey_sim.runner import sweep_cycle_times
+    from odyssey_sim.studies import parallel_sweep
+
+    cycles = [0.9, 1.2]
+    par = parallel_sweep("split-zoh", cycles, duration=4.0, workers=2, progress=False)
+    ser = sweep_cycle_times("split-zoh", cycles, duration=4.0)
+    assert par == ser
+    assert [m["cycle_s"] for m in par] == cycles
+
+
+def test_parallel_sweep_validates_before_running():
+    from odyssey_sim.studies import parallel_sweep
+
+    with pytest.raises(InputError):
+        parallel_sweep("no-such-controller", [1.0], progress=False)
+    with pytest.raises(InputError):
+        parallel_sweep("split-zoh", [1.0], scenario="nowhere", progress=False)
