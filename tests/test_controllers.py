@@ -21,7 +21,9 @@ from odyssey_sim.scenarios import DEFAULT_OFFSET
 
 
 def meas(state=(0.0,) * 6, t=0.0, alpha=0.0):
-    return Measurement(t=t, state=np.array(state, dtype=float), assembly_angle=alpha, assembly_rate=0)
+    return Measurement(
+        t=t, state=np.array(state, dtype=float), assembly_angle=alpha, assembly_rate=0
+    )
 
 
 # ---- registry & bad input ------------------------------------------------------------------

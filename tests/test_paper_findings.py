@@ -1,0 +1,149 @@
+"""The paper's findings (Figs. 2 and 4, the cycle-time sweep) reproduced on our MuJoCo plant.
+
+Numbers measured on this plant (default scenario: 0.3 m, 0.3 m, 5 deg; 30 s; 2 ms step; lag on):
+
+* Fig. 2, direct LQR vs nonlinear thruster at Δt = 1.0 s: X zero crossings 0 vs 3, effort
+  236 vs 643 N s (2.7x), force-direction travel 4.1 vs 164 rad, theta settles at 6.2 vs 23.8 s.
+  Peak thrust ratio 1.06 (188 vs 200 N): the paper's "up to four times" does NOT reproduce
+  because our 200 N limit caps the nonlinear controller and the direct LQR was chosen to peak
+  just under it; the effort ratio (2.7x at 1.0 s, 13.8x at 1.1 s) carries the claim instead.
+* Δt = 1.1 s: theta never settles (unacceptable); Δt = 1.0 s: settles. Initial assembly angle
+  0 vs pi/2: theta settling 23.8 vs 8.3 s.
+* Sweep 0.6-1.6 s: nonlinear thruster acceptable only at 0.7 and 1.0 s (theta never settles in
+  the 0.1 deg band at 0.6, 0.8, 0.9 s — "unpredictable", but not "reduced for faster cycles"
+  as the paper says), unacceptable at every Δt >= 1.1 s; split-ZOH acceptable at all of them.
+* Fig. 4: split-ZOH settles (X, Z, theta: 10.9, 10.6, 19.0 s); mean |u_i - u_{i-1}| 14.2 N
+  with b = 1e-2 vs 50.2 N with b = 0. "b = 0 damps better" reproduces with the thrust lag off
+  (6.0/8.5/8.2 s vs 7.8/8.7/13.0 s) but NOT with the 68 ms lag on for theta (23.5 vs 19.0 s):
+  the uncorrelated levels of b = 0 suffer from the lag.
+* Discrete model vs MuJoCo at t_k (RMS gap over 20 s, fraction of the initial offset, X/Z/theta):
+  phase "centered": exact 0.092/0.034/0.055 (lag on), 0.012/0.027/0.051 (lag off); quarter-axis
+  0.108/0.030/0.067 (on), 0.007/0.038/0.052 (off) — about equal, because centred quarters
+  differ from the truth by a sinc(pi/4) gain only. Phase "start" (the literal eq. 6 reading):
+  exact 0.092/0.030/0.061 vs quarter-axis 1.92/1.85/0.30 (on), 0.40/0.21/0.18 (off), and the
+  quarter-axis design never settles: exact << quarter-axis there. The thrust lag dominates the
+  X gap (0.09 vs 0.01); the theta gap (~5 %) is the assembly's spin-up reaction torque and the
+  quadratic drag, absent from the linear model.
+"""
+
+from __future__ import annotations
+
+import numpy as np
+import pytest
+
+from controllers.registry import make_controller
+from odyssey_sim.metrics import acceptable
+from odyssey_sim.runner import run_closed_loop, sweep_cycle_times
+
+pytestmark = pytest.mark.slow
+CYCLES = [round(0.6 + 0.1 * i, 1) for i in range(11)]
+
+
+def zero_crossings(x, deadband=0.003):
+    s = np.sign(x[np.abs(x) > deadband])
+    return int(np.sum(s[1:] != s[:-1]))
+
+
+@pytest.fixture(scope="module")
+def fig2():
+    runs = {
+        "lqr": run_closed_loop(make_controller("direct-lqr"), "default"),
+        "nl": run_closed_loop(make_controller("nonlinear-thruster", cycle=1.0), "default"),
+        "nl90": run_closed_loop(make_controller("nonlinear-thruster", cycle=1.0), "assembly-90"),
+        "nl11": run_closed_loop(make_controller("nonlinear-thruster", cycle=1.1), "default"),
+    }
+    return runs
+
+
+def test_fig2_nonlinear_mapping_degrades_surge_and_uses_more_thrust(fig2):
+    lqr, nl = fig2["lqr"], fig2["nl"]
+    assert (
+        zero_crossings(nl.trajectory.state[:, 0]) >= zero_crossings(lqr.trajectory.state[:, 0]) + 2
+    )
+    assert nl.metrics["overshoot"]["X"] > 2 * lqr.metrics["overshoot"]["X"]
+    effort = nl.metrics["thrust_effort_Ns"] / lqr.metrics["thrust_effort_Ns"]
+    assert effort > 2.0, effort
+    assert nl.metrics["azimuth_travel_rad"] > 10 * lqr.metrics["azimuth_travel_rad"]
+    # peak ratio does not reach the paper's 4x: both sit at/below the 200 N limit
+    peak = nl.metrics["peak_thrust_N"] / lqr.metrics["peak_thrust_N"]
+    assert 1.0 <= peak <= 200.0 / 150.0, peak
+    assert nl.metrics["settling_time_s"]["theta"] > 2 * lqr.metrics["settling_time_s"]["theta"]
+
+
+def test_fig2_cycle_1p1_unacceptable_1p0_settles(fig2):
+    assert acceptable(fig2["nl"].metrics) and acceptable(fig2["lqr"].metrics)
+    assert not acceptable(fig2["nl11"].metrics)
+    assert fig2["nl11"].metrics["thrust_effort_Ns"] > 3 * fig2["nl"].metrics["thrust_effort_Ns"]
+
+
+def test_fig2_depends_on_initial_assembly_angle(fig2):
+    a, b = fig2["nl"].metrics, fig2["nl90"].metrics
+    assert abs(a["settling_time_s"]["theta"] - b["settling_time_s"]["theta"]) > 2.0
+    # the direct LQR has no assembly: identical
+    assert (
+        fig2["lqr"].metrics == run_closed_loop(make_controller("direct-lqr"), "assembly-90").metrics
+    )
+
+
+@pytest.fixture(scope="module")
+def fig4():
+    out = {}
+    for lag in (True, False):
+        for b in (1e-2, 0.0):
+            c = make_controller("split-zoh", b=b)
+            out[(lag, b)] = (c, run_closed_loop(c, "default", thrust_lag=lag))
+    return out
+
+
+def test_fig4_split_zoh_stabilises_and_levels_change_slowly(fig4):
+    c, r = fig4[(True, 1e-2)]
+    assert acceptable(r.metrics) and not r.diverged
+    assert np.all(r.trajectory.state[-1, :3] == pytest.approx(0.0, abs=0.01))
+    slow = np.mean(np.abs(np.diff(np.concatenate([h[2] for h in c.history]))))
+    c0, _ = fig4[(True, 0.0)]
+    fast = np.mean(np.abs(np.diff(np.concatenate([h[2] for h in c0.history]))))
+    assert slow < 0.5 * fast, (slow, fast)
+
+
+def test_fig4_b0_damps_better_without_lag_not_in_theta_with_lag(fig4):
+    ts = {k: v[1].metrics["settling_time_s"] for k, v in fig4.items()}
+    for s in ("X", "Z", "theta"):
+        assert ts[(False, 0.0)][s] < ts[(False, 1e-2)][s], s
+    assert ts[(True, 0.0)]["X"] < ts[(True, 1e-2)]["X"]
+    # does not reproduce with the 68 ms lag: b = 0 settles theta later
+    assert ts[(True, 0.0)]["theta"] > ts[(True, 1e-2)]["theta"]
+
+
+def model_gap(design, phase, lag):
+    c = make_controller("split-zoh", design=design, phase=phase)
+    r = run_closed_loop(c, "default", thrust_lag=lag, duration=20.0)
+    xs = np.array([h[1] for h in c.history])
+    pred = c.predict(xs[0], len(xs) - 1)
+    rel = (pred - xs)[:, :3] / np.array([0.3, 0.3, np.radians(5.0)])
+    return np.sqrt(np.mean(rel**2, axis=0)), r
+
+
+@pytest.mark.parametrize("lag", [True, False])
+def test_fig4_discrete_model_vs_mujoco(lag):
+    exact, r_exact = model_gap("exact", "start", lag)
+    quarter, r_quarter = model_gap("quarter", "start", lag)
+    assert np.all(exact < 0.1), exact  # within 10 % of the offset (RMS over the samples)
+    assert np.all(quarter > 2 * exact), (exact, quarter)
+    assert acceptable(r_exact.metrics, max_settling_s=20.0) or not lag
+    assert not acceptable(r_quarter.metrics)
+    centred_exact, _ = model_gap("exact", "centered", lag)
+    centred_quarter, _ = model_gap("quarter", "centered", lag)
+    assert np.all(centred_quarter < 0.15) and np.all(centred_exact < 0.1)
+    if not lag:  # the lag dominates the surge gap
+        assert exact[0] < 0.02
+
+
+def test_cycle_time_sweep():
+    nl = sweep_cycle_times("nonlinear-thruster", CYCLES)
+    sz = sweep_cycle_times("split-zoh", CYCLES)
+    ok_nl = {c: acceptable(m) for c, m in zip(CYCLES, nl, strict=True)}
+    ok_sz = {c: acceptable(m) for c, m in zip(CYCLES, sz, strict=True)}
+    assert all(ok_sz.values()), ok_sz
+    assert ok_nl[1.0] and not any(ok_nl[c] for c in CYCLES if c >= 1.1), ok_nl
+    eff = {c: m["thrust_effort_Ns"] for c, m in zip(CYCLES, nl, strict=True)}
+    assert max(eff[c] for c in CYCLES if c <= 1.0) < min(eff[c] for c in CYCLES if c >= 1.1)
