@@ -124,7 +124,7 @@ def test_nonlinear_mapping_direction_magnitude_rate():
     assert c.update(meas(np.zeros(6))).assembly_rate == 0.0  # no force: hold
 
 
-# ---- split ZOH -------------------------------------------------------------------------------------
+# ---- split ZOH -----------------------------------------------------------------------------
 def test_split_zoh_n1_is_accepted_but_has_no_stabilising_design():
     """n = 1 is a valid option, but with one thrust level held over a whole turn the force
     direction averages out (net impulse zero to first order) and python-control's DARE reports

@@ -1,0 +1,125 @@
+"""Runner: timing of controller calls, logging conventions, noise reproducibility, divergence."""
+
+from __future__ import annotations
+
+import math
+
+import numpy as np
+import pytest
+
+from controllers.base import Controller, Measurement, PlantCommand
+from controllers.registry import make_controller
+from odyssey_sim.errors import InputError
+from odyssey_sim.runner import ideal_force_azimuth, paper_coordinates, run_closed_loop
+from odyssey_sim.sim import Simulator
+
+
+class Probe(Controller):
+    """Records call times and measurements; constant thrust with a slow spin."""
+
+    name = "probe"
+
+    def __init__(self, period=None, thrust=20.0, nan_at=None):
+        self.update_period = period
+        self.thrust, self.nan_at = thrust, nan_at
+        self.calls: list[Measurement] = []
+
+    def reset(self, measurement):
+        self.calls = []
+
+    def update(self, measurement):
+        self.calls.append(measurement)
+        if self.nan_at is not None and measurement.t >= self.nan_at:
+            return PlantCommand(vectored_thrust=float("nan"))
+        return PlantCommand(vectored_thrust=self.thrust, assembly_rate=1.0)
+
+
+def test_paper_coordinates_match_simulator():
+    sim = Simulator()
+    sim.reset(np.array([0.2, -0.1, 0.3, 0.05, 0.02, 0.1]), assembly_angle=0.4)
+    sim.apply_command(PlantCommand(vectored_thrust=150.0, assembly_rate=2.0))
+    sim.step(700)
+    d = sim.data
+    state, nu = paper_coordinates(d.qpos[None], d.qvel[None], d.xmat[1][None].copy())
+    np.testing.assert_allclose(state[0], sim.paper_state(), rtol=0, atol=1e-14)
+    np.testing.assert_allclose(nu[0], sim.body_velocity(), rtol=0, atol=1e-14)
+
+
+def test_update_times_exact_when_dt_divides_period_and_within_half_dt_otherwise():
+    p = Probe(period=0.25)
+    run_closed_loop(p, "default", duration=3.0)
+    t = np.array([m.t for m in p.calls])
+    np.testing.assert_allclose(t, 0.25 * np.arange(12), atol=1e-12)
+    q = Probe(period=0.0031)
+    run_closed_loop(q, "default", duration=1.0)
+    t = np.array([m.t for m in q.calls])
+    k = np.arange(t.size)
+    assert np.max(np.abs(t - k * 0.0031)) <= 0.001 + 1e-12  # dt/2, no accumulation
+    assert t.size == math.ceil(1.0 / 0.0031)
+    c = Probe(period=None)
+    r = run_closed_loop(c, "default", duration=0.5)
+    assert len(c.calls) == 250 and len(r.trajectory) == 251
+    with pytest.raises(InputError, match="shorter than the physics step"):
+        run_closed_loop(Probe(period=0.001), "default", duration=0.1)
+
+
+def test_logging_fields_and_log_every():
+    r1 = run_closed_loop(Probe(), "default", duration=2.0)
+    r5 = run_closed_loop(Probe(), "default", duration=2.0, log_every=5)
+    tr = r1.trajectory
+    assert len(r5.trajectory) == 201
+    np.testing.assert_array_equal(r5.trajectory.state[-1], tr.state[-1])
+    level = tr.thrust_actual.sum(axis=1)
+    np.testing.assert_allclose(
+        tr.applied_force,
+        np.column_stack((level * np.cos(tr.assembly_angle), level * np.sin(tr.assembly_angle))),
+    )
+    np.testing.assert_array_equal(tr.azimuth, tr.assembly_angle)
+    np.testing.assert_allclose(tr.thrust_cmd, 10.0)
+    assert 0 < level[1] < level[-1] <= 20.0 + 1e-9  # lagged delivery
+    np.testing.assert_array_equal(tr.subinterval, -1)
+    assert tr.t[0] == 0.0 and tr.t[-1] == pytest.approx(2.0)
+
+
+def test_ideal_force_azimuth_unwraps_and_holds():
+    ang = np.linspace(0, 4 * np.pi, 400)
+    f = 10 * np.column_stack((np.cos(ang), np.sin(ang)))
+    f[100:150] = 0.0
+    az = ideal_force_azimuth(f)
+    np.testing.assert_allclose(az[:100], ang[:100], atol=1e-12)
+    np.testing.assert_allclose(az[100:150], ang[99])
+    assert az[-1] == pytest.approx(4 * np.pi)
+    r = run_closed_loop(make_controller("direct-lqr"), "default", duration=3.0)
+    tr = r.trajectory
+    assert np.all(tr.thrust_actual == 0) and np.any(tr.ideal_force_actual != 0)
+    np.testing.assert_allclose(tr.applied_force, tr.ideal_force_actual)
+    np.testing.assert_array_equal(tr.azimuth, ideal_force_azimuth(tr.ideal_force_cmd))
+
+
+def test_noise_is_seeded_and_reaches_the_controller():
+    runs = []
+    for seed in (3, 3, 4):
+        p = Probe(period=0.1)
+        r = run_closed_loop(p, "noisy", duration=2.0, seed=seed)
+        runs.append((np.array([m.state for m in p.calls]), r.trajectory.state))
+    np.testing.assert_array_equal(runs[0][0], runs[1][0])
+    np.testing.assert_array_equal(runs[0][1], runs[1][1])
+    assert not np.array_equal(runs[0][0], runs[2][0])
+    truth = runs[0][1][::50][: len(runs[0][0])]
+    assert np.std(runs[0][0][:, 0] - truth[:, 0]) == pytest.approx(0.005, rel=0.5)
+
+
+def test_divergence_ends_run_with_partial_metrics():
+    r = run_closed_loop(Probe(nan_at=1.0), "default", duration=5.0)
+    assert r.diverged and r.metrics["diverged"]
+    assert r.trajectory.t[-1] == pytest.approx(1.0)
+    assert r.metrics["settling_time_s"] == {"X": None, "Z": None, "theta": None}
+
+
+def test_bad_input():
+    with pytest.raises(InputError, match="duration"):
+        run_closed_loop(Probe(), "default", duration=-1.0)
+    with pytest.raises(InputError, match="unknown scenario"):
+        run_closed_loop(Probe(), "nope")
+    with pytest.raises(InputError, match="log_every"):
+        run_closed_loop(Probe(), "default", log_every=0)
