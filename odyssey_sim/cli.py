@@ -209,9 +209,74 @@ def _add_run_parser(sub: Any) -> None:
     run.add_argument("--log-every", type=int, default=1, help="log every N physics steps")
 
 
+def _cmd_sweep(args: argparse.Namespace) -> int:
+    from odyssey_sim.metrics import acceptable, format_metrics_table
+    from odyssey_sim.studies import parallel_sweep, parse_cycle_range
+
+    cycles = parse_cycle_range(args.cycle)
+    if args.duration is not None and not (args.duration > 0 and math.isfinite(args.duration)):
+        raise InputError(f"--duration must be a number of seconds > 0, got {args.duration!r}")
+    if args.workers is not None and args.workers < 1:
+        raise InputError(f"--workers must be >= 1, got {args.workers!r}")
+    metrics_target = Path(_check_writable_local(args.metrics)) if args.metrics else None
+    runs = parallel_sweep(
+        args.controller,
+        cycles,
+        scenario=args.scenario,
+        duration=args.duration,
+        seed=args.seed,
+        workers=args.workers,
+    )
+    print(format_metrics_table(runs))
+    ok = [c for c, m in zip(cycles, runs, strict=True) if acceptable(m)]
+    print(f"acceptable (all of X, Z, theta settle, no divergence) at Δt = {ok or 'none'}")
+    if metrics_target is not None:
+        _write_json_atomic(metrics_target, runs)
+        print(f"metrics written to {metrics_target}")
+    return EXIT_FAILURE if any(m["diverged"] for m in runs) else EXIT_OK
+
+
+def _cmd_figures(args: argparse.Namespace) -> int:
+    from odyssey_sim.studies import make_figures
+
+    if args.workers is not None and args.workers < 1:
+        raise InputError(f"--workers must be >= 1, got {args.workers!r}")
+    for path in make_figures(args.out, workers=args.workers):
+        print(path)
+    return EXIT_OK
+
+
+def _add_study_parsers(sub: Any) -> None:
+    sweep = sub.add_parser(
+        "sweep",
+        help="one closed loop per cycle time, in parallel over the cores",
+        description="Run a controller over a range of cycle times Δt (one process per core) and "
+        "print the metrics table and where it stays acceptable.",
+    )
+    sweep.add_argument("--controller", default="split-zoh", help="controller name")
+    sweep.add_argument(
+        "--cycle", default="0.6:1.6:0.1", help="cycle times: start:stop:step (inclusive) or a,b,c"
+    )
+    sweep.add_argument("--scenario", default="default", help="scenario name")
+    sweep.add_argument("--duration", type=float, help="run length (s)")
+    sweep.add_argument("--seed", type=int, default=0, help="sensor-noise seed")
+    sweep.add_argument("--workers", type=int, help="worker processes (default: all cores)")
+    sweep.add_argument("--metrics", metavar="PATH", help="write the list of metrics as JSON")
+    fig = sub.add_parser(
+        "figures",
+        help="the paper's Figs. 2, 3, 4 and the cycle sweep as PNG (+ .rrd per run)",
+        description="Re-run the paper's figure cases and write fig2.png, fig3.png, fig4.png, "
+        "cycle_sweep.png and a Rerun recording per closed-loop run into --out.",
+    )
+    fig.add_argument("--out", default="figures", help="output folder (default: figures)")
+    fig.add_argument("--workers", type=int, help="worker processes for the sweep")
+
+
 COMMANDS: dict[str, Callable[[argparse.Namespace], int]] = {
     "linearize": _cmd_linearize,
     "run": _cmd_run,
+    "sweep": _cmd_sweep,
+    "figures": _cmd_figures,
 }
 
 
@@ -229,6 +294,7 @@ def build_parser() -> argparse.ArgumentParser:
     )
     lin.add_argument("--json", action="store_true", help="print one JSON object")
     _add_run_parser(sub)
+    _add_study_parsers(sub)
     return parser
 
 

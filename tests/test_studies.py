@@ -40,3 +40,42 @@ def test_parallel_sweep_validates_before_running():
         parallel_sweep("no-such-controller", [1.0], progress=False)
     with pytest.raises(InputError):
         parallel_sweep("split-zoh", [1.0], scenario="nowhere", progress=False)
+
+
+def _cli(*args, cwd=None):
+    import subprocess
+    import sys
+
+    return subprocess.run(
+        [sys.executable, "-m", "odyssey_sim.cli", *args], capture_output=True, text=True, cwd=cwd
+    )
+
+
+@pytest.mark.parametrize(
+    "args",
+    [
+        ["sweep", "--cycle", "1:2:0"],
+        ["sweep", "--controller", "nope", "--cycle", "1.0"],
+        ["sweep", "--cycle", "1.0", "--scenario", "nowhere"],
+        ["sweep", "--cycle", "1.0", "--workers", "0"],
+        ["sweep", "--cycle", "1.0", "--metrics", "/no/such/dir/m.json"],
+        ["figures", "--out", "/no/such/dir/figs"],
+    ],
+)
+def test_study_commands_bad_input_exit_2(args, tmp_path):
+    out = _cli(*args, cwd=tmp_path)
+    assert out.returncode == 2, out.stderr
+    assert len(out.stderr.strip().splitlines()) == 1
+    assert "Traceback" not in out.stderr
+    assert list(tmp_path.iterdir()) == []
+
+
+@pytest.mark.slow
+def test_sweep_command_writes_metrics(tmp_path):
+    import json
+
+    out = _cli("sweep", "--cycle", "1.0", "--duration", "3", "--metrics", "m.json", cwd=tmp_path)
+    assert out.returncode == 0, out.stderr
+    runs = json.loads((tmp_path / "m.json").read_text())
+    assert [r["cycle_s"] for r in runs] == [1.0]
+    assert "split-zoh" in out.stdout
