@@ -7,6 +7,7 @@ nothing half-written).
 from __future__ import annotations
 
 import argparse
+import importlib
 import json
 import math
 import os
@@ -279,6 +280,11 @@ COMMANDS: dict[str, Callable[[argparse.Namespace], int]] = {
     "figures": _cmd_figures,
 }
 
+#: Modules that add their own subcommand: each has ``add_subcommand(sub)``, which calls
+#: ``sub.add_parser(...)`` and ``set_defaults(handler=fn)`` with ``fn(args) -> exit status``.
+#: They must import their heavy dependencies inside ``fn`` (``--help`` stays fast).
+SUBCOMMAND_MODULES: tuple[str, ...] = ()
+
 
 def build_parser() -> argparse.ArgumentParser:
     parser = _Parser(
@@ -295,6 +301,8 @@ def build_parser() -> argparse.ArgumentParser:
     lin.add_argument("--json", action="store_true", help="print one JSON object")
     _add_run_parser(sub)
     _add_study_parsers(sub)
+    for module in SUBCOMMAND_MODULES:
+        importlib.import_module(module).add_subcommand(sub)
     return parser
 
 
@@ -302,7 +310,8 @@ def main(argv: Sequence[str] | None = None) -> int:
     parser = build_parser()
     args = parser.parse_args(argv)
     try:
-        return COMMANDS[args.command](args)
+        handler = getattr(args, "handler", None) or COMMANDS[args.command]
+        return handler(args)
     except InputError as exc:
         print(f"odyssey-sim: error: {exc}", file=sys.stderr)
         return EXIT_BAD_INPUT
