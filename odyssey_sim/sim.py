@@ -25,13 +25,14 @@ State in the paper's coordinates: :mod:`odyssey_sim.conventions`.
 
 from __future__ import annotations
 
+import math
 from pathlib import Path
 
 import mujoco
 import numpy as np
 
 from controllers.base import Measurement, PlantCommand
-from odyssey_sim.conventions import FLIP, pitch_from_rotation_mj, pitch_quat_mj
+from odyssey_sim.conventions import FLIP, pitch_quat_mj
 from odyssey_sim.errors import DivergenceError, InputError
 from odyssey_sim.hydrodynamics import Hydrodynamics, HydroSwitches
 from odyssey_sim.mjcf_builder import ACTUATORS, build_odyssey_mjcf
@@ -120,6 +121,7 @@ class Simulator:
             params, timestep=timestep, thrust_lag=thrust_lag, mjcf_path=mjcf_path
         )
         self.data = mujoco.MjData(self.model)
+        self._warning_stats = [self.data.warning[w] for w in _BAD_WARNINGS]
         current3 = _current3(current)
         self.hydro = Hydrodynamics(self.model, params, current3, hydro or HydroSwitches())
         self.dt = float(self.model.opt.timestep)
@@ -174,14 +176,24 @@ class Simulator:
         return self.data.xmat[self._hull].reshape(3, 3).copy()
 
     def paper_state(self) -> np.ndarray:
-        """``[X, Z, theta, Xdot, Zdot, thetadot]`` (see :mod:`odyssey_sim.conventions`)."""
+        """``[X, Z, theta, Xdot, Zdot, thetadot]`` (see :mod:`odyssey_sim.conventions`).
+
+        With ``R_n = FLIP R_mj FLIP`` (Fossen rotation, ZYX Euler angles):
+        ``theta = -asin(R_n[2,0])``, roll ``phi = atan2(R_n[2,1], R_n[2,2])`` and
+        ``thetadot = q cos(phi) - r sin(phi)`` (Fossen 2021, eq. 2.29). Scalar code: it runs at
+        every controller update.
+        """
         d = self.data
-        rot_n = FLIP @ self.data.xmat[self._hull].reshape(3, 3) @ FLIP
-        theta = pitch_from_rotation_mj(self.data.xmat[self._hull].reshape(3, 3))
-        phi = np.arctan2(rot_n[2, 1], rot_n[2, 2])
-        q_f, r_f = -d.qvel[4], -d.qvel[5]  # Fossen body rates q, r
-        thetadot = q_f * np.cos(phi) - r_f * np.sin(phi)
-        return np.array([d.qpos[0], -d.qpos[2], theta, d.qvel[0], -d.qvel[2], thetadot])
+        r = d.xmat[self._hull].tolist()
+        # FLIP R FLIP negates the entries with exactly one index in {1, 2}: R_n[2,0] = -r[6],
+        # R_n[2,1] = r[7], R_n[2,2] = r[8].
+        s20 = min(1.0, max(-1.0, -r[6]))
+        theta = -math.asin(s20)
+        phi = math.atan2(r[7], r[8])
+        qv = d.qvel
+        q_f, r_f = -qv[4], -qv[5]  # Fossen body rates q, r
+        thetadot = q_f * math.cos(phi) - r_f * math.sin(phi)
+        return np.array([d.qpos[0], -d.qpos[2], theta, qv[0], -qv[2], thetadot])
 
     def body_velocity(self) -> np.ndarray:
         """Fossen body velocities ``[u, v, w, p, q, r]``."""
@@ -222,8 +234,8 @@ class Simulator:
     def apply_command(self, cmd: PlantCommand) -> None:
         """Hold ``cmd`` from now until the next command."""
         values = (cmd.vectored_thrust, cmd.assembly_rate, *cmd.ideal_force, *cmd.cross_thrust)
-        if not np.all(np.isfinite(values)) or (
-            cmd.assembly_angle is not None and not np.isfinite(cmd.assembly_angle)
+        if not all(map(math.isfinite, values)) or (
+            cmd.assembly_angle is not None and not math.isfinite(cmd.assembly_angle)
         ):
             raise DivergenceError(f"non-finite actuator command {cmd!r}", self.time)
         ctrl = self.data.ctrl
@@ -286,15 +298,22 @@ class Simulator:
         self._check_divergence()
 
     def _check_divergence(self) -> None:
+        """Raise on MuJoCo's bad-state warnings or a non-finite state.
+
+        MuJoCo itself checks qpos, qvel and qacc every step (it warns and resets the data), so
+        its warning counters catch a blow-up inside a multi-step call; the dot products are a
+        cheap finiteness test of the final state (NaN and inf propagate into them).
+        """
         d = self.data
-        for w in _BAD_WARNINGS:
-            if d.warning[w].number > 0:
+        for w, stat in zip(_BAD_WARNINGS, self._warning_stats, strict=True):
+            if stat.number > 0:
                 raise DivergenceError(
                     f"MuJoCo reported {mujoco.mjtWarning(w).name} at t = {d.time:.3f} s "
                     "(simulation unstable)",
                     float(d.time),
                 )
-        if not (np.all(np.isfinite(d.qpos)) and np.all(np.isfinite(d.qvel))):
+        qpos, qvel = d.qpos, d.qvel
+        if not (math.isfinite(qpos.dot(qpos)) and math.isfinite(qvel.dot(qvel))):
             raise DivergenceError(f"non-finite state at t = {d.time:.3f} s", float(d.time))
 
     # ---- continuous-time derivative (for linearization) ---------------------------------------
