@@ -71,10 +71,17 @@ class Controller(ABC):
 
     ``update_period`` is the time between calls (s); ``None`` means "every physics step"
     (a continuous-time controller).
+
+    ``steady_assembly_rate`` is the assembly rate relative to the hull (rad/s) of the
+    controller's steady cycle (``2 pi / Δt`` for a constantly spinning split-ZOH, 0 otherwise).
+    The runner starts the assembly at that rate — the steady cycle the paper's design assumes —
+    unless asked to spin it up from rest, whose reaction torque on the hull
+    (``I_axial * rate``, an angular impulse of ~1.9 N m s at 1 s cycles) pitches the vehicle.
     """
 
     name: str = "controller"
     update_period: float | None = None
+    steady_assembly_rate: float = 0.0
 
     @abstractmethod
     def reset(self, measurement: Measurement) -> None:

@@ -188,6 +188,8 @@ class SplitZOH(Controller):
         self.lqr: LQRResult = dlqr(aug.Phi, aug.Gamma, aug.Q, aug.R, aug.N)
         self.K = self.lqr.K
         self.update_period = None if sweep_amplitude is not None else self.cycle / self.n
+        # the sweep starts each cycle at rest (alpha_dot = 0 at t_k); the spin at omega
+        self.steady_assembly_rate = 0.0 if sweep_amplitude is not None else self.omega
         self._reset_state(0.0, 0.0)
 
     # ---- runtime ------------------------------------------------------------------------

@@ -154,6 +154,7 @@ def _cmd_run(args: argparse.Namespace) -> int:
         timestep=args.timestep,
         thrust_lag=not args.no_lag,
         log_every=args.log_every,
+        spin_up=args.spin_up,
     )
     metrics = dict(result.metrics)
     print(format_metrics_table([metrics]))
@@ -207,6 +208,11 @@ def _add_run_parser(sub: Any) -> None:
         "--timestep", type=float, default=DEFAULT_TIMESTEP, help="physics step (s, default 0.002)"
     )
     run.add_argument("--no-lag", action="store_true", help="switch the thrust lag off")
+    run.add_argument(
+        "--spin-up",
+        action="store_true",
+        help="start the assembly at rest instead of in the controller's steady cycle",
+    )
     run.add_argument("--log-every", type=int, default=1, help="log every N physics steps")
 
 

@@ -164,6 +164,7 @@ def run_closed_loop(
     timestep: float = DEFAULT_TIMESTEP,
     thrust_lag: bool = True,
     log_every: int = 1,
+    spin_up: bool = False,
 ) -> RunResult:
     """Run ``controller`` against the MuJoCo plant on ``scenario`` and score it.
 
@@ -176,6 +177,9 @@ def run_closed_loop(
     seed : noise seed (non-negative int), used only if the scenario has noise.
     timestep : physics step (s). thrust_lag : the plant's first-order thrust lag on/off.
     log_every : log one row every this many physics steps (integer >= 1).
+    spin_up : start the assembly at rest instead of at the controller's
+        ``steady_assembly_rate`` (the default is the steady cycle the paper's design assumes;
+        spinning up from rest adds the drive's reaction torque on the hull).
 
     Returns
     -------
@@ -211,7 +215,8 @@ def run_closed_loop(
             raise InputError(
                 f"controller update period {period!r} s is shorter than the physics step {dt} s"
             )
-    sim.reset(scenario.x0, scenario.initial_assembly_angle, 0.0)
+    rate0 = 0.0 if spin_up else float(getattr(controller, "steady_assembly_rate", 0.0))
+    sim.reset(scenario.x0, scenario.initial_assembly_angle, rate0)
     ids = _ids(sim.model)
     data = sim.data
 
