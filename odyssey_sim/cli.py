@@ -10,14 +10,12 @@ import argparse
 import importlib
 import json
 import math
-import os
 import sys
-import tempfile
 from collections.abc import Callable, Sequence
-from pathlib import Path
 from typing import Any
 
 from odyssey_sim.errors import DivergenceError, InputError
+from odyssey_sim.outputs import check_writable, write_json_atomic
 
 EXIT_OK = 0
 EXIT_FAILURE = 1
@@ -84,40 +82,12 @@ _RUN_OPTIONS = {
 }
 
 
-def _check_writable_local(path: str) -> Path:
-    """A file we could create at ``path`` (parent is an existing writable folder, ``path`` not a
-    folder), else :class:`InputError`. Nothing is created."""
-    target = Path(path).expanduser()
-    if target.is_dir():
-        raise InputError(f"output path is a folder, not a file: {target}")
-    parent = target.parent if str(target.parent) else Path(".")
-    if not parent.is_dir():
-        raise InputError(f"output folder does not exist: {parent}")
-    if not os.access(parent, os.W_OK) or (target.exists() and not os.access(target, os.W_OK)):
-        raise InputError(f"output path is not writable: {target}")
-    return target
-
-
 def _recording_module() -> Any:
     try:
         from odyssey_sim import recording
     except ImportError as exc:
         raise InputError(f"Rerun recording is not available ({exc}); run with --no-rrd") from None
     return recording
-
-
-def _write_json_atomic(path: Path, payload: object) -> None:
-    """Write JSON to a temp file in the same folder, then ``os.replace`` it onto ``path``."""
-    fd, tmp = tempfile.mkstemp(prefix=f".{path.name}.", suffix=".tmp", dir=path.parent)
-    try:
-        with os.fdopen(fd, "w") as fh:
-            json.dump(payload, fh, indent=2)
-            fh.write("\n")
-        os.replace(tmp, path)
-    except BaseException:
-        if os.path.exists(tmp):
-            os.unlink(tmp)
-        raise
 
 
 def _cmd_run(args: argparse.Namespace) -> int:
@@ -143,8 +113,7 @@ def _cmd_run(args: argparse.Namespace) -> int:
     rrd_target = recording.check_writable(rrd_path) if recording is not None else None
     metrics_target = None
     if args.metrics is not None:
-        check = recording.check_writable if recording is not None else _check_writable_local
-        metrics_target = Path(check(args.metrics))
+        metrics_target = check_writable(args.metrics, "metrics")
 
     result = run_closed_loop(
         controller,
@@ -159,7 +128,7 @@ def _cmd_run(args: argparse.Namespace) -> int:
     metrics = dict(result.metrics)
     print(format_metrics_table([metrics]))
     if metrics_target is not None:
-        _write_json_atomic(metrics_target, metrics)
+        write_json_atomic(metrics_target, metrics)
         print(f"metrics written to {metrics_target}")
     if recording is not None and rrd_target is not None:
         saved = recording.save_recording(
@@ -225,7 +194,7 @@ def _cmd_sweep(args: argparse.Namespace) -> int:
         raise InputError(f"--duration must be a number of seconds > 0, got {args.duration!r}")
     if args.workers is not None and args.workers < 1:
         raise InputError(f"--workers must be >= 1, got {args.workers!r}")
-    metrics_target = Path(_check_writable_local(args.metrics)) if args.metrics else None
+    metrics_target = check_writable(args.metrics, "metrics") if args.metrics else None
     runs = parallel_sweep(
         args.controller,
         cycles,
@@ -238,7 +207,7 @@ def _cmd_sweep(args: argparse.Namespace) -> int:
     ok = [c for c, m in zip(cycles, runs, strict=True) if acceptable(m)]
     print(f"acceptable (all of X, Z, theta settle, no divergence) at Δt = {ok or 'none'}")
     if metrics_target is not None:
-        _write_json_atomic(metrics_target, runs)
+        write_json_atomic(metrics_target, runs)
         print(f"metrics written to {metrics_target}")
     return EXIT_FAILURE if any(m["diverged"] for m in runs) else EXIT_OK
 

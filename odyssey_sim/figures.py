@@ -13,7 +13,6 @@ it atomically (temp file + rename).
 from __future__ import annotations
 
 import os
-import tempfile
 from collections.abc import Mapping, Sequence
 from pathlib import Path
 
@@ -24,6 +23,7 @@ import matplotlib.pyplot as plt  # noqa: E402
 import numpy as np  # noqa: E402
 
 from odyssey_sim.oscillator_study import ROWS, Fig3Study  # noqa: E402
+from odyssey_sim.outputs import temp_path_beside  # noqa: E402
 from odyssey_sim.trajectory import Trajectory  # noqa: E402
 
 ROW_TITLES = {
@@ -36,13 +36,12 @@ ROW_TITLES = {
 def save_figure(fig: matplotlib.figure.Figure, path: str | Path, dpi: int = 120) -> Path:
     """Write ``fig`` as PNG to ``path`` atomically; closes the figure."""
     path = Path(path)
-    fd, tmp = tempfile.mkstemp(dir=path.parent, suffix=".png.tmp")
-    os.close(fd)
+    tmp = temp_path_beside(path, ".png.tmp")
     try:
         fig.savefig(tmp, dpi=dpi, format="png")
         os.replace(tmp, path)
     except BaseException:
-        Path(tmp).unlink(missing_ok=True)
+        tmp.unlink(missing_ok=True)
         raise
     finally:
         plt.close(fig)

@@ -75,7 +75,6 @@ partial ``.rrd``. A destination folder that is missing or not writable raises
 from __future__ import annotations
 
 import dataclasses
-import functools
 import os
 import subprocess
 import uuid
@@ -86,6 +85,7 @@ from typing import TYPE_CHECKING, Any
 import numpy as np
 
 import odyssey_sim
+from odyssey_sim import outputs
 from odyssey_sim.conventions import wrap_angle
 from odyssey_sim.errors import InputError
 from odyssey_sim.trajectory import Trajectory
@@ -131,35 +131,11 @@ _SETPOINT_COLOR = (140, 140, 140)
 
 # ---- paths -------------------------------------------------------------------------------------
 def check_writable(path: str | Path) -> Path:
-    """Check that a recording can be written at ``path``; return it as a :class:`Path`.
-
-    Raises :class:`InputError` (one line) when ``path`` is a folder, when its folder does not
-    exist or is not a folder, or when a file cannot be created in that folder. The check
-    really creates (and removes) a probe file, so it is right for any user, root included.
-    """
-    p = Path(path).expanduser()
-    if p.name in ("", ".", ".."):
-        raise InputError(f"recording path {str(path)!r} does not name a file")
-    if p.is_dir():
-        raise InputError(f"recording path {p} is a folder, not a file")
-    parent = p.parent
-    if not parent.exists():
-        raise InputError(f"cannot write recording {p}: folder {parent} does not exist")
-    if not parent.is_dir():
-        raise InputError(f"cannot write recording {p}: {parent} is not a folder")
-    probe = parent / f".{p.name}.{uuid.uuid4().hex[:12]}.probe"
-    try:
-        fd = os.open(probe, os.O_WRONLY | os.O_CREAT | os.O_EXCL, 0o600)
-    except OSError as exc:
-        reason = exc.strerror or type(exc).__name__
-        msg = f"cannot write recording {p}: folder {parent} is not writable ({reason})"
-        raise InputError(msg) from exc
-    os.close(fd)
-    os.unlink(probe)
-    return p
+    """Check that a recording can be written at ``path`` (see
+    :func:`odyssey_sim.outputs.check_writable`); raises :class:`InputError`."""
+    return outputs.check_writable(path, "recording")
 
 
-@functools.lru_cache(maxsize=8)
 def git_revision(repo_dir: str | Path = _REPO_DIR) -> str | None:
     """``git rev-parse HEAD`` of ``repo_dir`` when it is the top of a git checkout, else None."""
     try:
