@@ -40,18 +40,12 @@ from numpy.typing import ArrayLike
 
 from controllers.base import Controller, Measurement, PlantCommand
 from controllers.direct_lqr import DEFAULT_Q, DEFAULT_R, design_force_lqr, positive_number
+from odyssey_sim.conventions import wrap_angle
 from odyssey_sim.errors import InputError
 from odyssey_sim.params import DEFAULT_PARAMS, VehicleParams
 
 SIGNUM_SHAPES = ("clip", "tanh")
 _TWO_PI = 2.0 * math.pi
-
-
-def wrap_to_pi(angle: float) -> float:
-    """Scalar ``wrap_angle``: the angle in ``(-pi, pi]`` (rad), equal to
-    :func:`odyssey_sim.conventions.wrap_angle` (tested) without the NumPy overhead."""
-    w = math.pi - (math.pi - angle) % _TWO_PI
-    return w
 
 
 class NonlinearThruster(Controller):
@@ -113,7 +107,7 @@ class NonlinearThruster(Controller):
         ref = math.atan2(u[1], u[0])
         if mag < self.min_force:
             return ref, 0.0, 0.0
-        err = wrap_to_pi(ref - assembly_angle)
+        err = wrap_angle(ref - assembly_angle)
         return ref, min(mag, self.force_limit), self.max_rate * self.smoothed_sign(err)
 
     def update(self, measurement: Measurement) -> PlantCommand:

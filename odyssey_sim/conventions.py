@@ -33,6 +33,8 @@ Tests in ``tests/test_conventions.py`` pin each sign with a one-line physical re
 
 from __future__ import annotations
 
+import math
+
 import numpy as np
 
 STATE_NAMES: tuple[str, ...] = ("X", "Z", "theta", "Xdot", "Zdot", "thetadot")
@@ -77,6 +79,12 @@ def pitch_quat_mj(theta: float) -> np.ndarray:
 
 
 def wrap_angle(angle: float | np.ndarray) -> float | np.ndarray:
-    """Wrap to the half-open interval ``(-pi, pi]`` (paper §2: the shortest way round)."""
+    """Wrap to the half-open interval ``(-pi, pi]`` (paper §2: the shortest way round).
+
+    ``pi - mod(pi - angle, 2 pi)``; a Python scalar takes a ``math``-only path (controllers call
+    this every physics step), arrays are wrapped element-wise.
+    """
+    if isinstance(angle, (float, int)) and not isinstance(angle, bool):
+        return math.pi - (math.pi - angle) % (2 * math.pi)
     wrapped = np.pi - np.mod(np.pi - np.asarray(angle, dtype=float), 2 * np.pi)
     return float(wrapped) if np.ndim(wrapped) == 0 else wrapped

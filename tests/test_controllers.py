@@ -10,7 +10,7 @@ from scipy.linalg import expm
 
 from controllers.base import Measurement
 from controllers.direct_lqr import DEFAULT_Q, DEFAULT_R, DirectLQR
-from controllers.nonlinear_thruster import NonlinearThruster, wrap_to_pi
+from controllers.nonlinear_thruster import NonlinearThruster
 from controllers.registry import list_controllers, make_controller
 from controllers.split_zoh import SplitZOH, cycle_model
 from odyssey_sim.conventions import wrap_angle
@@ -96,9 +96,12 @@ def test_direct_lqr_command_and_clip():
 
 
 # ---- nonlinear thruster (eq. 2) ---------------------------------------------------------------
-def test_wrap_to_pi_matches_conventions():
-    for a in np.r_[np.linspace(-20, 20, 2001), np.pi, -np.pi, 3 * np.pi]:
-        assert wrap_to_pi(float(a)) == wrap_angle(a)
+def test_wrap_angle_scalar_path_matches_array_path():
+    angles = np.r_[np.linspace(-20, 20, 2001), np.pi, -np.pi, 3 * np.pi]
+    wrapped = wrap_angle(angles)
+    for a, w in zip(angles, wrapped, strict=True):
+        assert wrap_angle(float(a)) == w
+        assert -np.pi < w <= np.pi
 
 
 def test_nonlinear_mapping_direction_magnitude_rate():
