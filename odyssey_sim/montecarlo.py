@@ -78,14 +78,10 @@ from __future__ import annotations
 
 import argparse
 import dataclasses
-import json
 import math
-import os
-import tempfile
 from collections.abc import Mapping, Sequence
 from dataclasses import dataclass, field
 from numbers import Integral
-from pathlib import Path
 from typing import Any
 
 import numpy as np
@@ -486,7 +482,7 @@ def destabilizing_perturbation(G: np.ndarray, grid: int = 4096) -> tuple[np.ndar
     )
     theta = float(res.x) if res.fun < f[i] else float(th[i])
     U, sv, Vh = np.linalg.svd(np.exp(1j * theta) * eye - G)
-    dG = sv[-1] * np.outer(U[:, -1], Vh[-1].conj())
+    dG = sv[-1] * np.outer(U[:, -1], Vh[-1])  # σ u v^H, v^H = Vh[-1]
     return dG, theta
 
 
@@ -933,7 +929,9 @@ def format_summary(result: MonteCarloResult) -> str:
         lines += [
             "split-zoh design-time prediction (G = Phi_a - Gamma_a K, 7x7 with delay state):",
             f"  stability radius raw r = {c['radius_raw']:.3e}, scaled r~ = "
-            f"{c['radius_scaled']:.3f} (S = diag(1/{list(c['scale'])}))",
+            f"{c['radius_scaled']:.3f} (S = diag(1/s), s = "
+            + ", ".join(f"{v:.3g}" for v in c["scale"])
+            + ")",
             f"  ||dG|| raw median {c['dG_norm_raw']['median']:.3e} "
             f"[{c['dG_norm_raw']['min']:.3e}, {c['dG_norm_raw']['max']:.3e}], scaled median "
             f"{c['dG_norm_scaled']['median']:.3f} "
@@ -980,33 +978,6 @@ def format_summary(result: MonteCarloResult) -> str:
 
 
 # ---- command line ------------------------------------------------------------------------------
-def _writable_target(path: str) -> Path:
-    """A file that could be created at ``path`` (nothing is created), else InputError."""
-    target = Path(path).expanduser()
-    if target.is_dir():
-        raise InputError(f"output path is a folder, not a file: {target}")
-    parent = target.parent if str(target.parent) else Path(".")
-    if not parent.is_dir():
-        raise InputError(f"output folder does not exist: {parent}")
-    if not os.access(parent, os.W_OK) or (target.exists() and not os.access(target, os.W_OK)):
-        raise InputError(f"output path is not writable: {target}")
-    return target
-
-
-def write_json_atomic(path: Path, payload: object) -> None:
-    """JSON to a temp file in the target's folder, then ``os.replace`` onto ``path``."""
-    fd, tmp = tempfile.mkstemp(prefix=f".{path.name}.", suffix=".tmp", dir=path.parent)
-    try:
-        with os.fdopen(fd, "w") as fh:
-            json.dump(payload, fh, indent=2, allow_nan=False)
-            fh.write("\n")
-        os.replace(tmp, path)
-    except BaseException:
-        if os.path.exists(tmp):
-            os.unlink(tmp)
-        raise
-
-
 def _cmd_robustness(args: argparse.Namespace) -> int:
     names = [c.strip() for c in args.controllers.split(",") if c.strip()]
     _validate_controllers(names)
@@ -1018,7 +989,9 @@ def _cmd_robustness(args: argparse.Namespace) -> int:
         raise InputError(f"--duration must be a number of seconds > 0, got {args.duration!r}")
     if args.workers is not None and args.workers < 1:
         raise InputError(f"--workers must be >= 1, got {args.workers!r}")
-    target = _writable_target(args.json) if args.json else None
+    from odyssey_sim.outputs import check_writable, write_json_atomic
+
+    target = check_writable(args.json, "--json") if args.json else None
     result = run_monte_carlo(
         names,
         args.samples,
