@@ -88,7 +88,8 @@ when everything is within tolerance, 1 on any regression, 2 on bad input (missin
 unreadable baseline folder, a missing baseline for a selected case, malformed JSON, a baseline
 whose case spec differs from the matrix, a ``*.json`` that is not a known case, an unknown
 ``--case``, ``--workers < 1``). ``--update`` rewrites the selected baselines (creating the
-folder if its parent exists) with fresh metrics and tolerances.
+folder if its parent exists) with fresh metrics and tolerances; every output path is checked
+before the first run and each file is written atomically (:mod:`odyssey_sim.outputs`).
 """
 
 from __future__ import annotations
@@ -99,7 +100,6 @@ import math
 import os
 import platform
 import sys
-import tempfile
 from collections.abc import Mapping, Sequence
 from dataclasses import dataclass
 from datetime import datetime, timezone
@@ -481,19 +481,6 @@ def load_baselines(directory: str | Path, cases: Sequence[Case]) -> dict[str, di
     return {c.name: _load_one(path / f"{c.name}.json", c) for c in cases}
 
 
-def _write_json_atomic(path: Path, payload: object) -> None:
-    fd, tmp = tempfile.mkstemp(prefix=f".{path.name}.", suffix=".tmp", dir=path.parent)
-    try:
-        with os.fdopen(fd, "w", encoding="utf-8") as fh:
-            json.dump(payload, fh, indent=2, ensure_ascii=False)
-            fh.write("\n")
-        os.replace(tmp, path)
-    except BaseException:
-        if os.path.exists(tmp):
-            os.unlink(tmp)
-        raise
-
-
 def _versions() -> dict[str, str]:
     from importlib import metadata
 
@@ -520,15 +507,16 @@ def update_baselines(
 ) -> tuple[list[Path], list[str]]:
     """Re-run ``cases`` (nominal + :data:`VARIANTS`, + seed+1 for noisy cases) and rewrite
     their baselines in ``directory`` atomically. Returns (written paths, warnings)."""
+    from odyssey_sim.outputs import check_writable, write_json_atomic
+
     path = Path(directory).expanduser()
-    if not path.exists():
-        if not path.parent.is_dir():
-            raise InputError(f"cannot create baseline folder {path}: parent does not exist")
-        path.mkdir()
-    if not path.is_dir():
+    if path.exists() and not path.is_dir():
         raise InputError(f"baseline path is not a folder: {path}")
-    if not os.access(path, os.W_OK):
-        raise InputError(f"baseline folder is not writable: {path}")
+    if path.is_dir():
+        for case in cases:  # before any run: a bad path fails fast, nothing written
+            check_writable(path / f"{case.name}.json", "baseline")
+    else:  # created just before writing, so a failed run leaves no empty folder behind
+        check_writable(path, "baseline folder")
 
     from odyssey_sim.scenarios import get_scenario
 
@@ -599,8 +587,9 @@ def update_baselines(
             "provenance": provenance,
         }
         payloads.append((path / f"{case.name}.json", payload))
+    path.mkdir(exist_ok=True)
     for file, payload in payloads:
-        _write_json_atomic(file, payload)
+        write_json_atomic(file, payload)
     return [f for f, _ in payloads], warnings
 
 
