@@ -70,6 +70,37 @@ unmodelled dynamics, visible only in the Monte Carlo.
 ``(A, B, K)``) and, per sample, whether ``A_p - B_p K`` is Hurwitz (``B_p`` without the thrust
 gain, which does not act on the ideal actuator).
 
+Measured (``odyssey-sim robustness --samples 40 --seed 0``: 40 samples x 3 controllers, default
+scenario, 30 s runs, 2 cores, 154 s wall; the same numbers on a rerun)
+---------------------------------------------------------------------------------------------
+===================  ==========  ========  ======================================================
+controller           acceptable  diverged  settling median [p10, p90] (s): X / Z / theta
+===================  ==========  ========  ======================================================
+direct-lqr           100 %       0 %       5.0 [4.8, 5.2] / 4.6 [4.3, 6.9] / 6.2 [5.8, 6.7]
+nonlinear-thruster   52 %        0 %       17.4 [5.0, 29.5] / 15.7 [4.5, 29.1] / 29.5 [17.0, 29.9]
+split-zoh            78 %        0 %       10.9 [9.8, 25.2] / 8.7 [6.4, 19.4] / 19.1 [13.3, 28.6]
+===================  ==========  ========  ======================================================
+
+split-zoh: ``r = 2.46e-4`` raw, ``r̃ = 0.116`` scaled; the minimising point is ``z = 1``
+(θ* ≈ 0). ``‖ΔG‖₂`` raw median 0.19 (0.05-0.34), so 0 % of the samples lie in the raw ball;
+scaled median 0.24 (0.05-0.45), 10 % inside the scaled ball. Yet 100 % of the ``G_p`` are
+Schur stable (max |eig| ≤ 0.85) and 100 % of the MuJoCo runs stay bounded: the unstructured
+ball is very conservative for these structured, real parameter changes (one at a time, BG
+-20 % alone gives ``‖ΔG̃‖ = 0.37`` and the thrust gain ±20 % alone 0.25, both > r̃, with no
+instability). The 22 % of split-zoh runs that are *not* acceptable (a state still outside its
+band at 30 s) are explained by the one uncertainty the design model does not contain, the
+force lag: Spearman ρ = 0.90 between τ and the worst settling time; every sample with
+τ < 0.10 s (26) is acceptable, only 5 of the 14 with τ ≥ 0.10 s are. direct-lqr: phase margins
+80° / 72°, disk margins ±18.9 / ±13.8 dB, ``A_p - B_p K`` Hurwitz in 100 % (max Re ≤ -0.41
+rad/s), 100 % acceptable (its ideal actuator sees neither the gain nor the lag).
+
+Conclusion: the design-time figures predict stability correctly but say nothing useful about
+its size — the raw radius is meaningless (unit-dependent), the scaled one is a valid but
+~2x conservative bound that covers only 10 % of plausible plants — and nothing at all about
+the failures the Monte Carlo finds, which come from unmodelled lag (performance, not
+stability). "Tangible" holds for the nominal loop (one number, cheap to compute); it does not
+replace the Monte Carlo.
+
 Entry points: :func:`run_monte_carlo` (returns :class:`MonteCarloResult`) and the
 ``odyssey-sim robustness`` subcommand (:func:`add_subcommand`).
 """

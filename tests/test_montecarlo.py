@@ -224,6 +224,19 @@ def test_one_at_a_time_sensitivity():
     base = np.linalg.norm(mc.scaled(gk, mc.DEFAULT_SCALE), 2)
     assert sens["thrust_gain"]["high"]["dG_norm_scaled"] == pytest.approx(0.2 * base, rel=1e-9)
     assert sens["thrust_gain"]["low"]["value"] == 0.8
+    # the docstring's finding: single real parameter changes leave the scaled ball without
+    # any loss of stability (the unstructured bound is conservative for them)
+    rs = stability_radius(mc.scaled(G, mc.DEFAULT_SCALE))
+    for name in ("bg", "thrust_gain"):
+        end = max(sens[name].values(), key=lambda e: e["dG_norm_scaled"])
+        assert end["dG_norm_scaled"] > rs and end["spectral_radius"] < 1.0
+    assert all(e["dG_norm_scaled"] < rs for e in sens["x_u"].values())
+
+
+def test_weakest_point_of_split_zoh_loop_is_z_equals_one():
+    for M in _split_zoh_loops():
+        _, theta = mc.destabilizing_perturbation(M)
+        assert min(abs(theta), abs(theta - 2 * math.pi)) < 1e-3
 
 
 # ---- summary --------------------------------------------------------------------------------
@@ -389,3 +402,31 @@ def test_cli_writes_json_atomically(tiny_parallel, monkeypatch, tmp_path, capsys
     assert json.loads(out.read_text()) == json.loads(json.dumps(tiny_parallel.to_json()))
     assert [p.name for p in tmp_path.iterdir()] == ["mc.json"]  # no temp file left
     assert "direct-lqr" in capsys.readouterr().out
+
+
+@pytest.mark.parametrize(
+    "argv",
+    [
+        ["robustness", "--samples", "0"],
+        ["robustness", "--samples", "abc"],
+        ["robustness", "--controllers", "bogus"],
+        ["robustness", "--json", "/nonexistent-dir/out.json"],
+    ],
+)
+def test_registered_in_odyssey_sim_cli(argv, monkeypatch, capsys):
+    """Through ``odyssey_sim.cli.main`` once ``odyssey_sim.montecarlo`` is in
+    ``SUBCOMMAND_MODULES``: one line on stderr, exit 2, no run."""
+    from odyssey_sim import cli
+
+    def boom(*a, **k):
+        raise AssertionError("a run started")
+
+    monkeypatch.setattr("odyssey_sim.parallel.parallel_map", boom)
+    monkeypatch.setattr(cli, "SUBCOMMAND_MODULES", ("odyssey_sim.montecarlo",))
+    try:
+        status = cli.main(argv)
+    except SystemExit as exc:  # argparse type errors exit from the parser
+        status = exc.code
+    assert status == 2
+    err = capsys.readouterr().err
+    assert err.count("\n") == 1 and "error" in err
