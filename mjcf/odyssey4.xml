@@ -23,7 +23,7 @@
         <general ctrlrange="-50 50" dyntype="filterexact" dynprm="0.068" actearly="true"/>
       </default>
       <default class="ideal">
-        <motor ctrlrange="-200 200"/>
+        <general ctrlrange="-200 200" gainprm="1" dyntype="filterexact" dynprm="0.068" actearly="true"/>
       </default>
     </default>
   </default>
@@ -81,9 +81,10 @@
     <!-- cross-body thrusters, positive to starboard (MuJoCo -y) -->
     <general name="cross_bow" class="cross_thruster" site="cross_bow" gear="0 -1 0 0 0 0"/>
     <general name="cross_stern" class="cross_thruster" site="cross_stern" gear="0 -1 0 0 0 0"/>
-    <!-- IDEAL body forces (u_U forward, u_V down) at the assembly axis -->
-    <motor name="ideal_u" class="ideal" site="ideal_force" gear="1 0 0 0 0 0"/>
-    <motor name="ideal_v" class="ideal" site="ideal_force" gear="0 0 -1 0 0 0"/>
+    <!-- IDEAL body forces (u_U forward, u_V down) at the assembly axis: no azimuth dynamics,
+         but the thrusters' force lag and thrust gain, like every actuator -->
+    <general name="ideal_u" class="ideal" site="ideal_force" gear="1 0 0 0 0 0"/>
+    <general name="ideal_v" class="ideal" site="ideal_force" gear="0 0 -1 0 0 0"/>
   </actuator>
 
   <sensor>

@@ -258,7 +258,7 @@ COMMANDS: dict[str, Callable[[argparse.Namespace], int]] = {
 #: Modules that add their own subcommand: each has ``add_subcommand(sub)``, which calls
 #: ``sub.add_parser(...)`` and ``set_defaults(handler=fn)`` with ``fn(args) -> exit status``.
 #: They must import their heavy dependencies inside ``fn`` (``--help`` stays fast).
-SUBCOMMAND_MODULES: tuple[str, ...] = ()
+SUBCOMMAND_MODULES: tuple[str, ...] = ("odyssey_sim.regression", "odyssey_sim.montecarlo")
 
 
 def build_parser() -> argparse.ArgumentParser:

@@ -155,7 +155,7 @@ def build_odyssey_mjcf(
         <general ctrlrange="-{c_max} {c_max}" {lag}/>
       </default>
       <default class="ideal">
-        <motor ctrlrange="-{f_max} {f_max}"/>
+        <general ctrlrange="-{f_max} {f_max}" gainprm="{_fmt(p.thrust_gain)}" {lag}/>
       </default>
     </default>
   </default>
@@ -213,9 +213,10 @@ def build_odyssey_mjcf(
     <!-- cross-body thrusters, positive to starboard (MuJoCo -y) -->
     <general name="cross_bow" class="cross_thruster" site="cross_bow" gear="0 -1 0 0 0 0"/>
     <general name="cross_stern" class="cross_thruster" site="cross_stern" gear="0 -1 0 0 0 0"/>
-    <!-- IDEAL body forces (u_U forward, u_V down) at the assembly axis -->
-    <motor name="ideal_u" class="ideal" site="ideal_force" gear="1 0 0 0 0 0"/>
-    <motor name="ideal_v" class="ideal" site="ideal_force" gear="0 0 -1 0 0 0"/>
+    <!-- IDEAL body forces (u_U forward, u_V down) at the assembly axis: no azimuth dynamics,
+         but the thrusters' force lag and thrust gain, like every actuator -->
+    <general name="ideal_u" class="ideal" site="ideal_force" gear="1 0 0 0 0 0"/>
+    <general name="ideal_v" class="ideal" site="ideal_force" gear="0 0 -1 0 0 0"/>
   </actuator>
 
   <sensor>

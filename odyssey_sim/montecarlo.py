@@ -28,8 +28,8 @@ factor                   fields scaled       range        distribution / reasoni
 =======================  ==================  ===========  ==========================================
 
 and two absolute values: ``thrust_gain`` uniform on [0.8, 1.2] ([G] propeller wear, inflow,
-calibration; it scales the *vectored* thrusters only — the plant's ideal body-force actuator
-used by ``direct-lqr`` has neither gain nor lag, see :mod:`odyssey_sim.mjcf_builder`), and the
+calibration; like the force lag it acts on every actuator, the ideal body-force pair used by
+``direct-lqr`` included, see :mod:`odyssey_sim.mjcf_builder`), and the
 force-lag time constant ``thrust_time_constant`` **log-uniform** on [0.03, 0.15] s ([G] around
 the nominal 0.068 s from the paper's 0.1-0.2 s rise times; it is a scale parameter spanning a
 factor of 5, so log-uniform gives each octave equal weight; the nominal value is the range's
@@ -67,8 +67,8 @@ relative to the sizes the states actually take. The thrust lag is *not* in the d
 unmodelled dynamics, visible only in the Monte Carlo.
 
 *direct-lqr*: nominal continuous loop margins (:func:`odyssey_sim.robustness.loop_margins` of
-``(A, B, K)``) and, per sample, whether ``A_p - B_p K`` is Hurwitz (``B_p`` without the thrust
-gain, which does not act on the ideal actuator).
+``(A, B, K)``) and, per sample, whether ``A_p - g B_p K`` is Hurwitz (``g`` the thrust gain;
+the lag is again outside the design model).
 
 Measured (``odyssey-sim robustness --samples 40 --seed 0``: 40 samples x 3 controllers, default
 scenario, 30 s runs, 2 cores, 154 s wall; the same numbers on a rerun)
@@ -689,7 +689,8 @@ def direct_lqr_prediction(
     out = []
     for smp in samples:
         mp = hover_linear_model(smp.params(nominal))
-        out.append(float(np.max(np.linalg.eigvals(mp.A - mp.B @ K).real)))
+        # the delivered-force gain scales the ideal actuator as it does the thrusters
+        out.append(float(np.max(np.linalg.eigvals(mp.A - smp.thrust_gain * mp.B @ K).real)))
     return DirectLQRPrediction(
         margins=loop_margins(model.A, model.B, K),
         nominal_max_real=float(np.max(np.linalg.eigvals(model.A - model.B @ K).real)),

@@ -81,7 +81,10 @@ def test_hull_dimensions_from_params(scene):
 def test_thrust_lag_switch():
     with_lag = mujoco.MjModel.from_xml_string(build_odyssey_mjcf(thrust_lag=True))
     without = mujoco.MjModel.from_xml_string(build_odyssey_mjcf(thrust_lag=False))
-    assert with_lag.na == 4 and without.na == 0
-    i = with_lag.actuator("thruster_port").id
-    assert with_lag.actuator_dyntype[i] == mujoco.mjtDyn.mjDYN_FILTEREXACT
-    assert with_lag.actuator_dynprm[i, 0] == pytest.approx(DEFAULT_PARAMS.thrust_time_constant)
+    # vectored pair, cross-body pair and the ideal pair all lag
+    assert with_lag.na == 6 and without.na == 0
+    for name in ("thruster_port", "ideal_u", "ideal_v", "cross_bow"):
+        i = with_lag.actuator(name).id
+        assert with_lag.actuator_dyntype[i] == mujoco.mjtDyn.mjDYN_FILTEREXACT
+        tau = DEFAULT_PARAMS.thrust_time_constant
+        assert with_lag.actuator_dynprm[i, 0] == pytest.approx(tau)

@@ -103,13 +103,13 @@ def test_nominal_sample_reproduces_nominal_run(name):
     assert mc.run_job(_job(name, nominal)) == expected
 
 
-def test_thrust_gain_and_lag_do_not_act_on_direct_lqr():
-    """The ideal body-force actuator has neither gain nor lag (mjcf_builder): a sample that
-    changes only those two gives the direct LQR exactly its nominal run."""
+def test_thrust_gain_and_lag_act_on_every_controller():
+    """Thrust gain and force lag apply to all actuators, the ideal body-force pair of the
+    direct LQR included (mjcf_builder): a sample that changes only those two changes every run."""
     nominal = mc.nominal_sample()
     only = mc.ParameterSample(0, nominal.factors, 0.8, 0.15)
-    assert mc.run_job(_job("direct-lqr", only)) == mc.run_job(_job("direct-lqr", nominal))
-    assert mc.run_job(_job("split-zoh", only)) != mc.run_job(_job("split-zoh", nominal))
+    for name in ("direct-lqr", "split-zoh"):
+        assert mc.run_job(_job(name, only)) != mc.run_job(_job(name, nominal)), name
 
 
 # ---- the stability-radius guarantee as implemented ------------------------------------------

@@ -63,7 +63,7 @@ def relative_discrepancy(a: np.ndarray, b: np.ndarray) -> np.ndarray:
 @pytest.mark.parametrize("current", [(0.0, 0.0, 0.0), (0.1, 0.05, -0.07)])
 def test_accelerations_match_reference_at_random_states(current):
     """Full 6-DOF nu_dot (all terms, random attitude, velocity, inputs) equals Fossen's."""
-    sim = Simulator(current=current)
+    sim = Simulator(thrust_lag=False, current=current)  # force = command, instantly
     ref = FossenReference(sim.params, current=current)
     rng = np.random.default_rng(7)
     act = {
