@@ -71,12 +71,12 @@ unmodelled dynamics, visible only in the Monte Carlo.
 the lag is again outside the design model).
 
 Measured (``odyssey-sim robustness --samples 40 --seed 0``: 40 samples x 3 controllers, default
-scenario, 30 s runs, 2 cores, 154 s wall; the same numbers on a rerun)
+scenario, 30 s runs, 2 cores, 133 s wall; the same numbers on a rerun)
 ---------------------------------------------------------------------------------------------
 ===================  ==========  ========  ======================================================
 controller           acceptable  diverged  settling median [p10, p90] (s): X / Z / theta
 ===================  ==========  ========  ======================================================
-direct-lqr           100 %       0 %       5.0 [4.8, 5.2] / 4.6 [4.3, 6.9] / 6.2 [5.8, 6.7]
+direct-lqr           100 %       0 %       5.0 [4.8, 5.1] / 4.5 [4.3, 7.2] / 6.1 [5.6, 6.7]
 nonlinear-thruster   52 %        0 %       17.4 [5.0, 29.5] / 15.7 [4.5, 29.1] / 29.5 [17.0, 29.9]
 split-zoh            78 %        0 %       10.9 [9.8, 25.2] / 8.7 [6.4, 19.4] / 19.1 [13.3, 28.6]
 ===================  ==========  ========  ======================================================
@@ -92,7 +92,8 @@ band at 30 s) are explained by the one uncertainty the design model does not con
 force lag: Spearman ρ = 0.90 between τ and the worst settling time; every sample with
 τ < 0.10 s (26) is acceptable, only 5 of the 14 with τ ≥ 0.10 s are. direct-lqr: phase margins
 80° / 72°, disk margins ±18.9 / ±13.8 dB, ``A_p - B_p K`` Hurwitz in 100 % (max Re ≤ -0.41
-rad/s), 100 % acceptable (its ideal actuator sees neither the gain nor the lag).
+rad/s), 100 % acceptable (its ideal force pair has the same gain and lag as the thrusters,
+but no azimuth to slew: the lag costs it little).
 
 Conclusion: the design-time figures predict stability correctly but say nothing useful about
 its size — the raw radius is meaningless (unit-dependent), the scaled one is a valid but
