@@ -21,6 +21,7 @@ from controllers.direct_lqr import DirectLQR
 from controllers.nonlinear_thruster import NonlinearThruster
 from controllers.split_zoh import SplitZOH
 from odyssey_sim.errors import InputError
+from odyssey_sim.params import VehicleParams
 
 CONTROLLERS: dict[str, Callable[..., Controller]] = {
     DirectLQR.name: DirectLQR,
@@ -74,6 +75,8 @@ def make_controller(name: str, **options: object) -> Controller:
     """
     factory = _factory(name)
     accepted = controller_options(name)
+    if "params" in options and not isinstance(options["params"], VehicleParams):
+        raise InputError(f"params must be a VehicleParams, got {type(options['params']).__name__}")
     for key, value in options.items():
         if key not in accepted:
             raise InputError(

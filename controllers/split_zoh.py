@@ -78,6 +78,8 @@ from odyssey_sim.params import DEFAULT_PARAMS, VehicleParams
 #: Fig. 4 state weight: Q_X = Q_Z = 1e4, Q_theta = 1e5, velocities 1e-4.
 FIG4_Q: tuple[float, ...] = (1e4, 1e4, 1e5, 1e-4, 1e-4, 1e-4)
 DESIGNS = ("exact", "quarter")
+#: Most sub-intervals per cycle: a 1 s cycle at the 2 ms physics step holds 500 steps.
+MAX_SUBINTERVALS = 1000
 PHASES = ("centered", "start")
 
 
@@ -88,6 +90,11 @@ def _validate_n(n: object) -> int:
         raise InputError(f"n (sub-intervals per cycle) must be an integer >= 1, got {n!r}")
     if int(n) < 1:
         raise InputError(f"n (sub-intervals per cycle) must be an integer >= 1, got {n!r}")
+    if int(n) > MAX_SUBINTERVALS:
+        raise InputError(
+            f"n (sub-intervals per cycle) must be <= {MAX_SUBINTERVALS}, got {n!r} (each "
+            "sub-interval is at least one physics step)"
+        )
     return int(n)
 
 

@@ -11,6 +11,7 @@ import importlib
 import json
 import math
 import sys
+import warnings
 from collections.abc import Callable, Sequence
 from typing import Any
 
@@ -108,12 +109,14 @@ def _cmd_run(args: argparse.Namespace) -> int:
     }
     controller = make_controller(args.controller, **options)
 
-    rrd_path = None if args.no_rrd else (args.rrd or DEFAULT_RRD)
+    rrd_path = None if args.no_rrd else (DEFAULT_RRD if args.rrd is None else args.rrd)
     recording = _recording_module() if rrd_path is not None else None
     rrd_target = recording.check_writable(rrd_path) if recording is not None else None
     metrics_target = None
     if args.metrics is not None:
         metrics_target = check_writable(args.metrics, "metrics")
+        if rrd_target is not None and metrics_target.resolve() == rrd_target.resolve():
+            raise InputError(f"--metrics and --rrd name the same file: {metrics_target}")
 
     result = run_closed_loop(
         controller,
@@ -190,6 +193,8 @@ def _cmd_sweep(args: argparse.Namespace) -> int:
     from odyssey_sim.studies import parallel_sweep, parse_cycle_range
 
     cycles = parse_cycle_range(args.cycle)
+    if args.seed < 0:
+        raise InputError(f"--seed must be a non-negative integer, got {args.seed!r}")
     if args.duration is not None and not (args.duration > 0 and math.isfinite(args.duration)):
         raise InputError(f"--duration must be a number of seconds > 0, got {args.duration!r}")
     if args.workers is not None and args.workers < 1:
@@ -286,7 +291,11 @@ def main(argv: Sequence[str] | None = None) -> int:
     args = parser.parse_args(argv)
     try:
         handler = getattr(args, "handler", None) or COMMANDS[args.command]
-        return handler(args)
+        with warnings.catch_warnings():
+            # numerical libraries' RuntimeWarnings (overflow in a rejected design, ...) would
+            # break the one-line error contract; real failures surface as exceptions
+            warnings.simplefilter("ignore", RuntimeWarning)
+            return handler(args)
     except InputError as exc:
         print(f"odyssey-sim: error: {exc}", file=sys.stderr)
         return EXIT_BAD_INPUT

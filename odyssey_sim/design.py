@@ -219,6 +219,8 @@ def thrust_change_weights(
     if n > 1:
         off = -b * np.ones(n - 1)
         R += np.diag(off, 1) + np.diag(off, -1)
+    if not np.all(np.isfinite(R)):
+        raise InputError(f"a = {a!r}, b = {b!r} overflow the input weight R (too large)")
     n_row = np.zeros(n)
     n_row[0] = -b
     q_delay = b if form == "literal" else 0.0

@@ -52,6 +52,8 @@ WIDTH_SUM_RTOL = 1e-9
 # ---- validation helpers ---------------------------------------------------------------------
 def _finite_matrix(value: ArrayLike, name: str) -> FloatArray:
     """2-D float array, finite, or ValueError naming ``name``."""
+    if np.iscomplexobj(value):
+        raise InputError(f"{name} must be a real matrix, got complex entries")
     try:
         arr = np.asarray(value, dtype=float)
     except (TypeError, ValueError) as exc:
@@ -143,7 +145,8 @@ def _van_loan_hold(A: FloatArray, B: FloatArray, w: float) -> tuple[FloatArray, 
     M = np.zeros((p + m, p + m))
     M[:p, :p] = A
     M[:p, p:] = B
-    E = expm(M * w)
+    with np.errstate(over="ignore", invalid="ignore"):  # overflow is reported by split_zoh
+        E = expm(M * w)
     return E[:p, :p], E[:p, p:]
 
 
@@ -194,7 +197,10 @@ def split_zoh(
     p = A.shape[0]
     if isinstance(Bs, np.ndarray) and Bs.ndim == 2:
         raise InputError("Bs must be a sequence of input matrices (use [B] for n = 1)")
-    Bs_list = list(Bs)
+    try:
+        Bs_list = list(Bs)
+    except TypeError:
+        raise InputError(f"Bs must be a sequence of input matrices, got {Bs!r}") from None
     if len(Bs_list) < 1:
         raise InputError("Bs must hold at least one input matrix (n >= 1), got none")
     mats = [_input_matrix(B, p, f"Bs[{i}]") for i, B in enumerate(Bs_list)]
@@ -202,11 +208,17 @@ def split_zoh(
     holds = [_van_loan_hold(A, B, wi) for B, wi in zip(mats, w, strict=True)]
     blocks: list[FloatArray] = [np.empty((p, 0))] * len(mats)
     after = np.eye(p)  # e^{A (Δt - t_i)}, built from the back
-    for i in range(len(mats) - 1, -1, -1):
-        F_i, G_i = holds[i]
-        blocks[i] = after @ G_i
-        after = after @ F_i
-    return after, np.hstack(blocks)
+    with np.errstate(over="ignore", invalid="ignore"):
+        for i in range(len(mats) - 1, -1, -1):
+            F_i, G_i = holds[i]
+            blocks[i] = after @ G_i
+            after = after @ F_i
+    Gamma = np.hstack(blocks)
+    if not (np.all(np.isfinite(after)) and np.all(np.isfinite(Gamma))):
+        raise InputError(
+            "A times the cycle time is too large: e^(A dt) overflows (non-finite Phi/Gamma)"
+        )
+    return after, Gamma
 
 
 # ---- thrust direction rotating within the sub-intervals ---------------------------------------

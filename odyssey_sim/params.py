@@ -18,6 +18,7 @@ from __future__ import annotations
 
 import dataclasses
 import math
+import numbers
 from dataclasses import dataclass, field
 
 import numpy as np
@@ -148,7 +149,7 @@ class VehicleParams:
             if f.name == "notes":
                 continue
             value = getattr(self, f.name)
-            if not isinstance(value, (int, float)) or isinstance(value, bool):
+            if not isinstance(value, numbers.Real) or isinstance(value, bool):
                 raise ValueError(f"parameter {f.name!r} must be a real number, got {value!r}")
             if not math.isfinite(value):
                 raise ValueError(f"parameter {f.name!r} must be finite, got {value!r}")
@@ -192,6 +193,10 @@ class VehicleParams:
 
     def replace(self, **changes: float) -> VehicleParams:
         """A copy with some fields changed (validated again)."""
+        known = {f.name for f in dataclasses.fields(self)}
+        unknown = sorted(set(changes) - known)
+        if unknown:
+            raise ValueError(f"unknown vehicle parameter(s): {', '.join(map(repr, unknown))}")
         return dataclasses.replace(self, **changes)
 
     # ---- derived quantities ------------------------------------------------------------------

@@ -65,6 +65,8 @@ from odyssey_sim.trajectory import Trajectory
 
 __all__ = ["RunResult", "run_closed_loop", "sweep_cycle_times", "AZIMUTH_FORCE_FLOOR_N"]
 
+#: Most physics steps in one run (the log is preallocated, ~37 floats a row: 1e7 rows = 3 GB).
+MAX_STEPS = 10_000_000
 #: Absolute floor (N) of the force magnitude below which an ideal-force azimuth is held.
 AZIMUTH_FORCE_FLOOR_N = 0.5
 #: Relative part of that threshold (fraction of the run's peak commanded ideal force).
@@ -201,12 +203,19 @@ def run_closed_loop(
         raise InputError(f"controller must be a controllers.base.Controller, got {controller!r}")
     if isinstance(log_every, bool) or not isinstance(log_every, int) or log_every < 1:
         raise InputError(f"log_every must be an integer >= 1, got {log_every!r}")
+    if isinstance(seed, bool) or not isinstance(seed, (int, np.integer)) or seed < 0:
+        raise InputError(f"seed must be a non-negative integer, got {seed!r}")
     total = _duration(duration, scenario)
     noise = scenario.noise_generator(seed) if scenario.has_noise else None
 
     sim = Simulator(params, timestep=timestep, thrust_lag=thrust_lag, current=scenario.current)
     dt = sim.dt
     n_steps = max(1, int(round(total / dt)))
+    if n_steps > MAX_STEPS:
+        raise InputError(
+            f"a {total:g} s run at a {dt:g} s physics step is {n_steps:.3g} steps; the limit is "
+            f"{MAX_STEPS:.0e} (choose a larger --timestep or a shorter --duration)"
+        )
     period = controller.update_period
     if period is not None:
         if isinstance(period, bool) or not (math.isfinite(period) and period > 0):

@@ -25,6 +25,7 @@ State in the paper's coordinates: :mod:`odyssey_sim.conventions`.
 
 from __future__ import annotations
 
+import logging
 import math
 from pathlib import Path
 
@@ -39,6 +40,18 @@ from odyssey_sim.mjcf_builder import ACTUATORS, build_odyssey_mjcf
 from odyssey_sim.params import DEFAULT_PARAMS, VehicleParams
 
 DEFAULT_TIMESTEP = 0.002  # s, see module docstring
+
+_LOG = logging.getLogger("odyssey_sim.mujoco")
+
+
+def _mujoco_warning(message: str) -> None:
+    """MuJoCo's warnings go to :mod:`logging` (debug level): the default handler would append
+    them to ``MUJOCO_LOG.TXT`` in the working folder and print them. Divergence is detected
+    from ``data.warning`` and raised as :class:`DivergenceError`, whose message names it."""
+    _LOG.debug("MuJoCo: %s", message)
+
+
+mujoco.set_mju_user_warning(_mujoco_warning)
 
 _BAD_WARNINGS = (
     mujoco.mjtWarning.mjWARN_BADQACC,
@@ -59,7 +72,15 @@ def load_model(
     A model read from a file must have the same mass and inertia as ``params`` (the
     hydrodynamics use ``params``): a mismatch raises :class:`InputError`.
     """
-    if not (np.isfinite(timestep) and timestep > 0):
+    if not isinstance(params, VehicleParams):
+        raise InputError(f"params must be a VehicleParams, got {type(params).__name__}")
+    try:
+        timestep = float(timestep)
+    except (TypeError, ValueError):
+        raise InputError(
+            f"physics timestep must be a number of seconds, got {timestep!r}"
+        ) from None
+    if not (math.isfinite(timestep) and timestep > 0):
         raise InputError(f"physics timestep must be a positive number of seconds, got {timestep}")
     if mjcf_path is None:
         model = mujoco.MjModel.from_xml_string(
@@ -284,6 +305,8 @@ class Simulator:
     # ---- stepping -----------------------------------------------------------------------------
     def step(self, nsteps: int = 1) -> None:
         """Advance ``nsteps`` physics steps; raises :class:`DivergenceError` on blow-up."""
+        if isinstance(nsteps, bool) or not isinstance(nsteps, (int, np.integer)) or nsteps < 0:
+            raise InputError(f"nsteps must be an integer >= 0, got {nsteps!r}")
         m, d = self.model, self.data
         servo = self._act["assembly_servo"]
         ctrl = d.ctrl
@@ -345,7 +368,12 @@ class Simulator:
 
 
 def _current3(current: tuple[float, ...]) -> tuple[float, float, float]:
-    c = tuple(float(v) for v in current)
+    try:
+        c = tuple(float(v) for v in current)
+    except (TypeError, ValueError):
+        raise InputError(f"current must be (X, Z) or (X, Y, Z) in m/s, got {current!r}") from None
+    if not all(map(math.isfinite, c)):
+        raise InputError(f"current must be finite, got {current!r}")
     if len(c) == 2:
         return (c[0], 0.0, c[1])
     if len(c) == 3:

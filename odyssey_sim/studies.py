@@ -21,12 +21,18 @@ import numpy as np
 from controllers.base import Controller, Measurement, PlantCommand
 from odyssey_sim.errors import InputError
 
+#: Most cycle times one sweep may ask for (each is a closed-loop run).
+MAX_SWEEP_POINTS = 10_000
+
 
 def parse_cycle_range(text: str) -> list[float]:
     """Cycle times (s) from ``"start:stop:step"`` (stop inclusive) or ``"a,b,c"``.
 
-    Raises :class:`InputError` for non-numbers, non-positive values, or an empty range.
+    Raises :class:`InputError` for non-numbers, non-positive values, an empty range, or more
+    than :data:`MAX_SWEEP_POINTS` values.
     """
+    if not isinstance(text, str):
+        raise InputError(f"cycle range must be a string like '0.6:1.6:0.1', got {text!r}")
     try:
         if ":" in text:
             parts = [float(p) for p in text.split(":")]
@@ -35,11 +41,20 @@ def parse_cycle_range(text: str) -> list[float]:
             start, stop, step = parts
             if not (step > 0 and math.isfinite(start + stop + step)):
                 raise ValueError
-            count = int(math.floor((stop - start) / step + 1e-9)) + 1
+            span = (stop - start) / step
+            if not math.isfinite(span) or span + 1 > MAX_SWEEP_POINTS:
+                raise InputError(
+                    f"cycle range {text!r} has more than {MAX_SWEEP_POINTS} cycle times"
+                )
+            count = int(math.floor(span + 1e-9)) + 1
             values = [round(start + i * step, 12) for i in range(max(count, 0))]
         else:
             values = [float(p) for p in text.split(",") if p.strip()]
-    except ValueError:
+            if len(values) > MAX_SWEEP_POINTS:
+                raise InputError(f"cycle list has more than {MAX_SWEEP_POINTS} cycle times")
+    except (ValueError, OverflowError) as exc:
+        if isinstance(exc, InputError):
+            raise
         raise InputError(
             f"cycle range must be 'start:stop:step' or 'a,b,c' in seconds, got {text!r}"
         ) from None
@@ -134,9 +149,14 @@ def make_figures(out_dir: str | Path, *, workers: int | None = None) -> list[Pat
     from odyssey_sim.runner import run_closed_loop
 
     out = Path(out_dir)
-    if not out.parent.exists():
-        raise InputError(f"cannot create figures folder {out}: {out.parent} does not exist")
-    out.mkdir(exist_ok=True)
+    if not out.parent.is_dir():
+        raise InputError(f"cannot create figures folder {out}: {out.parent} is not a folder")
+    if out.exists() and not out.is_dir():
+        raise InputError(f"figures output {out} exists and is not a folder")
+    try:
+        out.mkdir(exist_ok=True)
+    except OSError as exc:
+        raise InputError(f"cannot create figures folder {out}: {exc.strerror}") from exc
     check_writable(out / "fig2.png")
     written: list[Path] = []
     bar = Progress(6, "figures")

@@ -239,65 +239,37 @@ BAD_INPUT = [
     ("unknown-option", ["run", "--speed", "3"], ()),
     ("missing-option-value", ["run", "--cycle"], ()),
     ("linearize-unknown-option", ["linearize", "--yaml"], ()),
-    # found by this file: the CLI breaks its contract (see each reason)
-    (
-        "rrd-empty-writes-default",
-        ["run", "--rrd", "", "--duration", "0.2"],
-        _bug(
-            "cli.py _cmd_run: `args.rrd or DEFAULT_RRD` turns --rrd '' into the default path: "
-            "exit 0 and odyssey-run.rrd written instead of exit 2"
-        ),
-    ),
+    # found by this file (were strict xfails, now fixed): each reason says what broke
+    # was: cli.py _cmd_run: `args.rrd or DEFAULT_RRD` turns --rrd '' into the default path: exit
+    # 0 and odyssey-run.rrd written instead of exit 2
+    ("rrd-empty-writes-default", ["run", "--rrd", "", "--duration", "0.2"], ()),
+    # was: cli.py _cmd_run: --metrics and --rrd may name the same file; the recording silently
+    # replaces the metrics JSON (exit 0)
     (
         "metrics-same-path-as-rrd",
         ["run", "--metrics", "out", "--rrd", "out", "--duration", "0.2"],
-        _bug(
-            "cli.py _cmd_run: --metrics and --rrd may name the same file; the recording "
-            "silently replaces the metrics JSON (exit 0)"
-        ),
+        (),
     ),
+    # was: cli.py _cmd_sweep has no --seed check (run has one) and run_closed_loop only
+    # validates the seed when the scenario has noise: exit 0
     (
         "sweep-seed-negative",
         ["sweep", "--cycle", "1.0", "--duration", "0.2", "--workers", "1", "--seed", "-1"],
-        _bug(
-            "cli.py _cmd_sweep has no --seed check (run has one) and run_closed_loop only "
-            "validates the seed when the scenario has noise: exit 0"
-        ),
+        (),
     ),
-    (
-        "figures-parent-is-file",
-        ["figures", "--out", f"{FIXTURE_FILE}/figs"],
-        _bug(
-            "studies.make_figures checks out.parent.exists(), not is_dir(): out.mkdir raises "
-            "NotADirectoryError (traceback, exit 1)"
-        ),
-    ),
-    (
-        "figures-out-is-file",
-        ["figures", "--out", FIXTURE_FILE],
-        _bug("studies.make_figures: out.mkdir(exist_ok=True) on a file -> FileExistsError"),
-    ),
-    (
-        "b-overflows-warning",
-        ["run", "--b", "1e308"],
-        _bug(
-            "a RuntimeWarning (design.py _symmetric overflow) is printed before the error: "
-            "3 lines on stderr, not 1"
-        ),
-    ),
-    (
-        "cycle-tiny-warning",
-        ["run", "--cycle", "1e-300", "--n", "1"],
-        _bug("scipy RuntimeWarning lines precede the DLQR error: stderr is not one line"),
-    ),
-    (
-        "timestep-tiny-memory",
-        ["run", "--timestep", "1e-15", "--duration", "1"],
-        _bug(
-            "runner.run_closed_loop preallocates round(duration/timestep) rows: MemoryError "
-            "traceback instead of a clear 'too many steps' error"
-        ),
-    ),
+    # was: studies.make_figures checks out.parent.exists(), not is_dir(): out.mkdir raises
+    # NotADirectoryError (traceback, exit 1)
+    ("figures-parent-is-file", ["figures", "--out", f"{FIXTURE_FILE}/figs"], ()),
+    # was: studies.make_figures: out.mkdir(exist_ok=True) on a file -> FileExistsError
+    ("figures-out-is-file", ["figures", "--out", FIXTURE_FILE], ()),
+    # was: a RuntimeWarning (design.py _symmetric overflow) is printed before the error: 3 lines
+    # on stderr, not 1
+    ("b-overflows-warning", ["run", "--b", "1e308"], ()),
+    # was: scipy RuntimeWarning lines precede the DLQR error: stderr is not one line
+    ("cycle-tiny-warning", ["run", "--cycle", "1e-300", "--n", "1"], ()),
+    # was: runner.run_closed_loop preallocates round(duration/timestep) rows: MemoryError
+    # traceback instead of a clear 'too many steps' error
+    ("timestep-tiny-memory", ["run", "--timestep", "1e-15", "--duration", "1"], ()),
 ]
 
 CASE_IDS = [case_id for case_id, _, _ in BAD_INPUT]
@@ -371,14 +343,9 @@ def test_cli_divergence_exit_1_strict_json(cli_results):
     assert not [f for f in r["new_files"] if f.endswith((".tmp", ".probe"))], r["new_files"]
 
 
-@pytest.mark.xfail(
-    strict=True,
-    reason="BUG: a diverging run leaves MUJOCO_LOG.TXT in the current folder: MuJoCo's default "
-    "warning handler appends every 'Nan, Inf or huge value in QACC' warning there (and prints "
-    "it); sim.py never installs mujoco.set_mju_user_warning, although Simulator already detects "
-    "the warning through data.warning",
-)
 def test_cli_divergence_writes_only_the_metrics(cli_results):
+    """Was a bug: MuJoCo's default warning handler appended to MUJOCO_LOG.TXT in the working
+    folder; sim.py now routes MuJoCo warnings to logging (divergence is still raised)."""
     assert cli_results["_diverging"]["new_files"] == ["m.json"]
 
 
@@ -594,9 +561,10 @@ def _api_bugs():
 
 @pytest.mark.parametrize(
     "case_id",
-    [pytest.param(c, marks=_bug(reason), id=c) for c, (_, _, reason) in _api_bugs().items()],
+    [pytest.param(c, id=c) for c in _api_bugs()],
 )
 def test_api_bad_input_bugs(case_id):
+    """Cases that were bugs when this file was written (see each reason), fixed since."""
     fn, needle, _ = _api_bugs()[case_id]
     with warnings.catch_warnings():
         warnings.simplefilter("error")  # e.g. a ComplexWarning is not a clear error
@@ -608,12 +576,6 @@ def test_api_bad_input_bugs(case_id):
     pytest.fail("bad input accepted (or gave a non-finite result)")
 
 
-@pytest.mark.xfail(
-    strict=True,
-    reason="BUG: studies.parse_cycle_range has no bound on the number of cycle times: "
-    "'0.001:1000:0.000001' builds a 1e9-entry list (memory exhaustion); "
-    "`odyssey-sim sweep --cycle 0:1e9:1e-9` never returns",
-)
 def test_parse_cycle_range_huge_count_is_refused():
     """A range of ~1e9 cycle times must be refused at once. Run in a child process with a
     2 GB address-space limit and a 5 s timeout so the bug cannot hurt the machine."""
