@@ -1,9 +1,8 @@
 """Benchmark: split-ZOH design chain for the vehicle-sized problem.
 
 6 states (X, Z, theta and rates) + 1 delay state = 7 states, 4 split-ZOH inputs (quarter axes,
-eq. 6). The plant is a representative 3-DOF hover model built from :mod:`odyssey_sim.params`
-(mass + added mass, linear damping, pitch restoring, thrust at the assembly); it is for timing
-only, not the project's analytic linear model. Timed chain: split_zoh -> thrust-change
+eq. 6). The plant is the project's analytic hover model
+(:func:`odyssey_sim.linear_model.hover_linear_model`). Timed chain: split_zoh -> thrust-change
 augmentation (eq. 8) -> dlqr -> stability radius. Prints the median (ms) over the repetitions
 and one JSON line.
 
@@ -20,28 +19,15 @@ import time
 import numpy as np
 
 from odyssey_sim import design, discretize
+from odyssey_sim.linear_model import hover_linear_model
 from odyssey_sim.params import DEFAULT_PARAMS
 from odyssey_sim.robustness import stability_radius
 
 
 def vehicle_like_model() -> tuple[np.ndarray, np.ndarray, np.ndarray]:
-    """``(A, B_c, B_s)``: 3-DOF (surge, heave, pitch) hover model, thrust ``(cos α, sin α)``."""
-    p = DEFAULT_PARAMS
-    idx = [0, 2, 4]  # u, w, q
-    M = (p.rigid_body_mass_matrix() + p.added_mass_matrix())[np.ix_(idx, idx)]
-    D = p.linear_damping_matrix()[np.ix_(idx, idx)]
-    Kr = np.diag([0.0, 0.0, p.restoring_stiffness_pitch()])
-    Minv = np.linalg.inv(M)
-    A = np.zeros((6, 6))
-    A[:3, 3:] = np.eye(3)
-    A[3:, :3] = -Minv @ Kr
-    A[3:, 3:] = -Minv @ D
-    # force (cos α, sin α) in body (x, z) at the assembly (x_a, z_a): moment about y
-    xa, za = p.assembly_x, p.assembly_z
-    T = np.array([[1.0, 0.0], [0.0, 1.0], [za, -xa]])
-    Bf = np.zeros((6, 2))
-    Bf[3:] = Minv @ T
-    return A, Bf[:, [0]], Bf[:, [1]]
+    """``(A, B_c, B_s)`` of the analytic hover model; thrust ``(cos α, sin α)`` at the assembly."""
+    model = hover_linear_model(DEFAULT_PARAMS)
+    return model.A, model.B[:, [0]], model.B[:, [1]]
 
 
 def design_chain(A, bc, bs, Q, dt=1.0, a=1e-4, b=1e-2):

@@ -31,8 +31,9 @@ RADIUS_GRID = 128
 #: Number of best grid minima refined by a bounded scalar search.
 RADIUS_CANDIDATES = 3
 #: Absolute tolerance on the angle (rad) in the refinement: σ_min is quadratic at a smooth
-#: minimum, so the radius error is far below this.
-RADIUS_XATOL = 1e-9
+#: minimum, so the radius error is of order σ'' * xatol^2 ~ 1e-12, far below the 1e-6 the
+#: brute-force tests demand (1e-9 cost 15 % more time for nothing).
+RADIUS_XATOL = 1e-6
 
 
 def _square(G: ArrayLike, name: str) -> NDArray:
