@@ -3,17 +3,27 @@
 Used by the cycle-time sweep, the Monte Carlo robustness study and the figures. Jobs must be
 picklable top-level callables with picklable arguments (each worker builds its own MuJoCo
 model). Results come back in input order, so a parallel run equals the serial one.
+
+Workers are forked from this process when that is safe (Linux, and no other Python thread
+running), so they start in milliseconds with everything already imported. Otherwise they come
+from a ``forkserver`` that imports :data:`PRELOAD` once (~2 s) and forks each worker from there;
+``spawn`` would pay that import in every worker.
 """
 
 from __future__ import annotations
 
 import os
 import sys
+import threading
 import time
 from collections.abc import Callable, Iterable, Sequence
 from concurrent.futures import ProcessPoolExecutor
-from multiprocessing import get_context
+from multiprocessing import get_all_start_methods, get_context
+from multiprocessing.context import BaseContext
 from typing import TextIO, TypeVar
+
+#: Modules the fork server imports once, before forking workers.
+PRELOAD: tuple[str, ...] = ("odyssey_sim.runner", "controllers.registry", "odyssey_sim.montecarlo")
 
 T = TypeVar("T")
 R = TypeVar("R")
@@ -57,6 +67,16 @@ class Progress:
         self.stream.flush()
 
 
+def _worker_context() -> BaseContext:
+    """``fork`` if this process is single-threaded on a platform that has it, else a
+    ``forkserver`` preloaded with :data:`PRELOAD`."""
+    if "fork" in get_all_start_methods() and threading.active_count() == 1:
+        return get_context("fork")
+    context = get_context("forkserver")
+    context.set_forkserver_preload(list(PRELOAD))
+    return context
+
+
 def default_workers() -> int:
     """Number of worker processes: the cores this process may use."""
     try:
@@ -88,9 +108,8 @@ def parallel_map(
             if bar:
                 bar.advance()
     else:
-        with ProcessPoolExecutor(
-            max_workers=min(n_workers, len(jobs)), mp_context=get_context("spawn")
-        ) as pool:
+        context = _worker_context()
+        with ProcessPoolExecutor(max_workers=min(n_workers, len(jobs)), mp_context=context) as pool:
             for result in pool.map(fn, jobs):
                 results.append(result)
                 if bar:
