@@ -25,6 +25,7 @@ import numpy as np
 from numpy.typing import ArrayLike, NDArray
 
 from odyssey_sim.errors import InputError
+from odyssey_sim.validation import finite_matrix
 
 FloatArray = NDArray[np.float64]
 
@@ -71,22 +72,6 @@ class AugmentedDesign:
 
 
 # ---- validation ---------------------------------------------------------------------------------
-def _matrix(value: ArrayLike, name: str) -> FloatArray:
-    try:
-        arr = np.asarray(value, dtype=float)
-    except (TypeError, ValueError) as exc:
-        raise InputError(f"{name} must be a real numeric matrix: {exc}") from None
-    if arr.ndim == 0:
-        arr = arr.reshape(1, 1)
-    elif arr.ndim == 1:
-        arr = arr.reshape(-1, 1)
-    if arr.ndim != 2:
-        raise InputError(f"{name} must be a 2-D matrix, got shape {arr.shape}")
-    if not np.all(np.isfinite(arr)):
-        raise InputError(f"{name} contains NaN or inf entries")
-    return arr
-
-
 def _symmetric(M: FloatArray, name: str, size: int) -> FloatArray:
     if M.shape != (size, size):
         raise InputError(f"{name} must be {size}x{size}, got shape {M.shape}")
@@ -100,23 +85,23 @@ def _validate(
     A: ArrayLike, B: ArrayLike, Q: ArrayLike, R: ArrayLike, N: ArrayLike | None, a_name: str
 ) -> tuple[FloatArray, FloatArray, FloatArray, FloatArray, FloatArray]:
     b_name = "Gamma" if a_name == "Phi" else "B"
-    A_ = _matrix(A, a_name)
+    A_ = finite_matrix(A, a_name)
     if A_.shape[0] != A_.shape[1] or A_.shape[0] == 0:
         raise InputError(f"{a_name} must be square and non-empty, got shape {A_.shape}")
     p = A_.shape[0]
-    B_ = _matrix(B, b_name)
+    B_ = finite_matrix(B, b_name)
     if B_.shape[0] != p:
         raise InputError(f"{b_name} must have {p} rows (the size of {a_name}), got {B_.shape}")
     m = B_.shape[1]
-    Q_ = _symmetric(_matrix(Q, "Q"), "Q", p)
-    R_ = _symmetric(_matrix(R, "R"), "R", m)
+    Q_ = _symmetric(finite_matrix(Q, "Q"), "Q", p)
+    R_ = _symmetric(finite_matrix(R, "R"), "R", m)
     q_min = np.linalg.eigvalsh(Q_).min()
     if q_min < -WEIGHT_TOL * max(1.0, np.abs(Q_).max()):
         raise InputError(f"Q must be positive semidefinite, smallest eigenvalue {q_min:.3g}")
     r_min = np.linalg.eigvalsh(R_).min()
     if r_min <= WEIGHT_TOL * max(1.0, np.abs(R_).max()):
         raise InputError(f"R must be positive definite, smallest eigenvalue {r_min:.3g}")
-    N_ = np.zeros((p, m)) if N is None else _matrix(N, "N")
+    N_ = np.zeros((p, m)) if N is None else finite_matrix(N, "N")
     if N_.shape != (p, m):
         raise InputError(f"N must be {p}x{m}, got shape {N_.shape}")
     return A_, B_, Q_, R_, N_
@@ -278,15 +263,15 @@ def thrust_change_penalty(
     thrust changes (1/N²).
     form : "literal" (default) or "printed".
     """
-    Phi_ = _matrix(Phi, "Phi")
+    Phi_ = finite_matrix(Phi, "Phi")
     p = Phi_.shape[0]
     if Phi_.shape != (p, p) or p == 0:
         raise InputError(f"Phi must be square and non-empty, got shape {Phi_.shape}")
-    G = _matrix(Gamma, "Gamma")
+    G = finite_matrix(Gamma, "Gamma")
     if G.shape[0] != p:
         raise InputError(f"Gamma must have {p} rows (the size of Phi), got shape {G.shape}")
     n = G.shape[1]
-    Q_ = _symmetric(_matrix(Q, "Q"), "Q", p)
+    Q_ = _symmetric(finite_matrix(Q, "Q"), "Q", p)
     R, q_delay, n_row = thrust_change_weights(n, a, b, form)
     Phi_a = np.zeros((p + 1, p + 1))
     Phi_a[:p, :p] = Phi_

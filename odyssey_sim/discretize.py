@@ -42,6 +42,7 @@ from scipy.integrate import quad_vec
 from scipy.linalg import expm
 
 from odyssey_sim.errors import InputError
+from odyssey_sim.validation import finite_matrix
 
 FloatArray = NDArray[np.float64]
 
@@ -50,32 +51,15 @@ WIDTH_SUM_RTOL = 1e-9
 
 
 # ---- validation helpers ---------------------------------------------------------------------
-def _finite_matrix(value: ArrayLike, name: str) -> FloatArray:
-    """2-D float array, finite, or ValueError naming ``name``."""
-    if np.iscomplexobj(value):
-        raise InputError(f"{name} must be a real matrix, got complex entries")
-    try:
-        arr = np.asarray(value, dtype=float)
-    except (TypeError, ValueError) as exc:
-        raise InputError(f"{name} must be a real numeric matrix: {exc}") from None
-    if arr.ndim == 1:
-        arr = arr.reshape(-1, 1)
-    if arr.ndim != 2:
-        raise InputError(f"{name} must be a 2-D matrix, got an array of shape {arr.shape}")
-    if not np.all(np.isfinite(arr)):
-        raise InputError(f"{name} contains NaN or inf entries")
-    return arr
-
-
 def _square(A: ArrayLike, name: str = "A") -> FloatArray:
-    arr = _finite_matrix(A, name)
+    arr = finite_matrix(A, name)
     if arr.shape[0] != arr.shape[1] or arr.shape[0] == 0:
         raise InputError(f"{name} must be square and non-empty, got shape {arr.shape}")
     return arr
 
 
 def _input_matrix(B: ArrayLike, p: int, name: str) -> FloatArray:
-    arr = _finite_matrix(B, name)
+    arr = finite_matrix(B, name)
     if arr.shape[0] != p:
         raise InputError(f"{name} must have {p} rows (the size of A), got shape {arr.shape}")
     if arr.shape[1] < 1:
@@ -376,8 +360,8 @@ def fixed_direction_inputs(
     quarter-axis model (eq. 6): directions ``+x, +z, -x, -z`` for ``u_1 ... u_4``.
     """
     w = _widths(widths, None)
-    bc = _finite_matrix(Bc, "Bc")
-    bs = _finite_matrix(Bs, "Bs")
+    bc = finite_matrix(Bc, "Bc")
+    bs = finite_matrix(Bs, "Bs")
     if bc.shape != bs.shape:
         raise InputError(f"Bc and Bs must have the same shape, got {bc.shape} and {bs.shape}")
     at = float(at)
