@@ -60,7 +60,7 @@ from odyssey_sim.errors import DivergenceError, InputError
 from odyssey_sim.metrics import compute_metrics
 from odyssey_sim.params import DEFAULT_PARAMS, VehicleParams
 from odyssey_sim.scenarios import Scenario, get_scenario
-from odyssey_sim.sim import DEFAULT_TIMESTEP, Simulator
+from odyssey_sim.sim import DEFAULT_TIMESTEP, Simulator, StepLog
 from odyssey_sim.trajectory import Trajectory
 
 __all__ = ["RunResult", "run_closed_loop", "sweep_cycle_times", "AZIMUTH_FORCE_FLOOR_N"]
@@ -229,18 +229,9 @@ def run_closed_loop(
     ids = _ids(sim.model)
     data = sim.data
 
-    rows = n_steps // log_every + 2
-    t_log = np.empty(rows)
-    qpos_log = np.empty((rows, sim.model.nq))
-    qvel_log = np.empty((rows, sim.model.nv))
-    xmat_log = np.empty((rows, 9))
-    force_log = np.empty((rows, sim.model.nu))
-    cmd_log = np.empty((rows, 3))  # vectored thrust total, ideal u_U, ideal u_V
-    ref_log = np.empty(rows)
-    sub_log = np.empty(rows, dtype=np.int64)
-    hull = ids["hull"]
-
-    cmd = PlantCommand()
+    log = StepLog(sim.model, n_steps // log_every + 2, log_every)
+    # (first log row, command, time applied): rows from first_row on ran under that command
+    commands: list[tuple[int, PlantCommand, float]] = []
 
     def measure() -> Measurement:
         m = sim.measurement()
@@ -248,20 +239,7 @@ def run_closed_loop(
             m = dataclasses.replace(m, state=m.state + noise.sample())
         return m
 
-    def log(row: int) -> None:
-        t_log[row] = data.time
-        qpos_log[row] = data.qpos
-        qvel_log[row] = data.qvel
-        xmat_log[row] = data.xmat[hull]
-        force_log[row] = data.actuator_force
-        cmd_log[row, 0] = cmd.vectored_thrust
-        cmd_log[row, 1] = cmd.ideal_force[0]
-        cmd_log[row, 2] = cmd.ideal_force[1]
-        ref_log[row] = sim.assembly_reference()
-        sub_log[row] = -1 if cmd.subinterval is None else cmd.subinterval
-
     diverged = False
-    row = 0
     try:
         first = measure()
         controller.reset(first)
@@ -277,34 +255,36 @@ def run_closed_loop(
                         f"controller {controller.name!r} returned {cmd!r}, not a PlantCommand"
                     )
                 sim.apply_command(cmd)
+                commands.append((log.rows, cmd, float(data.time)))
+                if i == 0:
+                    log.record(data)
                 k_update += 1
                 next_update = i + 1 if period is None else int(round(k_update * period / dt))
-                if i == 0:
-                    log(0)
-                    row = 1
-            next_log = (i // log_every + 1) * log_every
-            stop = min(next_update, next_log, n_steps)
-            sim.step(stop - i)
+            stop = min(next_update, n_steps)
+            sim.step(stop - i, log)
             i = stop
-            if i == next_log or i == n_steps:
-                log(row)
-                row += 1
+        if log.pending:
+            log.record(data)
     except DivergenceError:
         diverged = True
-    if row == 0:  # diverged before the first row (non-finite first command)
-        log(0)
-        row = 1
+    if log.rows == 0:  # diverged before the first row (non-finite first command)
+        log.record(data)
+    if not commands:
+        commands.append((0, PlantCommand(), 0.0))
+    row = log.rows
+    cmd_log, ref_log, sub_log = _command_columns(commands, log.t[:row])
+    xmat_log = _hull_rotations(log.qpos[:row])
 
     traj = _trajectory(
         ids,
-        t_log[:row],
-        qpos_log[:row],
-        qvel_log[:row],
-        xmat_log[:row],
-        force_log[:row],
-        cmd_log[:row],
-        ref_log[:row],
-        sub_log[:row],
+        log.t[:row],
+        log.qpos[:row],
+        log.qvel[:row],
+        xmat_log,
+        log.force[:row],
+        cmd_log,
+        ref_log,
+        sub_log,
     )
     info = controller.describe()
     cycle_s = info.get("cycle_s") if isinstance(info, Mapping) else None
@@ -322,6 +302,47 @@ def run_closed_loop(
     metrics = compute_metrics(traj, controller.name, cycle_s, diverged=diverged)
     return RunResult(
         trajectory=traj, metrics=metrics, diverged=bool(metrics["diverged"]), model=sim.model
+    )
+
+
+def _command_columns(
+    commands: list[tuple[int, PlantCommand, float]], t: np.ndarray
+) -> tuple[np.ndarray, np.ndarray, np.ndarray]:
+    """Per log row: ``[vectored thrust, u_U, u_V]`` commanded, the drive's angle reference
+    (``angle + rate (t - t_cmd)``, NaN when rate-commanded) and the sub-interval (-1 if none),
+    from the list of ``(first row, command, time applied)``."""
+    n = t.shape[0]
+    starts = np.array([c[0] for c in commands])
+    which = np.searchsorted(starts, np.arange(n), side="right") - 1
+    which = np.maximum(which, 0)
+    table = np.array([(c.vectored_thrust, *c.ideal_force) for _, c, _ in commands], dtype=float)
+    angle = np.array(
+        [np.nan if c.assembly_angle is None else c.assembly_angle for _, c, _ in commands]
+    )
+    rate = np.array([c.assembly_rate for _, c, _ in commands])
+    t_cmd = np.array([tc for _, _, tc in commands])
+    sub = np.array([-1 if c.subinterval is None else c.subinterval for _, c, _ in commands])
+    ref = angle[which] + rate[which] * (t - t_cmd[which])
+    return table[which], ref, sub[which].astype(np.int64)
+
+
+def _hull_rotations(qpos: np.ndarray) -> np.ndarray:
+    """(N, 9) row-major world rotation of the hull from its free-joint quaternion (wxyz)."""
+    w, x, y, z = (qpos[:, 3 + k] for k in range(4))
+    norm = np.sqrt(w * w + x * x + y * y + z * z)
+    w, x, y, z = w / norm, x / norm, y / norm, z / norm
+    return np.column_stack(
+        (
+            1 - 2 * (y * y + z * z),
+            2 * (x * y - w * z),
+            2 * (x * z + w * y),
+            2 * (x * y + w * z),
+            1 - 2 * (x * x + z * z),
+            2 * (y * z - w * x),
+            2 * (x * z - w * y),
+            2 * (y * z + w * x),
+            1 - 2 * (x * x + y * y),
+        )
     )
 
 

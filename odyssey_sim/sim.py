@@ -33,7 +33,7 @@ import mujoco
 import numpy as np
 
 from controllers.base import Measurement, PlantCommand
-from odyssey_sim.conventions import FLIP, pitch_quat_mj
+from odyssey_sim.conventions import FLIP, pitch_quat_mj, quat_to_rotation
 from odyssey_sim.errors import DivergenceError, InputError
 from odyssey_sim.hydrodynamics import Hydrodynamics, HydroSwitches
 from odyssey_sim.mjcf_builder import ACTUATORS, build_odyssey_mjcf
@@ -112,6 +112,43 @@ def _check_model_matches(model: mujoco.MjModel, params: VehicleParams, path: Pat
         raise InputError(
             f"MJCF {path} has vehicle mass {mass:g} kg but the parameters say {params.mass:g} kg"
         )
+
+
+class StepLog:
+    """Preallocated rows of raw MuJoCo state, filled by :meth:`Simulator.step`.
+
+    ``t`` (s), ``qpos``, ``qvel``, ``force`` (``actuator_force``) have ``capacity`` rows;
+    ``rows`` are used. A row is recorded every ``every`` physics steps (``pending`` counts the
+    steps since the last one, across calls).
+    """
+
+    def __init__(self, model: mujoco.MjModel, capacity: int, every: int = 1) -> None:
+        self.t = np.empty(capacity)
+        self.qpos = np.empty((capacity, model.nq))
+        self.qvel = np.empty((capacity, model.nv))
+        self.force = np.empty((capacity, model.nu))
+        self.every = int(every)
+        self.rows = 0
+        self.pending = 0
+
+    def record(self, data: mujoco.MjData) -> None:
+        """Append the current state as a row."""
+        r = self.rows
+        self.t[r] = data.time
+        self.qpos[r] = data.qpos
+        self.qvel[r] = data.qvel
+        self.force[r] = data.actuator_force
+        self.rows = r + 1
+        self.pending = 0
+
+    def drop_after_reset(self, first_row: int) -> None:
+        """Forget the rows from ``first_row`` on that follow the first time time fails to
+        increase (MuJoCo resets the data, time included, when it detects a bad state)."""
+        start = max(first_row - 1, 0)
+        t = self.t[start : self.rows]
+        back = np.flatnonzero(np.diff(t) <= 0)
+        if back.size:
+            self.rows = start + int(back[0]) + 1
 
 
 class Simulator:
@@ -193,8 +230,12 @@ class Simulator:
         return float(self.data.time)
 
     def rotation(self) -> np.ndarray:
-        """Hull world-from-body rotation (MuJoCo frames)."""
-        return self.data.xmat[self._hull].reshape(3, 3).copy()
+        """Hull world-from-body rotation (MuJoCo frames), from the current ``qpos``.
+
+        Not ``data.xmat``: after ``mj_step`` that still holds the pose *before* the last
+        integration, one step behind ``qpos``.
+        """
+        return quat_to_rotation(self.data.qpos[3:7])
 
     def paper_state(self) -> np.ndarray:
         """``[X, Z, theta, Xdot, Zdot, thetadot]`` (see :mod:`odyssey_sim.conventions`).
@@ -205,12 +246,16 @@ class Simulator:
         every controller update.
         """
         d = self.data
-        r = d.xmat[self._hull].tolist()
-        # FLIP R FLIP negates the entries with exactly one index in {1, 2}: R_n[2,0] = -r[6],
-        # R_n[2,1] = r[7], R_n[2,2] = r[8].
-        s20 = min(1.0, max(-1.0, -r[6]))
-        theta = -math.asin(s20)
-        phi = math.atan2(r[7], r[8])
+        # Third row of R_mj from the qpos quaternion (data.xmat lags qpos by one step after
+        # mj_step). FLIP R FLIP negates the entries with exactly one index in {1, 2}:
+        # R_n[2,0] = -R[2,0], R_n[2,1] = R[2,1], R_n[2,2] = R[2,2].
+        w, x, y, z = d.qpos[3:7].tolist()
+        n2 = w * w + x * x + y * y + z * z
+        r20 = 2 * (x * z - w * y) / n2
+        r21 = 2 * (y * z + w * x) / n2
+        r22 = 1 - 2 * (x * x + y * y) / n2
+        theta = -math.asin(min(1.0, max(-1.0, -r20)))
+        phi = math.atan2(r21, r22)
         qv = d.qvel
         q_f, r_f = -qv[4], -qv[5]  # Fossen body rates q, r
         thetadot = q_f * math.cos(phi) - r_f * math.sin(phi)
@@ -219,7 +264,7 @@ class Simulator:
     def body_velocity(self) -> np.ndarray:
         """Fossen body velocities ``[u, v, w, p, q, r]``."""
         d = self.data
-        rot = d.xmat[self._hull].reshape(3, 3)
+        rot = self.rotation()
         v = FLIP @ (rot.T @ d.qvel[0:3])
         w = FLIP @ d.qvel[3:6]
         return np.concatenate((v, w))
@@ -303,8 +348,13 @@ class Simulator:
         return limit if rate > limit else (-limit if rate < -limit else rate)
 
     # ---- stepping -----------------------------------------------------------------------------
-    def step(self, nsteps: int = 1) -> None:
-        """Advance ``nsteps`` physics steps; raises :class:`DivergenceError` on blow-up."""
+    def step(self, nsteps: int = 1, log: StepLog | None = None) -> None:
+        """Advance ``nsteps`` physics steps; raises :class:`DivergenceError` on blow-up.
+
+        With ``log``, a row of raw state is recorded every ``log.every`` steps inside the loop
+        (no Python call per step). If the run diverges, rows recorded after MuJoCo's automatic
+        reset (time jumps back) are dropped, so the log ends at the last state before it.
+        """
         if isinstance(nsteps, bool) or not isinstance(nsteps, (int, np.integer)) or nsteps < 0:
             raise InputError(f"nsteps must be an integer >= 0, got {nsteps!r}")
         m, d = self.model, self.data
@@ -312,13 +362,31 @@ class Simulator:
         ctrl = d.ctrl
         apply_hydro = self.hydro.apply
         step1, fwd_actuation, step2 = mujoco.mj_step1, mujoco.mj_fwdActuation, mujoco.mj_step2
+        if log is None:
+            for _ in range(nsteps):
+                ctrl[servo] = self._servo_rate()
+                step1(m, d)
+                fwd_actuation(m, d)
+                apply_hydro(d)
+                step2(m, d)
+            self._check_divergence()
+            return
+        first_row = log.rows
+        record, every = log.record, log.every
         for _ in range(nsteps):
             ctrl[servo] = self._servo_rate()
             step1(m, d)
             fwd_actuation(m, d)
             apply_hydro(d)
             step2(m, d)
-        self._check_divergence()
+            log.pending += 1
+            if log.pending == every:
+                record(d)
+        try:
+            self._check_divergence()
+        except DivergenceError:
+            log.drop_after_reset(first_row)
+            raise
 
     def _check_divergence(self) -> None:
         """Raise on MuJoCo's bad-state warnings or a non-finite state.

@@ -4,13 +4,19 @@ from __future__ import annotations
 
 import math
 
+import mujoco
 import numpy as np
 import pytest
 
 from controllers.base import Controller, Measurement, PlantCommand
 from controllers.registry import make_controller
 from odyssey_sim.errors import InputError
-from odyssey_sim.runner import ideal_force_azimuth, paper_coordinates, run_closed_loop
+from odyssey_sim.runner import (
+    _hull_rotations,
+    ideal_force_azimuth,
+    paper_coordinates,
+    run_closed_loop,
+)
 from odyssey_sim.sim import Simulator
 
 
@@ -40,9 +46,14 @@ def test_paper_coordinates_match_simulator():
     sim.apply_command(PlantCommand(vectored_thrust=150.0, assembly_rate=2.0))
     sim.step(700)
     d = sim.data
-    state, nu = paper_coordinates(d.qpos[None], d.qvel[None], d.xmat[1][None].copy())
+    rot = _hull_rotations(d.qpos[None])
+    state, nu = paper_coordinates(d.qpos[None], d.qvel[None], rot)
     np.testing.assert_allclose(state[0], sim.paper_state(), rtol=0, atol=1e-14)
     np.testing.assert_allclose(nu[0], sim.body_velocity(), rtol=0, atol=1e-14)
+    # after mj_step, data.xmat is still the pose before the integration: one step behind qpos
+    assert np.abs(d.xmat[1] - rot[0]).max() > 1e-6
+    mujoco.mj_forward(sim.model, d)
+    np.testing.assert_allclose(d.xmat[1], rot[0], atol=1e-14)
 
 
 def test_update_times_exact_when_dt_divides_period_and_within_half_dt_otherwise():

@@ -157,3 +157,32 @@ def test_thrust_gain_scales_delivered_thrust():
     sim.apply_command(PlantCommand(vectored_thrust=100.0))
     sim.step(1)
     np.testing.assert_allclose(sim.vectored_thrust(), 0.8 * 50.0)
+
+
+def test_step_log_drops_rows_after_mujoco_reset():
+    """MuJoCo resets the data (time -> 0) on a bad state; rows after that are not the run."""
+    from odyssey_sim.sim import StepLog
+
+    sim = Simulator()
+    log = StepLog(sim.model, 10)
+    for t in (0.0, 0.002, 0.004, 0.006):
+        sim.data.time = t
+        log.record(sim.data)
+    first = log.rows
+    for t in (0.008, 0.0, 0.002):  # reset after 0.008
+        sim.data.time = t
+        log.record(sim.data)
+    log.drop_after_reset(first)
+    np.testing.assert_allclose(log.t[: log.rows], [0.0, 0.002, 0.004, 0.006, 0.008])
+
+
+def test_step_log_every_n_steps():
+    from odyssey_sim.sim import StepLog
+
+    sim = Simulator()
+    log = StepLog(sim.model, 20, every=3)
+    sim.step(4, log)
+    sim.step(5, log)  # 9 steps: rows after steps 3, 6, 9
+    assert log.rows == 3
+    np.testing.assert_allclose(log.t[:3], np.array([3, 6, 9]) * sim.dt)
+    assert log.pending == 0
