@@ -143,6 +143,12 @@ class SplitZOH(Controller):
     penalty_form : ``"literal"`` or ``"printed"`` eq. 8 matrices (same gain).
     params : vehicle parameters of the design model.
     force_limit : clip of each level (N), default ``params.max_vectored_thrust``.
+    lag_compensation : **not in the paper** (default off). The thrusters' first-order force lag
+        ``tau`` (``params.thrust_time_constant``) delays each level by about ``tau``, while the
+        thrust direction keeps turning at ``omega``: the force arrives ``omega tau`` (24° at
+        Δt = 1 s) past the direction the design assumed. With compensation the assembly is
+        phase-locked ``omega tau`` *behind* the design's azimuth, so the lagged force points
+        where the design expects it (a delay approximation of the lag; constant spin only).
     """
 
     name = "split-zoh"
@@ -161,8 +167,13 @@ class SplitZOH(Controller):
         penalty_form: str = "literal",
         params: VehicleParams = DEFAULT_PARAMS,
         force_limit: float | None = None,
+        lag_compensation: bool = False,
     ) -> None:
         self.cycle = positive_number(cycle, "cycle")
+        if not isinstance(lag_compensation, bool):
+            raise InputError(f"lag_compensation must be True or False, got {lag_compensation!r}")
+        if lag_compensation and sweep_amplitude is not None:
+            raise InputError("lag_compensation applies to the constant spin, not to the sweep")
         self.n = _validate_n(n)
         self.Q = weight_matrix(Q, 6, "Q")
         self.a = positive_number(a, "a")
@@ -177,6 +188,9 @@ class SplitZOH(Controller):
         limit = params.max_vectored_thrust if force_limit is None else force_limit
         self.force_limit = positive_number(limit, "force_limit")
         self.omega = 2.0 * math.pi / self.cycle
+        self.lag_compensation = lag_compensation
+        #: Azimuth lag of the drive's lock behind the design azimuth (rad), ``omega tau``.
+        self.phase_lag = self.omega * params.thrust_time_constant if lag_compensation else 0.0
         self.alpha0 = -math.pi / self.n if phase == "centered" else 0.0
         if sweep_amplitude is not None:
             self.alpha0 = sweep_amplitude
@@ -206,8 +220,9 @@ class SplitZOH(Controller):
         self._cycle_index = -1
         self._delay = 0.0
         self._u = np.zeros(self.n)
-        turns = round((alpha_meas - self.alpha0) / (2.0 * math.pi))
-        self.alpha_lock = self.alpha0 + 2.0 * math.pi * turns
+        lock0 = self.alpha0 - self.phase_lag
+        turns = round((alpha_meas - lock0) / (2.0 * math.pi))
+        self.alpha_lock = lock0 + 2.0 * math.pi * turns
         #: ``(t_k, measured x[k], u[k])`` of every cycle of the run.
         self.history: list[tuple[float, np.ndarray, np.ndarray]] = []
 
@@ -280,6 +295,7 @@ class SplitZOH(Controller):
             "design": self.design_model,
             "phase": self.phase,
             "alpha0_rad": self.alpha0,
+            "lag_compensation_rad": self.phase_lag,
             "sweep_amplitude_rad": self.sweep_amplitude,
             "Q_diag": np.diag(self.Q).tolist(),
             "force_limit_N": self.force_limit,

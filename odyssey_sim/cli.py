@@ -80,6 +80,7 @@ _RUN_OPTIONS = {
     "sweep_amplitude": "sweep_amplitude",
     "width": "width",
     "signum": "signum",
+    "lag_compensation": "lag_compensation",
 }
 
 
@@ -173,6 +174,13 @@ def _add_run_parser(sub: Any) -> None:
     run.add_argument("--phase", choices=("centered", "start"), help="split-zoh azimuth phase")
     run.add_argument(
         "--sweep-amplitude", type=float, help="split-zoh: sweep ᾱ cos(2πt/Δt) instead of spinning"
+    )
+    run.add_argument(
+        "--lag-compensation",
+        action="store_const",
+        const=True,
+        default=None,
+        help="split-zoh: lock the spin omega*tau behind the design azimuth (not in the paper)",
     )
     run.add_argument("--width", type=float, help="nonlinear-thruster: signum width (rad)")
     run.add_argument("--signum", choices=("clip", "tanh"), help="nonlinear-thruster: smoothing")
