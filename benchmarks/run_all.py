@@ -35,10 +35,12 @@ import math
 import os
 import platform
 import sys
-import tempfile
 import time
 from pathlib import Path
 from typing import Any
+
+from odyssey_sim.errors import InputError
+from odyssey_sim.outputs import check_writable, write_json_atomic
 
 HERE = Path(__file__).resolve().parent
 if str(HERE) not in sys.path:  # the bench_* modules live next to this file
@@ -204,24 +206,11 @@ def run_suite(smoke: bool = False) -> dict[str, Any]:
 
 
 def _json_target(path: str) -> Path:
-    target = Path(path).expanduser()
-    if target.name in ("", ".", "..") or target.is_dir():
-        raise SystemExit(f"run_all: error: --json {path!r} is a folder, not a file")
-    if not target.parent.is_dir():
-        raise SystemExit(f"run_all: error: --json folder {target.parent} does not exist")
-    return target
-
-
-def write_json(path: Path, payload: dict[str, Any]) -> None:
-    fd, tmp = tempfile.mkstemp(prefix=f".{path.name}.", suffix=".tmp", dir=path.parent)
+    """The results path, checked before minutes of benchmarking (exits with one line)."""
     try:
-        with os.fdopen(fd, "w") as fh:
-            json.dump(payload, fh, indent=2, allow_nan=False)
-            fh.write("\n")
-        os.replace(tmp, path)
-    except BaseException:
-        Path(tmp).unlink(missing_ok=True)
-        raise
+        return check_writable(path, "benchmark results")
+    except InputError as exc:
+        raise SystemExit(f"run_all: error: {exc}") from None
 
 
 def main(argv: list[str] | None = None) -> int:
@@ -232,7 +221,7 @@ def main(argv: list[str] | None = None) -> int:
     target = _json_target(args.json)  # fail before minutes of benchmarking, not after
     results = run_suite(smoke=args.smoke)
     print(format_table(results))
-    write_json(target, results)
+    write_json_atomic(target, results)
     print(f"results written to {target} ({results['meta']['wall_s']:.1f} s)")
     return 0
 
