@@ -5,6 +5,7 @@ from __future__ import annotations
 
 import argparse
 import dataclasses
+import functools
 import json
 import math
 
@@ -113,6 +114,7 @@ def test_thrust_gain_and_lag_act_on_every_controller():
 
 
 # ---- the stability-radius guarantee as implemented ------------------------------------------
+@functools.lru_cache(maxsize=1)
 def _split_zoh_loops():
     ctrl = make_controller("split-zoh")
     G = ctrl.augmented.Phi - ctrl.augmented.Gamma @ ctrl.K
@@ -125,14 +127,16 @@ def _random_stable(seed, p=5):
     return 0.9 * M / max(abs(np.linalg.eigvals(M)))
 
 
+def _loop(which: str) -> np.ndarray:
+    """The closed loops the radius tests run on: split-ZOH raw / scaled, two random ones."""
+    if which in ("raw", "scaled"):
+        return _split_zoh_loops()[0 if which == "raw" else 1].copy()
+    return _random_stable(int(which[-1]))
+
+
 @pytest.mark.parametrize("which", ["raw", "scaled", "random0", "random1"])
 def test_perturbations_inside_radius_keep_stability(which):
-    G = {
-        "raw": _split_zoh_loops()[0],
-        "scaled": _split_zoh_loops()[1],
-        "random0": _random_stable(0),
-        "random1": _random_stable(1),
-    }[which]
+    G = _loop(which)
     r = stability_radius(G)
     assert r > 0
     rng = np.random.default_rng(11)
@@ -150,12 +154,7 @@ def test_perturbations_inside_radius_keep_stability(which):
 
 @pytest.mark.parametrize("which", ["raw", "scaled", "random0", "random1"])
 def test_constructed_perturbation_of_norm_r_destabilizes(which):
-    G = {
-        "raw": _split_zoh_loops()[0],
-        "scaled": _split_zoh_loops()[1],
-        "random0": _random_stable(0),
-        "random1": _random_stable(1),
-    }[which]
+    G = _loop(which)
     r = stability_radius(G)
     dG, theta = mc.destabilizing_perturbation(G)
     assert np.linalg.norm(dG, 2) == pytest.approx(r, rel=1e-6)
