@@ -12,9 +12,9 @@ import json
 import time
 
 from controllers.registry import make_controller
-from odyssey_sim.runner import run_closed_loop
-from odyssey_sim.scenarios import get_scenario
-from odyssey_sim.sim import Simulator
+from odyssey_sim.closed_loop.runner import run_closed_loop
+from odyssey_sim.closed_loop.scenarios import get_scenario
+from odyssey_sim.plant.simulator import Simulator
 
 
 def best_of(fn, repeat: int) -> float:

@@ -2,7 +2,7 @@
 
 6 states (X, Z, theta and rates) + 1 delay state = 7 states, 4 split-ZOH inputs (quarter axes,
 eq. 6). The plant is the project's analytic hover model
-(:func:`odyssey_sim.linear_model.hover_linear_model`). Timed chain: split_zoh -> thrust-change
+(:func:`odyssey_sim.linear.model.hover_linear_model`). Timed chain: split_zoh -> thrust-change
 augmentation (eq. 8) -> dlqr -> stability radius. Prints the median (ms) over the repetitions
 and one JSON line.
 
@@ -18,10 +18,10 @@ import time
 
 import numpy as np
 
-from odyssey_sim import design, discretize
-from odyssey_sim.linear_model import hover_linear_model
-from odyssey_sim.params import DEFAULT_PARAMS
-from odyssey_sim.robustness import stability_radius
+from odyssey_sim.linear import design, discretize
+from odyssey_sim.linear.model import hover_linear_model
+from odyssey_sim.linear.robustness import stability_radius
+from odyssey_sim.vehicles.params import DEFAULT_PARAMS
 
 
 def vehicle_like_model() -> tuple[np.ndarray, np.ndarray, np.ndarray]:

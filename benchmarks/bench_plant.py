@@ -14,8 +14,8 @@ import mujoco
 import numpy as np
 
 from controllers.base import PlantCommand
-from odyssey_sim.mjcf_builder import build_odyssey_mjcf
-from odyssey_sim.sim import Simulator
+from odyssey_sim.plant.mjcf import build_odyssey_mjcf
+from odyssey_sim.plant.simulator import Simulator
 
 
 def _best_rate(run, steps: int, repeats: int) -> float:

@@ -22,10 +22,10 @@ from pathlib import Path
 
 import numpy as np
 
-from odyssey_sim import recording
-from odyssey_sim.recording import save_recording
-from odyssey_sim.sim import Simulator
-from odyssey_sim.trajectory import Trajectory
+from odyssey_sim.closed_loop.trajectory import Trajectory
+from odyssey_sim.io import recording
+from odyssey_sim.io.recording import save_recording
+from odyssey_sim.plant.simulator import Simulator
 
 
 def synthetic_trajectory(n: int, dt: float) -> Trajectory:

@@ -13,7 +13,7 @@ re-implemented here):
   ``bench_design.main`` (target median < 5 ms);
 * ``recording`` — writing a Rerun recording vs simulating the run it records:
   ``bench_recording.main`` (target < 10 % of the run);
-* ``sweep`` — :func:`odyssey_sim.studies.parallel_sweep` over the same cycle times with
+* ``sweep`` — :func:`odyssey_sim.studies.sweep.parallel_sweep` over the same cycle times with
   ``workers=1`` and with every core: wall times, speed-up, and whether the results are equal.
   The parallel time includes starting the worker processes (``spawn``; each imports the
   package), so small sweeps gain little.
@@ -40,7 +40,7 @@ from pathlib import Path
 from typing import Any
 
 from odyssey_sim.errors import InputError
-from odyssey_sim.outputs import check_writable, write_json_atomic
+from odyssey_sim.io.outputs import check_writable, write_json_atomic
 
 HERE = Path(__file__).resolve().parent
 if str(HERE) not in sys.path:  # the bench_* modules live next to this file
@@ -105,8 +105,8 @@ def bench_closed_loop(argv: list[str]) -> dict[str, Any]:
 
 
 def bench_sweep(spec: dict[str, Any]) -> dict[str, Any]:
-    from odyssey_sim.parallel import default_workers
-    from odyssey_sim.studies import parallel_sweep, parse_cycle_range
+    from odyssey_sim.studies.parallel import default_workers
+    from odyssey_sim.studies.sweep import parallel_sweep, parse_cycle_range
 
     cycles = parse_cycle_range(spec["cycles"])
     workers = default_workers()

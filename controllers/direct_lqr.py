@@ -3,8 +3,8 @@
 Design (paper §2): the 3-DOF vessel model about hover, ``xdot = A x + B u`` with
 ``x = [X, Z, theta, Xdot, Zdot, thetadot]`` (m, m, rad, m/s, m/s, rad/s) and
 ``u = [u_U, u_V]`` (N, body-frame force at the assembly axis) from
-:func:`odyssey_sim.linear_model.hover_linear_model`, and the continuous LQR
-``u = -K x`` minimising ``∫ xᵀQx + uᵀRu dt`` (:func:`odyssey_sim.design.lqr`).
+:func:`odyssey_sim.linear.model.hover_linear_model`, and the continuous LQR
+``u = -K x`` minimising ``∫ xᵀQx + uᵀRu dt`` (:func:`odyssey_sim.linear.design.lqr`).
 
 The force is applied through the plant's *ideal* actuator (``PlantCommand.ideal_force``), i.e.
 with no azimuth dynamics — exactly what the paper calls "the LQR implemented perfectly". The
@@ -43,10 +43,10 @@ import numpy as np
 from numpy.typing import ArrayLike
 
 from controllers.base import Controller, Measurement, PlantCommand
-from odyssey_sim.design import LQRResult, lqr
 from odyssey_sim.errors import InputError
-from odyssey_sim.linear_model import hover_linear_model
-from odyssey_sim.params import DEFAULT_PARAMS, VehicleParams
+from odyssey_sim.linear.design import LQRResult, lqr
+from odyssey_sim.linear.model import hover_linear_model
+from odyssey_sim.vehicles.params import DEFAULT_PARAMS, VehicleParams
 
 #: Default state weight (see the module docstring for how it was chosen).
 DEFAULT_Q: tuple[float, ...] = (1e2, 10**2.4, 10**3.5, 1e2, 1e2, 1e2)
@@ -58,7 +58,7 @@ def weight_matrix(value: ArrayLike, size: int, name: str) -> np.ndarray:
     """A ``size × size`` weight from a full matrix or a length-``size`` diagonal.
 
     Raises :class:`InputError` for a wrong shape or non-finite entries (definiteness is checked
-    by :mod:`odyssey_sim.design`).
+    by :mod:`odyssey_sim.linear.design`).
     """
     try:
         arr = np.asarray(value, dtype=float)

@@ -42,7 +42,7 @@ from controllers.base import Controller, Measurement, PlantCommand
 from controllers.direct_lqr import DEFAULT_Q, DEFAULT_R, design_force_lqr, positive_number
 from odyssey_sim.conventions import wrap_angle
 from odyssey_sim.errors import InputError
-from odyssey_sim.params import DEFAULT_PARAMS, VehicleParams
+from odyssey_sim.vehicles.params import DEFAULT_PARAMS, VehicleParams
 
 SIGNUM_SHAPES = ("clip", "tanh")
 _TWO_PI = 2.0 * math.pi

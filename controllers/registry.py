@@ -21,7 +21,7 @@ from controllers.direct_lqr import DirectLQR
 from controllers.nonlinear_thruster import NonlinearThruster
 from controllers.split_zoh import SplitZOH
 from odyssey_sim.errors import InputError
-from odyssey_sim.params import VehicleParams
+from odyssey_sim.vehicles.params import VehicleParams
 
 CONTROLLERS: dict[str, Callable[..., Controller]] = {
     DirectLQR.name: DirectLQR,

@@ -29,17 +29,18 @@ model's ``B``) the exact cycle map is ``x[k+1] = Φ x[k] + Γ u[k]``,
 ``Γ_i = ∫_{sub-interval i} e^{A(Δt-s)} b(α(s)) ds``:
 
 * ``design="exact"`` (default): the direction keeps turning inside each sub-interval —
-  :func:`odyssey_sim.discretize.rotating_zoh_constant_rate` (or
-  :func:`~odyssey_sim.discretize.rotating_zoh` for the sweep);
+  :func:`odyssey_sim.linear.discretize.rotating_zoh_constant_rate` (or
+  :func:`~odyssey_sim.linear.discretize.rotating_zoh` for the sweep);
 * ``design="quarter"``: the paper's approximation (eq. 6): sub-interval ``i`` uses the fixed
   direction of its axis ``(i-1)·2π/n`` (for the sweep: ``α`` at the sub-interval's midpoint),
-  through :func:`~odyssey_sim.discretize.split_zoh`.
+  through :func:`~odyssey_sim.linear.discretize.split_zoh`.
 
 The plant is augmented with the delay state ``x_7[k+1] = u_n[k]`` and the eq. 8 cost
-(:func:`odyssey_sim.design.thrust_change_penalty`, weights ``a`` on levels and ``b`` on changes,
-1/N²), and ``u[k] = -K [x[k]; x_7[k]]`` comes from :func:`odyssey_sim.design.dlqr`. The
-controller tracks ``x_7`` itself (the last *commanded* level of the previous cycle, after
-clipping each level to ``±F_max``, ``F_max = params.max_vectored_thrust``).
+(:func:`odyssey_sim.linear.design.thrust_change_penalty`, weights ``a`` on levels and ``b``
+on changes, 1/N²), and ``u[k] = -K [x[k]; x_7[k]]`` comes from
+:func:`odyssey_sim.linear.design.dlqr`. The controller tracks ``x_7`` itself (the last *commanded*
+level of the previous cycle, after clipping each level to ``±F_max``, ``F_max =
+params.max_vectored_thrust``).
 
 Timing: with ``update_period = Δt/n`` the runner calls :meth:`SplitZOH.update` at
 ``t_0 + j Δt/n``; call ``j`` applies ``u_{(j mod n) + 1}`` and, when ``j mod n = 0``, first
@@ -62,8 +63,9 @@ from numpy.typing import ArrayLike
 
 from controllers.base import Controller, Measurement, PlantCommand
 from controllers.direct_lqr import positive_number, weight_matrix
-from odyssey_sim.design import AugmentedDesign, LQRResult, dlqr, thrust_change_penalty
-from odyssey_sim.discretize import (
+from odyssey_sim.errors import InputError
+from odyssey_sim.linear.design import AugmentedDesign, LQRResult, dlqr, thrust_change_penalty
+from odyssey_sim.linear.discretize import (
     even_widths,
     fixed_direction_inputs,
     rotating_zoh,
@@ -71,9 +73,8 @@ from odyssey_sim.discretize import (
     split_zoh,
     sweep_azimuth,
 )
-from odyssey_sim.errors import InputError
-from odyssey_sim.linear_model import hover_linear_model
-from odyssey_sim.params import DEFAULT_PARAMS, VehicleParams
+from odyssey_sim.linear.model import hover_linear_model
+from odyssey_sim.vehicles.params import DEFAULT_PARAMS, VehicleParams
 
 #: Fig. 4 state weight: Q_X = Q_Z = 1e4, Q_theta = 1e5, velocities 1e-4.
 FIG4_Q: tuple[float, ...] = (1e4, 1e4, 1e5, 1e-4, 1e-4, 1e-4)

@@ -2,7 +2,7 @@
 control with one or more azimuthing thrusters").
 
 Conventions (frames, signs, state order): :mod:`odyssey_sim.conventions`.
-Parameters (with sources): :mod:`odyssey_sim.params`.
+Parameters (with sources): :mod:`odyssey_sim.vehicles.params`.
 """
 
 __version__ = "0.1.0"

@@ -1,9 +1,9 @@
 """Independent 6-DOF reference model of Odyssey IV in Fossen's vector form (tests only).
 
-Written from :class:`~odyssey_sim.params.VehicleParams` alone: no MuJoCo, and nothing from
-``odyssey_sim.hydrodynamics`` or ``odyssey_sim.sim``. Fossen (2021), body frame ``b`` at the
-CG (x forward, y starboard, z down), NED inertial frame, unit quaternion ``q = [eta, eps]``
-(NED-from-body)::
+Written from :class:`~odyssey_sim.vehicles.params.VehicleParams` alone: no MuJoCo, and nothing from
+``odyssey_sim.plant.hydrodynamics`` or ``odyssey_sim.plant.simulator``. Fossen (2021), body
+frame ``b`` at the CG (x forward, y starboard, z down), NED inertial frame, unit quaternion ``q =
+[eta, eps]`` (NED-from-body)::
 
     p_dot = R(q) nu_1,          q_dot = 1/2 [-eps^T; eta I + S(eps)] nu_2
 
@@ -40,7 +40,7 @@ from dataclasses import dataclass, field
 import numpy as np
 from scipy.integrate import solve_ivp
 
-from odyssey_sim.params import VehicleParams
+from odyssey_sim.vehicles.params import VehicleParams
 
 RTOL = 1e-10
 ATOL = 1e-12

@@ -7,8 +7,8 @@ import json
 
 import pytest
 
-from odyssey_sim import cli
-from odyssey_sim.metrics import METRIC_KEYS
+from odyssey_sim.cli import app as cli
+from odyssey_sim.closed_loop.metrics import METRIC_KEYS
 
 
 @pytest.mark.parametrize(
@@ -51,7 +51,7 @@ def test_run_writes_metrics_json_atomically(tmp_path, capsys):
 
 
 def test_default_run_writes_recording(tmp_path, monkeypatch, capsys):
-    pytest.importorskip("odyssey_sim.recording")
+    pytest.importorskip("odyssey_sim.io.recording")
     monkeypatch.chdir(tmp_path)
     assert cli.main(["run", "--duration", "1"]) == 0
     assert (tmp_path / "odyssey-run.rrd").stat().st_size > 0
@@ -59,7 +59,7 @@ def test_default_run_writes_recording(tmp_path, monkeypatch, capsys):
 
 
 def test_divergence_exit_1(tmp_path, monkeypatch, capsys):
-    import odyssey_sim.runner as runner
+    import odyssey_sim.closed_loop.runner as runner
 
     real = runner.run_closed_loop
 

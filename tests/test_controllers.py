@@ -13,11 +13,11 @@ from controllers.direct_lqr import DEFAULT_Q, DEFAULT_R, DirectLQR
 from controllers.nonlinear_thruster import NonlinearThruster
 from controllers.registry import list_controllers, make_controller
 from controllers.split_zoh import SplitZOH, cycle_model
+from odyssey_sim.closed_loop.scenarios import DEFAULT_OFFSET
 from odyssey_sim.conventions import wrap_angle
-from odyssey_sim.discretize import even_widths, rotating_zoh_constant_rate
 from odyssey_sim.errors import InputError
-from odyssey_sim.linear_model import hover_linear_model, transmission_zeros
-from odyssey_sim.scenarios import DEFAULT_OFFSET
+from odyssey_sim.linear.discretize import even_widths, rotating_zoh_constant_rate
+from odyssey_sim.linear.model import hover_linear_model, transmission_zeros
 
 
 def meas(state=(0.0,) * 6, t=0.0, alpha=0.0):

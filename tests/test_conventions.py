@@ -9,8 +9,8 @@ from fossen_reference import paper_signals, quat_from_euler, state_from_mujoco
 
 from controllers.base import PlantCommand
 from odyssey_sim.conventions import FLIP, pitch_from_rotation_mj, pitch_quat_mj
-from odyssey_sim.params import DEFAULT_PARAMS as P
-from odyssey_sim.sim import Simulator
+from odyssey_sim.plant.simulator import Simulator
+from odyssey_sim.vehicles.params import DEFAULT_PARAMS as P
 
 THETA10 = np.radians(10.0)
 

@@ -1,4 +1,4 @@
-"""Tests for odyssey_sim.design: LQR wrappers and the eq. 8 thrust-change penalty."""
+"""Tests for odyssey_sim.linear.design: LQR wrappers and the eq. 8 thrust-change penalty."""
 
 from __future__ import annotations
 
@@ -8,7 +8,7 @@ import pytest
 from hypothesis import given, settings
 from hypothesis import strategies as st
 
-from odyssey_sim import design, discretize
+from odyssey_sim.linear import design, discretize
 
 
 def oscillator():

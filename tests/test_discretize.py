@@ -1,4 +1,4 @@
-"""Tests for odyssey_sim.discretize: closed forms against brute-force ODE integration."""
+"""Tests for odyssey_sim.linear.discretize: closed forms against brute-force ODE integration."""
 
 from __future__ import annotations
 
@@ -10,7 +10,7 @@ import pytest
 from scipy.integrate import solve_ivp
 from scipy.linalg import expm
 
-from odyssey_sim import discretize as dz
+from odyssey_sim.linear import discretize as dz
 
 RTOL_ODE = 1e-12
 ATOL_ODE = 1e-14

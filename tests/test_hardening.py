@@ -6,8 +6,8 @@ nothing written (not even the default ``odyssey-run.rrd``); divergence -> exit 1
 Cost: a ``python -m odyssey_sim.cli`` process spends ~2 s importing python-control, MuJoCo and
 Rerun before it can reject anything, so ~45 subprocesses would take over a minute on 2 cores.
 The bad-input matrix therefore runs through one *fork server*: a process that imports those
-dependencies once (never ``odyssey_sim.cli`` itself), then per case forks, ``chdir``s into the
-case's own empty folder, redirects fd 1/2 to files and runs ``odyssey_sim.cli`` exactly as
+dependencies once (never ``odyssey_sim.cli.app`` itself), then per case forks, ``chdir``s into the
+case's own empty folder, redirects fd 1/2 to files and runs ``odyssey_sim.cli.app`` exactly as
 ``python -m`` does (``runpy.run_module(..., run_name="__main__")``; an uncaught exception
 prints its traceback and exits 1, as the interpreter would). ``test_fork_server_matches_real_cli``
 checks, on a sample of cases, that real ``python -m odyssey_sim.cli`` processes give the same
@@ -39,12 +39,13 @@ IS_ROOT = hasattr(os, "geteuid") and os.geteuid() == 0
 # ---- the fork server ------------------------------------------------------------------------
 _FORK_SERVER = r"""
 import json, os, runpy, sys, traceback
-import controllers.registry, odyssey_sim.runner, odyssey_sim.studies, odyssey_sim.metrics
+import controllers.registry, odyssey_sim.closed_loop.runner, odyssey_sim.studies.sweep
+import odyssey_sim.closed_loop.metrics
 try:
-    import odyssey_sim.recording
+    import odyssey_sim.io.recording
 except ImportError:
     pass
-assert "odyssey_sim.cli" not in sys.modules
+assert "odyssey_sim.cli.app" not in sys.modules
 cases = json.load(sys.stdin)
 concurrency = max(1, len(os.sched_getaffinity(0)))
 running, results = {}, {}
@@ -57,7 +58,7 @@ def child(case):
             f = os.open(case[name], os.O_WRONLY | os.O_CREAT | os.O_TRUNC, 0o600)
             os.dup2(f, fd)
             os.close(f)
-        sys.argv = ["odyssey_sim/cli.py", *case["argv"]]
+        sys.argv = ["odyssey_sim", *case["argv"]]
         try:
             runpy.run_module("odyssey_sim.cli", run_name="__main__", alter_sys=True)
             code = 0
@@ -371,13 +372,13 @@ def _split_zoh_args():
 
 def _api_cases():
     from controllers.registry import make_controller
-    from odyssey_sim.design import dlqr
-    from odyssey_sim.discretize import split_zoh
-    from odyssey_sim.params import VehicleParams
-    from odyssey_sim.robustness import stability_radius
-    from odyssey_sim.runner import run_closed_loop
-    from odyssey_sim.scenarios import Scenario
-    from odyssey_sim.sim import Simulator
+    from odyssey_sim.closed_loop.runner import run_closed_loop
+    from odyssey_sim.closed_loop.scenarios import Scenario
+    from odyssey_sim.linear.design import dlqr
+    from odyssey_sim.linear.discretize import split_zoh
+    from odyssey_sim.linear.robustness import stability_radius
+    from odyssey_sim.plant.simulator import Simulator
+    from odyssey_sim.vehicles.params import VehicleParams
 
     A, Bs, w = _split_zoh_args()
 
@@ -459,11 +460,11 @@ def test_api_bad_input(case_id):
 
 def _api_bugs():
     from controllers.registry import make_controller
-    from odyssey_sim.discretize import split_zoh
-    from odyssey_sim.params import VehicleParams
-    from odyssey_sim.runner import run_closed_loop
-    from odyssey_sim.sim import Simulator
-    from odyssey_sim.studies import parse_cycle_range
+    from odyssey_sim.closed_loop.runner import run_closed_loop
+    from odyssey_sim.linear.discretize import split_zoh
+    from odyssey_sim.plant.simulator import Simulator
+    from odyssey_sim.studies.sweep import parse_cycle_range
+    from odyssey_sim.vehicles.params import VehicleParams
 
     A, Bs, w = _split_zoh_args()
 
@@ -582,7 +583,7 @@ def test_parse_cycle_range_huge_count_is_refused():
     code = (
         "import resource, sys\n"
         "resource.setrlimit(resource.RLIMIT_AS, (2 << 30, 2 << 30))\n"
-        "from odyssey_sim.studies import parse_cycle_range\n"
+        "from odyssey_sim.studies.sweep import parse_cycle_range\n"
         "from odyssey_sim.errors import InputError\n"
         "try:\n"
         "    parse_cycle_range('0.001:1000:0.000001')\n"
@@ -634,7 +635,7 @@ def _split_zoh_inputs(draw):
 @settings(max_examples=50, deadline=None, suppress_health_check=[HealthCheck.too_slow])
 @given(_split_zoh_inputs())
 def test_split_zoh_finite_or_input_error(args):
-    from odyssey_sim.discretize import split_zoh
+    from odyssey_sim.linear.discretize import split_zoh
 
     A, Bs, widths = args
     try:
@@ -705,7 +706,7 @@ def test_make_controller_builds_or_input_error(request_):
     )
 )
 def test_parse_cycle_range_positive_floats_or_input_error(text):
-    from odyssey_sim.studies import parse_cycle_range
+    from odyssey_sim.studies.sweep import parse_cycle_range
 
     try:
         values = parse_cycle_range(text)
@@ -730,7 +731,7 @@ _vec = st.lists(st.floats(allow_nan=True, allow_infinity=True), min_size=0, max_
     duration=st.one_of(st.floats(), st.integers(-2, 5)),
 )
 def test_scenario_valid_or_input_error(name, state, alpha, current, noise, duration):
-    from odyssey_sim.scenarios import Scenario
+    from odyssey_sim.closed_loop.scenarios import Scenario
 
     try:
         sc = Scenario(name, "d", state, alpha, current, noise, duration)
@@ -751,7 +752,7 @@ def _strict_json(metrics) -> dict:
 @pytest.mark.parametrize("name", ["direct-lqr", "nonlinear-thruster", "split-zoh"])
 def test_huge_timestep_diverges_and_is_reported(name):
     from controllers.registry import make_controller
-    from odyssey_sim.runner import run_closed_loop
+    from odyssey_sim.closed_loop.runner import run_closed_loop
 
     r = run_closed_loop(make_controller(name), "default", timestep=0.05, duration=5.0)
     assert r.diverged and r.metrics["diverged"] is True
@@ -764,8 +765,8 @@ def test_huge_timestep_diverges_and_is_reported(name):
 def test_absurd_but_valid_params_diverge_and_are_reported():
     """A valid parameter set (servo gain 1e6 N m s, so its explicit-Euler step is unstable)."""
     from controllers.registry import make_controller
-    from odyssey_sim.params import VehicleParams
-    from odyssey_sim.runner import run_closed_loop
+    from odyssey_sim.closed_loop.runner import run_closed_loop
+    from odyssey_sim.vehicles.params import VehicleParams
 
     r = run_closed_loop(
         make_controller("split-zoh"), "default", params=VehicleParams(servo_kv=1e6), duration=5.0
@@ -801,7 +802,7 @@ class _NaNAfter:
 
 @pytest.mark.parametrize("k", [0, 3])
 def test_nan_command_is_divergence_not_nan_metrics(k):
-    from odyssey_sim.runner import run_closed_loop
+    from odyssey_sim.closed_loop.runner import run_closed_loop
 
     r = run_closed_loop(_NaNAfter.make(k), "default", duration=2.0)
     assert r.diverged

@@ -1,4 +1,5 @@
-"""Physics of ``odyssey_sim.hydrodynamics`` in the MuJoCo plant, each test with a reason to fail.
+"""Physics of ``odyssey_sim.plant.hydrodynamics`` in the MuJoCo plant, each test with a reason
+to fail.
 
 Expected numbers come from the parameters and textbook formulas (or from the independent
 reference ODE in ``tests/fossen_reference.py``), never from the module under test.
@@ -19,9 +20,9 @@ from fossen_reference import (
 )
 
 from odyssey_sim.conventions import pitch_quat_mj
-from odyssey_sim.hydrodynamics import Hydrodynamics, HydroSwitches
-from odyssey_sim.params import DEFAULT_PARAMS, VehicleParams
-from odyssey_sim.sim import Simulator
+from odyssey_sim.plant.hydrodynamics import Hydrodynamics, HydroSwitches
+from odyssey_sim.plant.simulator import Simulator
+from odyssey_sim.vehicles.params import DEFAULT_PARAMS, VehicleParams
 
 P = DEFAULT_PARAMS
 INERTIA_ONLY = HydroSwitches(damping=False, buoyancy=False, fin_lift=False)

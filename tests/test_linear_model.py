@@ -9,15 +9,15 @@ import sys
 import numpy as np
 import pytest
 
-from odyssey_sim.linear_model import (
+from odyssey_sim.linear.model import (
     force_map_3dof,
     hover_linear_model,
     mass_matrix_3dof,
     thrust_direction_input,
     transmission_zeros,
 )
-from odyssey_sim.linearize import linearize_mujoco, max_relative_difference
-from odyssey_sim.params import DEFAULT_PARAMS
+from odyssey_sim.plant.identification import linearize_mujoco, max_relative_difference
+from odyssey_sim.vehicles.params import DEFAULT_PARAMS
 
 
 @pytest.fixture(scope="module")

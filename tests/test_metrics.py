@@ -8,8 +8,7 @@ import math
 import numpy as np
 import pytest
 
-from odyssey_sim.errors import InputError
-from odyssey_sim.metrics import (
+from odyssey_sim.closed_loop.metrics import (
     DEFAULT_BAND,
     DEFAULT_DEADBAND,
     METRIC_KEYS,
@@ -23,7 +22,8 @@ from odyssey_sim.metrics import (
     settling_time,
     sign_changes,
 )
-from odyssey_sim.trajectory import Trajectory
+from odyssey_sim.closed_loop.trajectory import Trajectory
+from odyssey_sim.errors import InputError
 
 DEG = math.pi / 180.0
 DESIGN_KEYS = {

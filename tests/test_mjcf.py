@@ -6,18 +6,18 @@ import mujoco
 import numpy as np
 import pytest
 
-from odyssey_sim.mjcf_builder import (
+from odyssey_sim.plant.mjcf import (
     ACTUATORS,
     DEFAULT_MJCF,
     MJCF_DIR,
     build_odyssey_mjcf,
     hull_inertial,
 )
-from odyssey_sim.params import DEFAULT_PARAMS
+from odyssey_sim.vehicles.params import DEFAULT_PARAMS
 
 
 def test_committed_mjcf_is_generator_output():
-    """mjcf/odyssey4.xml must be regenerated (python -m odyssey_sim.mjcf_builder) after any
+    """mjcf/odyssey4.xml must be regenerated (python -m odyssey_sim.plant.mjcf) after any
     parameter change: a single source of numbers."""
     assert DEFAULT_MJCF.read_text() == build_odyssey_mjcf(DEFAULT_PARAMS)
 

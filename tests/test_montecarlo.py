@@ -1,5 +1,5 @@
-"""Tests for odyssey_sim.montecarlo: sampler, nominal reproduction, the Martin-Hewer guarantee
-as implemented, the design-time prediction, a tiny end-to-end study and its CLI."""
+"""Tests for odyssey_sim.studies.montecarlo: sampler, nominal reproduction, the Martin-Hewer
+guarantee as implemented, the design-time prediction, a tiny end-to-end study and its CLI."""
 
 from __future__ import annotations
 
@@ -13,12 +13,12 @@ import numpy as np
 import pytest
 
 from controllers.registry import make_controller
-from odyssey_sim import montecarlo as mc
+from odyssey_sim.closed_loop.metrics import acceptable
+from odyssey_sim.closed_loop.runner import run_closed_loop
 from odyssey_sim.errors import InputError
-from odyssey_sim.metrics import acceptable
-from odyssey_sim.params import DEFAULT_PARAMS
-from odyssey_sim.robustness import stability_radius
-from odyssey_sim.runner import run_closed_loop
+from odyssey_sim.linear.robustness import stability_radius
+from odyssey_sim.studies import montecarlo as mc
+from odyssey_sim.vehicles.params import DEFAULT_PARAMS
 
 TINY = dict(controllers=["direct-lqr", "split-zoh"], n_samples=3, seed=7, duration=6.0)
 
@@ -327,7 +327,7 @@ def test_bad_input_before_any_run(kwargs, monkeypatch):
     def boom(*a, **k):
         raise AssertionError("a run started")
 
-    monkeypatch.setattr("odyssey_sim.parallel.parallel_map", boom)
+    monkeypatch.setattr("odyssey_sim.studies.parallel.parallel_map", boom)
     args = {"controllers": ["split-zoh"], "n_samples": 2, "seed": 0, **kwargs}
     with pytest.raises(InputError):
         mc.run_monte_carlo(**args)
@@ -358,7 +358,7 @@ def test_cli_bad_input(argv, monkeypatch, tmp_path):
     def boom(*a, **k):
         raise AssertionError("a run started")
 
-    monkeypatch.setattr("odyssey_sim.parallel.parallel_map", boom)
+    monkeypatch.setattr("odyssey_sim.studies.parallel.parallel_map", boom)
     args = _parse(argv)
     with pytest.raises(InputError):
         args.handler(args)
@@ -413,15 +413,15 @@ def test_cli_writes_json_atomically(tiny_parallel, monkeypatch, tmp_path, capsys
     ],
 )
 def test_registered_in_odyssey_sim_cli(argv, monkeypatch, capsys):
-    """Through ``odyssey_sim.cli.main`` once ``odyssey_sim.montecarlo`` is in
+    """Through ``odyssey_sim.cli.app.main`` once ``odyssey_sim.studies.montecarlo`` is in
     ``SUBCOMMAND_MODULES``: one line on stderr, exit 2, no run."""
-    from odyssey_sim import cli
+    from odyssey_sim.cli import app as cli
 
     def boom(*a, **k):
         raise AssertionError("a run started")
 
-    monkeypatch.setattr("odyssey_sim.parallel.parallel_map", boom)
-    monkeypatch.setattr(cli, "SUBCOMMAND_MODULES", ("odyssey_sim.montecarlo",))
+    monkeypatch.setattr("odyssey_sim.studies.parallel.parallel_map", boom)
+    monkeypatch.setattr(cli, "SUBCOMMAND_MODULES", ("odyssey_sim.studies.montecarlo",))
     try:
         status = cli.main(argv)
     except SystemExit as exc:  # argparse type errors exit from the parser

@@ -1,4 +1,4 @@
-"""Tests for the Fig. 3 oscillator study (odyssey_sim.oscillator_study)."""
+"""Tests for the Fig. 3 oscillator study (odyssey_sim.studies.oscillator)."""
 
 from __future__ import annotations
 
@@ -8,9 +8,9 @@ import mujoco
 import numpy as np
 import pytest
 
-from odyssey_sim import discretize
-from odyssey_sim import oscillator_study as osc
-from odyssey_sim.robustness import stability_radius
+from odyssey_sim.linear import discretize
+from odyssey_sim.linear.robustness import stability_radius
+from odyssey_sim.studies import oscillator as osc
 
 Q_I = np.eye(2)
 

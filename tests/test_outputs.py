@@ -8,7 +8,7 @@ import os
 import pytest
 
 from odyssey_sim.errors import InputError
-from odyssey_sim.outputs import check_writable, write_json_atomic, write_text_atomic
+from odyssey_sim.io.outputs import check_writable, write_json_atomic, write_text_atomic
 
 
 def test_check_writable_accepts_and_leaves_nothing(tmp_path):

@@ -4,7 +4,7 @@ from __future__ import annotations
 
 import io
 
-from odyssey_sim.parallel import Progress, parallel_map
+from odyssey_sim.studies.parallel import Progress, parallel_map
 
 
 def _square(x: int) -> int:

@@ -7,7 +7,7 @@ import math
 import numpy as np
 import pytest
 
-from odyssey_sim.params import DEFAULT_PARAMS, VehicleParams
+from odyssey_sim.vehicles.params import DEFAULT_PARAMS, VehicleParams
 
 
 @pytest.mark.parametrize(

@@ -16,11 +16,11 @@ import pytest
 from rerun.chunk import RrdReader
 
 import odyssey_sim
-from odyssey_sim import recording
+from odyssey_sim.closed_loop.metrics import azimuth_travel, thrust_effort
+from odyssey_sim.closed_loop.trajectory import Trajectory
 from odyssey_sim.errors import InputError
-from odyssey_sim.metrics import azimuth_travel, thrust_effort
-from odyssey_sim.mjcf_builder import build_odyssey_mjcf
-from odyssey_sim.recording import (
+from odyssey_sim.io import recording
+from odyssey_sim.io.recording import (
     ARROW_SCALE,
     TIMELINE,
     change_indices,
@@ -28,7 +28,7 @@ from odyssey_sim.recording import (
     sample_indices,
     save_recording,
 )
-from odyssey_sim.trajectory import Trajectory
+from odyssey_sim.plant.mjcf import build_odyssey_mjcf
 
 N = 2000
 DT = 0.02  # 50 Hz: at the default max rate, so every sample is recorded

@@ -1,6 +1,6 @@
 """MuJoCo plant vs the independent Fossen-form reference ODE (``tests/fossen_reference.py``).
 
-The reference knows nothing of MuJoCo or of ``odyssey_sim.hydrodynamics``; agreement of the
+The reference knows nothing of MuJoCo or of ``odyssey_sim.plant.hydrodynamics``; agreement of the
 instantaneous accelerations (to ~1e-9) and of 20 s trajectories (to < 1 % of each signal's
 range) means the MuJoCo plant integrates Fossen's equations for this vehicle.
 """
@@ -22,7 +22,7 @@ from fossen_reference import (
 )
 
 from controllers.base import PlantCommand
-from odyssey_sim.sim import Simulator
+from odyssey_sim.plant.simulator import Simulator
 
 SAMPLE_STEPS = 5  # compare every 10 ms
 # Piecewise-constant ideal-actuator sequence (duration s, u_U N, u_V N): 20 s in all.

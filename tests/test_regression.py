@@ -1,4 +1,4 @@
-"""Golden-baseline regression check (``odyssey-sim check``, :mod:`odyssey_sim.regression`).
+"""Golden-baseline regression check (``odyssey-sim check``, :mod:`odyssey_sim.studies.regression`).
 
 * The committed ``tests/baselines/*.json`` cover the issue-6 case matrix, their tolerances are
   exactly ``max(3 x recorded variation, floor)`` (not hand-tuned), and recomputing every case
@@ -26,9 +26,10 @@ from pathlib import Path
 
 import pytest
 
-from odyssey_sim import cli, regression
-from odyssey_sim.metrics import METRIC_KEYS
-from odyssey_sim.regression import (
+from odyssey_sim.cli import app as cli
+from odyssey_sim.closed_loop.metrics import METRIC_KEYS
+from odyssey_sim.studies import regression
+from odyssey_sim.studies.regression import (
     CASES,
     DEFAULT_BASELINE_DIR,
     FLOORS,
@@ -42,7 +43,7 @@ CASE_NAMES = [c.name for c in CASES]
 
 
 def _modules() -> tuple[str, ...]:
-    return tuple(dict.fromkeys((*cli.SUBCOMMAND_MODULES, "odyssey_sim.regression")))
+    return tuple(dict.fromkeys((*cli.SUBCOMMAND_MODULES, "odyssey_sim.studies.regression")))
 
 
 def run_check(*argv: str) -> tuple[int, str, str]:
@@ -278,7 +279,7 @@ def test_bad_arguments_exit_2_with_one_line(argv):
 def test_help_and_light_import():
     code, out, _ = run_check("--help")
     assert code == 0 and "--update" in out and "--baseline" in out
-    probe = "import sys, odyssey_sim.regression; print('mujoco' in sys.modules)"
+    probe = "import sys, odyssey_sim.studies.regression; print('mujoco' in sys.modules)"
     res = subprocess.run([sys.executable, "-c", probe], capture_output=True, text=True)
     assert res.stdout.strip() == "False", res.stderr
 

@@ -1,4 +1,4 @@
-"""Tests for odyssey_sim.robustness: stability radius and loop margins with known answers."""
+"""Tests for odyssey_sim.linear.robustness: stability radius and loop margins with known answers."""
 
 from __future__ import annotations
 
@@ -9,8 +9,8 @@ import pytest
 from scipy.optimize import minimize_scalar
 from scipy.stats import ortho_group, unitary_group
 
-from odyssey_sim import design, discretize
-from odyssey_sim.robustness import loop_margins, sigma_min_on_circle, stability_radius
+from odyssey_sim.linear import design, discretize
+from odyssey_sim.linear.robustness import loop_margins, sigma_min_on_circle, stability_radius
 
 
 def brute_force_radius(G, n=200_000):

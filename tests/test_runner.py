@@ -10,14 +10,14 @@ import pytest
 
 from controllers.base import Controller, Measurement, PlantCommand
 from controllers.registry import make_controller
-from odyssey_sim.errors import InputError
-from odyssey_sim.runner import (
+from odyssey_sim.closed_loop.runner import (
     _hull_rotations,
     ideal_force_azimuth,
     paper_coordinates,
     run_closed_loop,
 )
-from odyssey_sim.sim import Simulator
+from odyssey_sim.errors import InputError
+from odyssey_sim.plant.simulator import Simulator
 
 
 class Probe(Controller):

@@ -9,14 +9,14 @@ import math
 import numpy as np
 import pytest
 
-from odyssey_sim.errors import InputError
-from odyssey_sim.scenarios import (
+from odyssey_sim.closed_loop.scenarios import (
     SCENARIOS,
     MeasurementNoise,
     Scenario,
     get_scenario,
     list_scenarios,
 )
+from odyssey_sim.errors import InputError
 
 DEG = math.pi / 180.0
 

@@ -7,7 +7,7 @@ import pytest
 
 from controllers.base import PlantCommand
 from odyssey_sim.errors import DivergenceError, InputError
-from odyssey_sim.sim import DEFAULT_TIMESTEP, Simulator
+from odyssey_sim.plant.simulator import DEFAULT_TIMESTEP, Simulator
 
 COMMAND_PERIOD = 0.04  # s: a multiple of every timestep tried below
 
@@ -100,8 +100,8 @@ def test_unreadable_mjcf(tmp_path):
 
 
 def test_mjcf_file_must_match_params(tmp_path):
-    from odyssey_sim.mjcf_builder import DEFAULT_MJCF
-    from odyssey_sim.params import DEFAULT_PARAMS
+    from odyssey_sim.plant.mjcf import DEFAULT_MJCF
+    from odyssey_sim.vehicles.params import DEFAULT_PARAMS
 
     Simulator(mjcf_path=DEFAULT_MJCF)  # the committed file matches the defaults
     with pytest.raises(InputError, match="mass"):
@@ -126,7 +126,7 @@ def test_state_roundtrip():
 
 def test_thrust_lag_is_first_order():
     """Step command: delivered thrust follows 1 - exp(-t/tau) (filterexact is exact)."""
-    from odyssey_sim.params import DEFAULT_PARAMS
+    from odyssey_sim.vehicles.params import DEFAULT_PARAMS
 
     tau = DEFAULT_PARAMS.thrust_time_constant
     sim = Simulator()
@@ -142,7 +142,7 @@ def test_thrust_lag_is_first_order():
 
 
 def test_thrust_limit_per_thruster():
-    from odyssey_sim.params import DEFAULT_PARAMS
+    from odyssey_sim.vehicles.params import DEFAULT_PARAMS
 
     sim = Simulator(thrust_lag=False)
     sim.apply_command(PlantCommand(vectored_thrust=1e4))
@@ -151,7 +151,7 @@ def test_thrust_limit_per_thruster():
 
 
 def test_thrust_gain_scales_delivered_thrust():
-    from odyssey_sim.params import DEFAULT_PARAMS
+    from odyssey_sim.vehicles.params import DEFAULT_PARAMS
 
     sim = Simulator(DEFAULT_PARAMS.replace(thrust_gain=0.8), thrust_lag=False)
     sim.apply_command(PlantCommand(vectored_thrust=100.0))
@@ -161,7 +161,7 @@ def test_thrust_gain_scales_delivered_thrust():
 
 def test_step_log_drops_rows_after_mujoco_reset():
     """MuJoCo resets the data (time -> 0) on a bad state; rows after that are not the run."""
-    from odyssey_sim.sim import StepLog
+    from odyssey_sim.plant.simulator import StepLog
 
     sim = Simulator()
     log = StepLog(sim.model, 10)
@@ -177,7 +177,7 @@ def test_step_log_drops_rows_after_mujoco_reset():
 
 
 def test_step_log_every_n_steps():
-    from odyssey_sim.sim import StepLog
+    from odyssey_sim.plant.simulator import StepLog
 
     sim = Simulator()
     log = StepLog(sim.model, 20, every=3)

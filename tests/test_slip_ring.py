@@ -8,8 +8,8 @@ import pytest
 
 from controllers.base import PlantCommand
 from odyssey_sim.conventions import FLIP
-from odyssey_sim.params import DEFAULT_PARAMS as P
-from odyssey_sim.sim import Simulator
+from odyssey_sim.plant.simulator import Simulator
+from odyssey_sim.vehicles.params import DEFAULT_PARAMS as P
 
 
 def site_x_axis_body(sim: Simulator, name: str) -> np.ndarray:

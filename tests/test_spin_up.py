@@ -11,10 +11,10 @@ import pytest
 
 from controllers.base import PlantCommand
 from controllers.registry import make_controller
-from odyssey_sim.hydrodynamics import HydroSwitches
-from odyssey_sim.runner import run_closed_loop
-from odyssey_sim.scenarios import get_scenario
-from odyssey_sim.sim import Simulator
+from odyssey_sim.closed_loop.runner import run_closed_loop
+from odyssey_sim.closed_loop.scenarios import get_scenario
+from odyssey_sim.plant.hydrodynamics import HydroSwitches
+from odyssey_sim.plant.simulator import Simulator
 
 
 def test_spin_up_reaction_conserves_angular_momentum():

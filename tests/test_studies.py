@@ -5,7 +5,7 @@ from __future__ import annotations
 import pytest
 
 from odyssey_sim.errors import InputError
-from odyssey_sim.studies import parse_cycle_range
+from odyssey_sim.studies.sweep import parse_cycle_range
 
 
 def test_parse_cycle_range_inclusive():
@@ -23,8 +23,8 @@ def test_parse_cycle_range_rejects(text):
 
 @pytest.mark.slow
 def test_parallel_sweep_equals_serial():
-    from odyssey_sim.runner import sweep_cycle_times
-    from odyssey_sim.studies import parallel_sweep
+    from odyssey_sim.closed_loop.runner import sweep_cycle_times
+    from odyssey_sim.studies.sweep import parallel_sweep
 
     cycles = [0.9, 1.2]
     par = parallel_sweep("split-zoh", cycles, duration=4.0, workers=2, progress=False)
@@ -34,7 +34,7 @@ def test_parallel_sweep_equals_serial():
 
 
 def test_parallel_sweep_validates_before_running():
-    from odyssey_sim.studies import parallel_sweep
+    from odyssey_sim.studies.sweep import parallel_sweep
 
     with pytest.raises(InputError):
         parallel_sweep("no-such-controller", [1.0], progress=False)

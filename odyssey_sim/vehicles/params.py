@@ -11,7 +11,7 @@ Every field carries a source tag, as in ``shared/reference/odyssey-parameters.md
 * **[G]** guess (with the reasoning), **[C]** calibrated to the paper's 1.53 rad/s pitch mode.
 
 The MJCF model (``mjcf/odyssey4.xml``) is *generated* from these values by
-:mod:`odyssey_sim.mjcf_builder`; a test keeps the committed file identical to the generator.
+:mod:`odyssey_sim.plant.mjcf`; a test keeps the committed file identical to the generator.
 """
 
 from __future__ import annotations

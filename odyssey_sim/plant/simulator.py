@@ -35,9 +35,9 @@ import numpy as np
 from controllers.base import Measurement, PlantCommand
 from odyssey_sim.conventions import FLIP, pitch_quat_mj, quat_to_rotation
 from odyssey_sim.errors import DivergenceError, InputError
-from odyssey_sim.hydrodynamics import Hydrodynamics, HydroSwitches
-from odyssey_sim.mjcf_builder import ACTUATORS, build_odyssey_mjcf
-from odyssey_sim.params import DEFAULT_PARAMS, VehicleParams
+from odyssey_sim.plant.hydrodynamics import Hydrodynamics, HydroSwitches
+from odyssey_sim.plant.mjcf import ACTUATORS, build_odyssey_mjcf
+from odyssey_sim.vehicles.params import DEFAULT_PARAMS, VehicleParams
 
 DEFAULT_TIMESTEP = 0.002  # s, see module docstring
 

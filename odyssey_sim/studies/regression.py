@@ -3,7 +3,7 @@
 What is compared, and why
 -------------------------
 A small matrix of closed-loop runs (:data:`CASES`) is re-simulated and its metrics dict
-(:func:`odyssey_sim.metrics.compute_metrics`, the DESIGN.md keys) is compared, metric by
+(:func:`odyssey_sim.closed_loop.metrics.compute_metrics`, the DESIGN.md keys) is compared, metric by
 metric, with the committed golden baseline ``tests/baselines/<case>.json``. The metrics are
 what the paper's claims are stated in (settling, overshoot, thrust, azimuth travel), so a change
 in the plant, a controller design, the runner's timing or the metrics code that moves them shows
@@ -21,9 +21,9 @@ Nested metrics are flattened with dots (``settling_time_s.X``, ``overshoot.theta
   deliberately with ``--update``).
 
 Each case is one run at the nominal settings (physics step
-:data:`odyssey_sim.sim.DEFAULT_TIMESTEP` = 2 ms, every step logged, the case's seed), which is
-bitwise deterministic, so on the machine that wrote the baseline every numeric difference is
-exactly 0.
+:data:`odyssey_sim.plant.simulator.DEFAULT_TIMESTEP` = 2 ms, every step logged, the case's
+seed), which is bitwise deterministic, so on the machine that wrote the baseline every numeric
+difference is exactly 0.
 
 How the tolerances are chosen (``--update``)
 --------------------------------------------
@@ -63,7 +63,7 @@ A variant in which a numeric metric becomes ``None`` (e.g. a state settles at 2 
 tolerance then comes from the remaining variants and the check still requires a number.
 
 Noise: the ``noisy`` case pins ``seed``; its noise stream is bitwise reproducible
-(:mod:`odyssey_sim.scenarios`). ``--update`` also runs it with seed + 1 and records that
+(:mod:`odyssey_sim.closed_loop.scenarios`). ``--update`` also runs it with seed + 1 and records that
 spread as ``seed_spread`` in the provenance, but does **not** fold it into the tolerance: a
 different noise realisation moves e.g. the heave settling time by ~15 s of a 30 s run, and
 3 x that would make the case vacuous. A change of the noise stream at a fixed seed is a
@@ -82,14 +82,14 @@ Baseline file (``<case>.json``)
 Command line
 ------------
 ``odyssey-sim check`` recomputes every case of the matrix (or ``--case NAME ...``) in parallel
-over the cores (:func:`odyssey_sim.parallel.parallel_map`, progress bar on stderr), prints the
-drift table (case, metric, baseline, now, ``|diff|``, tolerance, OK/REGRESSION) and exits 0
-when everything is within tolerance, 1 on any regression, 2 on bad input (missing or
+over the cores (:func:`odyssey_sim.studies.parallel.parallel_map`, progress bar on stderr),
+prints the drift table (case, metric, baseline, now, ``|diff|``, tolerance, OK/REGRESSION) and
+exits 0 when everything is within tolerance, 1 on any regression, 2 on bad input (missing or
 unreadable baseline folder, a missing baseline for a selected case, malformed JSON, a baseline
 whose case spec differs from the matrix, a ``*.json`` that is not a known case, an unknown
 ``--case``, ``--workers < 1``). ``--update`` rewrites the selected baselines (creating the
 folder if its parent exists) with fresh metrics and tolerances; every output path is checked
-before the first run and each file is written atomically (:mod:`odyssey_sim.outputs`).
+before the first run and each file is written atomically (:mod:`odyssey_sim.io.outputs`).
 """
 
 from __future__ import annotations
@@ -107,6 +107,7 @@ from pathlib import Path
 from typing import Any
 
 from odyssey_sim.errors import InputError
+from odyssey_sim.resources import baseline_dir
 
 __all__ = [
     "CASES",
@@ -152,8 +153,8 @@ FLOORS: dict[str, float] = {
 #: Metrics compared exactly whatever their value (identity of the run).
 EXACT_METRICS: frozenset[str] = frozenset({"controller", "cycle_s", "diverged"})
 
-#: The committed baselines: ``tests/baselines`` of the source tree this module lives in.
-DEFAULT_BASELINE_DIR = Path(__file__).resolve().parents[1] / "tests" / "baselines"
+#: The committed baselines, shipped as package data (:func:`odyssey_sim.resources.baseline_dir`).
+DEFAULT_BASELINE_DIR = baseline_dir()
 
 _SPEC_KEYS = ("name", "controller", "options", "scenario", "seed", "duration_s")
 
@@ -374,7 +375,7 @@ class _Job:
 def _run_job(job: _Job) -> dict[str, Any]:
     """Metrics (and the physics step used) of one run; top level so worker processes can run it."""
     from controllers.registry import make_controller
-    from odyssey_sim.runner import run_closed_loop
+    from odyssey_sim.closed_loop.runner import run_closed_loop
 
     case = job.case
     kwargs: dict[str, Any] = {"seed": case.seed, "duration": case.duration_s}
@@ -391,7 +392,7 @@ def _run_job(job: _Job) -> dict[str, Any]:
 
 
 def _run_jobs(jobs: Sequence[_Job], workers: int | None, label: str) -> list[dict[str, Any]]:
-    from odyssey_sim.parallel import parallel_map
+    from odyssey_sim.studies.parallel import parallel_map
 
     return parallel_map(_run_job, jobs, workers=workers, label=label)
 
@@ -507,7 +508,7 @@ def update_baselines(
 ) -> tuple[list[Path], list[str]]:
     """Re-run ``cases`` (nominal + :data:`VARIANTS`, + seed+1 for noisy cases) and rewrite
     their baselines in ``directory`` atomically. Returns (written paths, warnings)."""
-    from odyssey_sim.outputs import check_writable, write_json_atomic
+    from odyssey_sim.io.outputs import check_writable, write_json_atomic
 
     path = Path(directory).expanduser()
     if path.exists() and not path.is_dir():
@@ -518,7 +519,7 @@ def update_baselines(
     else:  # created just before writing, so a failed run leaves no empty folder behind
         check_writable(path, "baseline folder")
 
-    from odyssey_sim.scenarios import get_scenario
+    from odyssey_sim.closed_loop.scenarios import get_scenario
 
     jobs: list[_Job] = []
     for case in cases:
@@ -664,7 +665,7 @@ def _cmd_check(args: argparse.Namespace) -> int:
 
 
 def add_subcommand(sub: Any) -> None:
-    """Register ``check`` on the CLI's subparsers (see ``odyssey_sim.cli.SUBCOMMAND_MODULES``)."""
+    """Register ``check`` on the CLI's subparsers (``odyssey_sim.cli.app.SUBCOMMAND_MODULES``)."""
     parser = sub.add_parser(
         "check",
         help="regression check: recompute the golden-baseline cases, print the drift table",

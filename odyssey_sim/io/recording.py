@@ -1,8 +1,8 @@
 """Write a run to a Rerun ``.rrd`` recording: 3-D scene, time series, layout, properties.
 
-:func:`save_recording` turns a :class:`~odyssey_sim.trajectory.Trajectory` into one ``.rrd``
-file for offline viewing (``rerun PATH``). Every time-varying signal is sent as whole columns
-with ``send_columns`` (one call per entity, never a per-sample ``log`` loop), so recording a
+:func:`save_recording` turns a :class:`~odyssey_sim.closed_loop.trajectory.Trajectory` into one
+``.rrd`` file for offline viewing (``rerun PATH``). Every time-varying signal is sent as whole
+columns with ``send_columns`` (one call per entity, never a per-sample ``log`` loop), so recording a
 run costs a small fraction of simulating it (``benchmarks/bench_recording.py``).
 
 Entity layout (timeline ``sim_time``: simulation time, duration semantics, seconds)
@@ -51,9 +51,9 @@ that their rate is at most ``max_rate_hz`` (default :data:`DEFAULT_MAX_RATE_HZ`;
 sample); a trajectory logged at or below that rate is recorded sample for sample. Recorded
 values are the trajectory's values at those samples, unchanged (float64 for scalars; Rerun
 stores translations and quaternions as float32). Running metrics are computed at full rate
-before sampling; their last samples equal :mod:`odyssey_sim.metrics`' ``thrust_effort_Ns``
-and ``azimuth_travel_rad``. The running RMS error is ``sqrt(int_0^t x^2 dt / t)`` (trapezoid,
-``|x(t_0)|`` at ``t_0``).
+before sampling; their last samples equal :mod:`odyssey_sim.closed_loop.metrics`'
+``thrust_effort_Ns`` and ``azimuth_travel_rad``. The running RMS error is ``sqrt(int_0^t x^2 dt /
+t)`` (trapezoid, ``|x(t_0)|`` at ``t_0``).
 
 Properties (``/__properties/<group>``, ``rr.AnyValues``)
 --------------------------------------------------------
@@ -85,10 +85,10 @@ from typing import TYPE_CHECKING, Any
 import numpy as np
 
 import odyssey_sim
-from odyssey_sim import outputs
+from odyssey_sim.closed_loop.trajectory import Trajectory
 from odyssey_sim.conventions import wrap_angle
 from odyssey_sim.errors import InputError
-from odyssey_sim.trajectory import Trajectory
+from odyssey_sim.io import outputs
 
 if TYPE_CHECKING:  # pragma: no cover
     import mujoco
@@ -120,7 +120,7 @@ MAX_TRAIL_POINTS = 20_000
 #: (benchmarks/bench_recording.py); held (ZOH) signals are recorded losslessly anyway.
 DEFAULT_MAX_RATE_HZ = 50.0
 
-_REPO_DIR = Path(odyssey_sim.__file__).resolve().parent.parent
+_PACKAGE_DIR = Path(odyssey_sim.__file__).resolve().parent
 _THRUSTERS = (
     ("port", "thruster_port", (220, 40, 40)),
     ("starboard", "thruster_starboard", (40, 180, 60)),
@@ -132,12 +132,14 @@ _SETPOINT_COLOR = (140, 140, 140)
 # ---- paths -------------------------------------------------------------------------------------
 def check_writable(path: str | Path) -> Path:
     """Check that a recording can be written at ``path`` (see
-    :func:`odyssey_sim.outputs.check_writable`); raises :class:`InputError`."""
+    :func:`odyssey_sim.io.outputs.check_writable`); raises :class:`InputError`."""
     return outputs.check_writable(path, "recording")
 
 
-def git_revision(repo_dir: str | Path = _REPO_DIR) -> str | None:
-    """``git rev-parse HEAD`` of ``repo_dir`` when it is the top of a git checkout, else None."""
+def git_revision(package_dir: str | Path = _PACKAGE_DIR) -> str | None:
+    """``git rev-parse HEAD`` when ``package_dir`` (the installed package) sits directly in the
+    top folder of a git checkout (a source or editable install), else None."""
+    repo_dir = Path(package_dir).parent
     try:
         out = subprocess.run(
             ["git", "-C", str(repo_dir), "rev-parse", "--show-toplevel", "HEAD"],
@@ -256,7 +258,7 @@ def _property_groups(
 def _default_model() -> mujoco.MjModel:
     import mujoco
 
-    from odyssey_sim.mjcf_builder import build_odyssey_mjcf
+    from odyssey_sim.plant.mjcf import build_odyssey_mjcf
 
     return mujoco.MjModel.from_xml_string(build_odyssey_mjcf())
 
@@ -420,7 +422,7 @@ def running_metrics(traj: Trajectory) -> dict[str, np.ndarray]:
 
     ``rms_X``, ``rms_Z`` (m), ``rms_theta`` (deg): ``sqrt(int_0^t x^2 dt / t)``;
     ``thrust_effort`` (N s): ``int |F| dt`` (trapezoid); ``azimuth_travel`` (rad):
-    ``sum |d azimuth|`` — the last two end at :mod:`odyssey_sim.metrics`' values.
+    ``sum |d azimuth|`` — the last two end at :mod:`odyssey_sim.closed_loop.metrics`' values.
     """
     t = np.asarray(traj.t, dtype=float)
     state = np.asarray(traj.state, dtype=float)
@@ -766,7 +768,7 @@ def save_recording(
     path : destination ``.rrd``; its folder must exist and be writable (:class:`InputError`
         otherwise, raised before any work).
     model : the compiled Odyssey MuJoCo model the run used (for the geometry at real size);
-        ``None`` compiles the default :func:`~odyssey_sim.mjcf_builder.build_odyssey_mjcf`.
+        ``None`` compiles the default :func:`~odyssey_sim.plant.mjcf.build_odyssey_mjcf`.
     properties : run description stored as recording properties (controller, parameters,
         scenario, seed, ...), merged over ``traj.meta``; nested mappings and arrays are
         flattened. The package version and git revision are added.

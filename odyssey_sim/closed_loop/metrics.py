@@ -1,6 +1,6 @@
 """Settling metrics of one closed-loop run, with the JSON keys fixed by ``DESIGN.md``.
 
-:func:`compute_metrics` turns a :class:`~odyssey_sim.trajectory.Trajectory` into a plain
+:func:`compute_metrics` turns a :class:`~odyssey_sim.closed_loop.trajectory.Trajectory` into a plain
 ``dict`` (JSON-serialisable: ``str``, ``float``, ``int``, ``bool``, ``None`` only — never a
 numpy type, never NaN) with exactly these keys::
 
@@ -61,8 +61,8 @@ from dataclasses import dataclass
 
 import numpy as np
 
+from odyssey_sim.closed_loop.trajectory import Trajectory
 from odyssey_sim.errors import InputError
-from odyssey_sim.trajectory import Trajectory
 
 __all__ = [
     "DEFAULT_BAND",

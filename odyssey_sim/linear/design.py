@@ -258,7 +258,7 @@ def thrust_change_penalty(
     Parameters
     ----------
     Phi, Gamma : (p, p) and (p, n) discrete plant, e.g. from
-        :func:`odyssey_sim.discretize.split_zoh`.
+        :func:`odyssey_sim.linear.discretize.split_zoh`.
     Q : (p, p) state weight. a : > 0, weight on each thrust level (1/N²). b : ≥ 0, weight on
     thrust changes (1/N²).
     form : "literal" (default) or "printed".

@@ -4,7 +4,8 @@
   Δt/2 design executed every Δt, half-width split design; columns = Δt = 1.5, 2.0, 2.5 s.
   Lines are the MuJoCo runs, circles the exact discrete model at the sample instants.
 * :func:`figure2`, :func:`figure4`, :func:`cycle_sweep_figure` — the vehicle figures, drawn
-  from :class:`~odyssey_sim.trajectory.Trajectory` runs made by :mod:`odyssey_sim.runner`.
+  from :class:`~odyssey_sim.closed_loop.trajectory.Trajectory` runs made by
+  :mod:`odyssey_sim.closed_loop.runner`.
 
 Every ``figureN`` returns the :class:`matplotlib.figure.Figure`; :func:`save_figure` writes
 it atomically (temp file + rename).
@@ -22,9 +23,9 @@ matplotlib.use("Agg")
 import matplotlib.pyplot as plt  # noqa: E402
 import numpy as np  # noqa: E402
 
-from odyssey_sim.oscillator_study import ROWS, Fig3Study  # noqa: E402
-from odyssey_sim.outputs import temp_path_beside  # noqa: E402
-from odyssey_sim.trajectory import Trajectory  # noqa: E402
+from odyssey_sim.closed_loop.trajectory import Trajectory  # noqa: E402
+from odyssey_sim.io.outputs import temp_path_beside  # noqa: E402
+from odyssey_sim.studies.oscillator import ROWS, Fig3Study  # noqa: E402
 
 ROW_TITLES = {
     "full_zoh": "full-width ZOH",

@@ -5,7 +5,7 @@ concrete controller) and returns a :class:`RunResult` (trajectory, metrics, dive
 
 Timing
 ------
-Physics step ``dt`` (s, default :data:`odyssey_sim.sim.DEFAULT_TIMESTEP`), run length
+Physics step ``dt`` (s, default :data:`odyssey_sim.plant.simulator.DEFAULT_TIMESTEP`), run length
 ``N = round(duration / dt)`` steps. The controller is called
 
 * every physics step when ``controller.update_period is None`` (a continuous-time controller:
@@ -18,8 +18,9 @@ Physics step ``dt`` (s, default :data:`odyssey_sim.sim.DEFAULT_TIMESTEP`), run l
   shorter than ``dt`` is refused.
 
 Each call gets :class:`~controllers.base.Measurement` of the true state plus, if the scenario
-has sensor noise, one :meth:`~odyssey_sim.scenarios.MeasurementNoise.sample` (seeded with
-``seed``: the same seed gives a bitwise-identical run). The command is held until the next call.
+has sensor noise, one :meth:`~odyssey_sim.closed_loop.scenarios.MeasurementNoise.sample`
+(seeded with ``seed``: the same seed gives a bitwise-identical run). The command is held until the
+next call.
 
 Logging (every ``log_every`` steps, plus ``t_0`` and the final step)
 -------------------------------------------------------------------
@@ -27,8 +28,8 @@ Row 0 is the initial state at ``t_0`` with the first command. Row ``j`` (``j >= 
 state at the end of a physics step together with the forces MuJoCo *delivered during* that
 step (``actuator_force`` of its ``mj_fwdActuation``: lagged and clipped). Raw MuJoCo arrays are
 copied per row and converted to paper coordinates in one vectorised pass at the end (the same
-formulas as :meth:`odyssey_sim.sim.Simulator.paper_state` / ``body_velocity``, checked in
-``tests/test_runner.py``). Trajectory fields:
+formulas as :meth:`odyssey_sim.plant.simulator.Simulator.paper_state` / ``body_velocity``,
+checked in ``tests/test_runner.py``). Trajectory fields:
 
 * ``applied_force = sum(thrust_actual) · (cos α, sin α) + ideal_force_actual`` (N, body x, z);
 * ``azimuth``: the assembly angle α for runs that command the physical vectored thrusters; for
@@ -55,13 +56,13 @@ import mujoco
 import numpy as np
 
 from controllers.base import Controller, Measurement, PlantCommand
+from odyssey_sim.closed_loop.metrics import compute_metrics
+from odyssey_sim.closed_loop.scenarios import Scenario, get_scenario
+from odyssey_sim.closed_loop.trajectory import Trajectory
 from odyssey_sim.conventions import FLIP
 from odyssey_sim.errors import DivergenceError, InputError
-from odyssey_sim.metrics import compute_metrics
-from odyssey_sim.params import DEFAULT_PARAMS, VehicleParams
-from odyssey_sim.scenarios import Scenario, get_scenario
-from odyssey_sim.sim import DEFAULT_TIMESTEP, Simulator, StepLog
-from odyssey_sim.trajectory import Trajectory
+from odyssey_sim.plant.simulator import DEFAULT_TIMESTEP, Simulator, StepLog
+from odyssey_sim.vehicles.params import DEFAULT_PARAMS, VehicleParams
 
 __all__ = ["RunResult", "run_closed_loop", "sweep_cycle_times", "AZIMUTH_FORCE_FLOOR_N"]
 
@@ -173,7 +174,7 @@ def run_closed_loop(
     Parameters
     ----------
     controller : any :class:`~controllers.base.Controller`.
-    scenario : a :class:`~odyssey_sim.scenarios.Scenario` or a registered name.
+    scenario : a :class:`~odyssey_sim.closed_loop.scenarios.Scenario` or a registered name.
     params : plant parameters (the controller carries its own design parameters).
     duration : run length (s, > 0), default the scenario's.
     seed : noise seed (non-negative int), used only if the scenario has noise.
@@ -186,8 +187,8 @@ def run_closed_loop(
     Returns
     -------
     RunResult
-        ``metrics`` from :func:`odyssey_sim.metrics.compute_metrics` with the controller's name
-        and its ``describe()["cycle_s"]`` (``None`` for continuous controllers).
+        ``metrics`` from :func:`odyssey_sim.closed_loop.metrics.compute_metrics` with the
+        controller's name and its ``describe()["cycle_s"]`` (``None`` for continuous controllers).
 
     Raises
     ------

@@ -2,8 +2,8 @@
 
 * :func:`parse_cycle_range` — ``"0.6:1.6:0.1"`` -> ``[0.6, 0.7, ..., 1.6]`` (end inclusive).
 * :func:`parallel_sweep` — one closed-loop run per cycle time, over all cores
-  (:func:`odyssey_sim.parallel.parallel_map`); results equal the serial
-  :func:`odyssey_sim.runner.sweep_cycle_times`.
+  (:func:`odyssey_sim.studies.parallel.parallel_map`); results equal the serial
+  :func:`odyssey_sim.closed_loop.runner.sweep_cycle_times`.
 * :func:`make_figures` — the paper's Figs. 2, 3, 4 and the cycle-time sweep from real runs,
   PNGs plus a ``.rrd`` recording per closed-loop run.
 """
@@ -81,7 +81,7 @@ class SweepJob:
 def run_sweep_job(job: SweepJob) -> dict[str, Any]:
     """Metrics of one sweep job (runs in a worker process)."""
     from controllers.registry import make_controller
-    from odyssey_sim.runner import run_closed_loop
+    from odyssey_sim.closed_loop.runner import run_closed_loop
 
     ctrl = make_controller(job.controller, cycle=job.cycle, **dict(job.options))
     return run_closed_loop(ctrl, job.scenario, duration=job.duration, seed=job.seed).metrics
@@ -103,8 +103,8 @@ def parallel_sweep(
     Bad names/options are checked here, in this process, before any worker starts.
     """
     from controllers.registry import make_controller
-    from odyssey_sim.parallel import parallel_map
-    from odyssey_sim.scenarios import get_scenario
+    from odyssey_sim.closed_loop.scenarios import get_scenario
+    from odyssey_sim.studies.parallel import parallel_map
 
     get_scenario(scenario)
     opts = tuple(sorted((options or {}).items()))
@@ -130,7 +130,7 @@ class OpenLoop(Controller):
 
 
 def _save_run_recording(result: Any, path: Path, controller: Controller, scenario: str) -> None:
-    from odyssey_sim.recording import save_recording
+    from odyssey_sim.io.recording import save_recording
 
     props = {"controller": controller.describe(), "scenario": scenario, "seed": 0}
     save_recording(result.trajectory, path, model=result.model, properties=props)
@@ -142,11 +142,11 @@ def make_figures(out_dir: str | Path, *, workers: int | None = None) -> list[Pat
     Returns the written paths. ``out_dir`` is created if missing (its parent must exist).
     """
     from controllers.registry import make_controller
-    from odyssey_sim import figures
-    from odyssey_sim.oscillator_study import run_fig3_study
-    from odyssey_sim.parallel import Progress
-    from odyssey_sim.recording import check_writable
-    from odyssey_sim.runner import run_closed_loop
+    from odyssey_sim.closed_loop.runner import run_closed_loop
+    from odyssey_sim.io import plots as figures
+    from odyssey_sim.io.recording import check_writable
+    from odyssey_sim.studies.oscillator import run_fig3_study
+    from odyssey_sim.studies.parallel import Progress
 
     out = Path(out_dir)
     if not out.parent.is_dir():

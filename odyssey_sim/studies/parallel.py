@@ -23,7 +23,11 @@ from multiprocessing.context import BaseContext
 from typing import TextIO, TypeVar
 
 #: Modules the fork server imports once, before forking workers.
-PRELOAD: tuple[str, ...] = ("odyssey_sim.runner", "controllers.registry", "odyssey_sim.montecarlo")
+PRELOAD: tuple[str, ...] = (
+    "odyssey_sim.closed_loop.runner",
+    "controllers.registry",
+    "odyssey_sim.studies.montecarlo",
+)
 
 T = TypeVar("T")
 R = TypeVar("R")

@@ -16,7 +16,7 @@ from collections.abc import Callable, Sequence
 from typing import Any
 
 from odyssey_sim.errors import DivergenceError, InputError
-from odyssey_sim.outputs import check_writable, write_json_atomic
+from odyssey_sim.io.outputs import check_writable, write_json_atomic
 
 EXIT_OK = 0
 EXIT_FAILURE = 1
@@ -35,8 +35,8 @@ def _cmd_linearize(args: argparse.Namespace) -> int:
     import numpy as np
 
     from odyssey_sim.conventions import INPUT_NAMES, STATE_NAMES
-    from odyssey_sim.linear_model import hover_linear_model, transmission_zeros
-    from odyssey_sim.linearize import linearize_mujoco, max_relative_difference
+    from odyssey_sim.linear.model import hover_linear_model, transmission_zeros
+    from odyssey_sim.plant.identification import linearize_mujoco, max_relative_difference
 
     analytic = hover_linear_model()
     identified = linearize_mujoco()
@@ -86,7 +86,7 @@ _RUN_OPTIONS = {
 
 def _recording_module() -> Any:
     try:
-        from odyssey_sim import recording
+        from odyssey_sim.io import recording
     except ImportError as exc:
         raise InputError(f"Rerun recording is not available ({exc}); run with --no-rrd") from None
     return recording
@@ -94,9 +94,9 @@ def _recording_module() -> Any:
 
 def _cmd_run(args: argparse.Namespace) -> int:
     from controllers.registry import make_controller
-    from odyssey_sim.metrics import format_metrics_table
-    from odyssey_sim.runner import run_closed_loop
-    from odyssey_sim.scenarios import get_scenario
+    from odyssey_sim.closed_loop.metrics import format_metrics_table
+    from odyssey_sim.closed_loop.runner import run_closed_loop
+    from odyssey_sim.closed_loop.scenarios import get_scenario
 
     scenario = get_scenario(args.scenario)
     if args.duration is not None and not (args.duration > 0 and math.isfinite(args.duration)):
@@ -146,7 +146,7 @@ def _cmd_run(args: argparse.Namespace) -> int:
 
 
 def _add_run_parser(sub: Any) -> None:
-    from odyssey_sim.sim import DEFAULT_TIMESTEP
+    from odyssey_sim.plant.simulator import DEFAULT_TIMESTEP
 
     run = sub.add_parser(
         "run",
@@ -197,8 +197,8 @@ def _add_run_parser(sub: Any) -> None:
 
 
 def _cmd_sweep(args: argparse.Namespace) -> int:
-    from odyssey_sim.metrics import acceptable, format_metrics_table
-    from odyssey_sim.studies import parallel_sweep, parse_cycle_range
+    from odyssey_sim.closed_loop.metrics import acceptable, format_metrics_table
+    from odyssey_sim.studies.sweep import parallel_sweep, parse_cycle_range
 
     cycles = parse_cycle_range(args.cycle)
     if args.seed < 0:
@@ -226,7 +226,7 @@ def _cmd_sweep(args: argparse.Namespace) -> int:
 
 
 def _cmd_figures(args: argparse.Namespace) -> int:
-    from odyssey_sim.studies import make_figures
+    from odyssey_sim.studies.sweep import make_figures
 
     if args.workers is not None and args.workers < 1:
         raise InputError(f"--workers must be >= 1, got {args.workers!r}")
@@ -271,7 +271,10 @@ COMMANDS: dict[str, Callable[[argparse.Namespace], int]] = {
 #: Modules that add their own subcommand: each has ``add_subcommand(sub)``, which calls
 #: ``sub.add_parser(...)`` and ``set_defaults(handler=fn)`` with ``fn(args) -> exit status``.
 #: They must import their heavy dependencies inside ``fn`` (``--help`` stays fast).
-SUBCOMMAND_MODULES: tuple[str, ...] = ("odyssey_sim.regression", "odyssey_sim.montecarlo")
+SUBCOMMAND_MODULES: tuple[str, ...] = (
+    "odyssey_sim.studies.regression",
+    "odyssey_sim.studies.montecarlo",
+)
 
 
 def build_parser() -> argparse.ArgumentParser:

@@ -8,7 +8,7 @@ tells how large an unstructured ``ΔG`` the loop tolerates. Here every controlle
 
 Uncertainty model (:class:`UncertaintyModel`; every range is a guess, tagged [G])
 ---------------------------------------------------------------------------------
-Multiplicative factors ``f`` on the nominal :class:`~odyssey_sim.params.VehicleParams`
+Multiplicative factors ``f`` on the nominal :class:`~odyssey_sim.vehicles.params.VehicleParams`
 (``p_i -> f_i p_i``), drawn independently:
 
 =======================  ==================  ===========  ==========================================
@@ -29,7 +29,7 @@ factor                   fields scaled       range        distribution / reasoni
 
 and two absolute values: ``thrust_gain`` uniform on [0.8, 1.2] ([G] propeller wear, inflow,
 calibration; like the force lag it acts on every actuator, the ideal body-force pair used by
-``direct-lqr`` included, see :mod:`odyssey_sim.mjcf_builder`), and the
+``direct-lqr`` included, see :mod:`odyssey_sim.plant.mjcf`), and the
 force-lag time constant ``thrust_time_constant`` **log-uniform** on [0.03, 0.15] s ([G] around
 the nominal 0.068 s from the paper's 0.1-0.2 s rise times; it is a scale parameter spanning a
 factor of 5, so log-uniform gives each octave equal weight; the nominal value is the range's
@@ -48,7 +48,7 @@ happens for widened ranges. The same seed gives the same samples.
 Design-time prediction (:func:`split_zoh_prediction`, :func:`direct_lqr_prediction`)
 ------------------------------------------------------------------------------------
 *split-zoh*: nominal ``G = Φ_a - Γ_a K`` (7×7, augmented with the delay state ``x_7 = u_n``),
-``r = min_{|z|=1} σ_min(zI - G)`` (:func:`odyssey_sim.robustness.stability_radius`). For each
+``r = min_{|z|=1} σ_min(zI - G)`` (:func:`odyssey_sim.linear.robustness.stability_radius`). For each
 sample the perturbed design model ``Φ_p, Γ_p`` is built by the controller's own code path
 (``SplitZOH(params=p)``, same cycle, n, design model), the delivered-thrust gain ``g`` scales
 the plant rows of ``Γ_p`` (the delay row ``e_n^T`` holds the *commanded* level and does not
@@ -66,7 +66,7 @@ relative to the sizes the states actually take. The thrust lag is *not* in the d
 (the paper neglects jet dynamics), so no ``G_p`` sees ``τ``: that part of the uncertainty is
 unmodelled dynamics, visible only in the Monte Carlo.
 
-*direct-lqr*: nominal continuous loop margins (:func:`odyssey_sim.robustness.loop_margins` of
+*direct-lqr*: nominal continuous loop margins (:func:`odyssey_sim.linear.robustness.loop_margins` of
 ``(A, B, K)``) and, per sample, whether ``A_p - g B_p K`` is Hurwitz (``g`` the thrust gain;
 the lag is again outside the design model).
 
@@ -119,7 +119,7 @@ from typing import Any
 import numpy as np
 
 from odyssey_sim.errors import InputError
-from odyssey_sim.params import DEFAULT_PARAMS, VehicleParams
+from odyssey_sim.vehicles.params import DEFAULT_PARAMS, VehicleParams
 
 __all__ = [
     "DEFAULT_CONTROLLERS",
@@ -341,7 +341,7 @@ class UncertaintyModel:
                 "distribution": "log-uniform",
             },
             "invalid_draws": f"rejected and redrawn (up to {self.max_attempts} per sample)",
-            "tag": "[G] guesses, see odyssey_sim/montecarlo.py",
+            "tag": "[G] guesses, see odyssey_sim/studies/montecarlo.py",
         }
 
 
@@ -374,7 +374,7 @@ class MonteCarloJob:
 def run_job(job: MonteCarloJob) -> dict[str, Any]:
     """Metrics of one Monte Carlo run (runs in a worker process)."""
     from controllers.registry import make_controller
-    from odyssey_sim.runner import run_closed_loop
+    from odyssey_sim.closed_loop.runner import run_closed_loop
 
     ctrl = make_controller(job.controller)  # nominal design
     plant = DEFAULT_PARAMS.replace(**dict(job.changes))
@@ -441,7 +441,7 @@ def summarize(
     """
     from scipy.stats import spearmanr
 
-    from odyssey_sim.metrics import acceptable
+    from odyssey_sim.closed_loop.metrics import acceptable
 
     n = len(metrics)
     settling: dict[str, dict[str, float | int | None]] = {}
@@ -498,7 +498,7 @@ def destabilizing_perturbation(G: np.ndarray, grid: int = 4096) -> tuple[np.ndar
     """
     from scipy.optimize import minimize_scalar
 
-    from odyssey_sim.robustness import sigma_min_on_circle
+    from odyssey_sim.linear.robustness import sigma_min_on_circle
 
     G = np.asarray(G, dtype=float)
     th = np.linspace(0.0, 2.0 * math.pi, grid, endpoint=False)
@@ -591,7 +591,7 @@ def split_zoh_prediction(
     size of ``ΔG = G_p - G`` and whether ``G_p`` is Schur stable (``options`` go to the
     controller, default: the registry's default design)."""
     from controllers.registry import make_controller
-    from odyssey_sim.robustness import stability_radius
+    from odyssey_sim.linear.robustness import stability_radius
 
     ctrl = make_controller("split-zoh", params=nominal, **options)
     G = ctrl.augmented.Phi - ctrl.augmented.Gamma @ ctrl.K
@@ -667,7 +667,7 @@ class DirectLQRPrediction:
     """Nominal continuous margins of the direct LQR and, per sample, the largest real part of
     eig(A_p − B_p K) (rad/s; Hurwitz iff < 0)."""
 
-    margins: Any  # odyssey_sim.robustness.LoopMargins
+    margins: Any  # odyssey_sim.linear.robustness.LoopMargins
     nominal_max_real: float
     max_real: np.ndarray
 
@@ -681,8 +681,8 @@ def direct_lqr_prediction(
 ) -> DirectLQRPrediction:
     """Loop margins of ``(A, B, K)`` at the plant input and Hurwitz test of each sample."""
     from controllers.registry import make_controller
-    from odyssey_sim.linear_model import hover_linear_model
-    from odyssey_sim.robustness import loop_margins
+    from odyssey_sim.linear.model import hover_linear_model
+    from odyssey_sim.linear.robustness import loop_margins
 
     ctrl = make_controller("direct-lqr", params=nominal)
     model = hover_linear_model(nominal)
@@ -718,7 +718,7 @@ class MonteCarloResult:
     split_zoh_sensitivity: dict[str, Any] | None = None
 
     def acceptable(self, controller: str) -> np.ndarray:
-        from odyssey_sim.metrics import acceptable
+        from odyssey_sim.closed_loop.metrics import acceptable
 
         return np.array([acceptable(m) for m in self.metrics[controller]])
 
@@ -861,7 +861,7 @@ def run_monte_carlo(
 ) -> MonteCarloResult:
     """Run every controller (designed once, on nominal parameters) on ``n_samples`` perturbed
     plants drawn by ``uncertainty.sample(n_samples, seed)``, all runs spread over ``workers``
-    processes (:func:`odyssey_sim.parallel.parallel_map`; default all cores), then summarise
+    processes (:func:`odyssey_sim.studies.parallel.parallel_map`; default all cores), then summarise
     and compute the design-time prediction for ``split-zoh`` and ``direct-lqr`` (over the same
     samples, whichever of them is in ``controllers``).
 
@@ -869,8 +869,8 @@ def run_monte_carlo(
     in s. All input is checked (:class:`InputError`) before any run starts. The result is the
     same for any ``workers`` (jobs are deterministic, results come back in order).
     """
-    from odyssey_sim.parallel import parallel_map
-    from odyssey_sim.scenarios import get_scenario
+    from odyssey_sim.closed_loop.scenarios import get_scenario
+    from odyssey_sim.studies.parallel import parallel_map
 
     names = _validate_controllers(controllers)
     n = _count(n_samples, "n_samples")
@@ -1022,7 +1022,7 @@ def _cmd_robustness(args: argparse.Namespace) -> int:
         raise InputError(f"--duration must be a number of seconds > 0, got {args.duration!r}")
     if args.workers is not None and args.workers < 1:
         raise InputError(f"--workers must be >= 1, got {args.workers!r}")
-    from odyssey_sim.outputs import check_writable, write_json_atomic
+    from odyssey_sim.io.outputs import check_writable, write_json_atomic
 
     target = check_writable(args.json, "--json") if args.json else None
     result = run_monte_carlo(
@@ -1042,7 +1042,7 @@ def _cmd_robustness(args: argparse.Namespace) -> int:
 
 
 def add_subcommand(sub: Any) -> None:
-    """Register ``odyssey-sim robustness`` (see :mod:`odyssey_sim.cli`)."""
+    """Register ``odyssey-sim robustness`` (see :mod:`odyssey_sim.cli.app`)."""
     p = sub.add_parser(
         "robustness",
         help="Monte Carlo over parameter uncertainty vs the design-time robustness figures",

@@ -43,7 +43,7 @@ composite mass matrix ``M_b`` is constant (the assembly is symmetric about its s
 ``(M_b + M_A)^-1`` is factored once; per step the work is a few 3-vector rotations and one
 7x7 matrix-vector product.
 
-All coefficients come from :class:`~odyssey_sim.params.VehicleParams`; internally they are
+All coefficients come from :class:`~odyssey_sim.vehicles.params.VehicleParams`; internally they are
 mapped to the MuJoCo body frame (x forward, y port, z up) by the constant flip of
 :mod:`odyssey_sim.conventions`.
 """
@@ -56,7 +56,7 @@ import mujoco
 import numpy as np
 
 from odyssey_sim.conventions import FLIP, FLIP6
-from odyssey_sim.params import VehicleParams
+from odyssey_sim.vehicles.params import VehicleParams
 
 
 @dataclass(frozen=True)

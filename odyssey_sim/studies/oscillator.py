@@ -36,9 +36,10 @@ import numpy as np
 from numpy.typing import ArrayLike, NDArray
 from scipy.optimize import brentq, minimize, minimize_scalar
 
-from odyssey_sim import design, discretize
 from odyssey_sim.errors import InputError
-from odyssey_sim.robustness import stability_radius
+from odyssey_sim.linear import design, discretize
+from odyssey_sim.linear.robustness import stability_radius
+from odyssey_sim.resources import mjcf_path
 
 FloatArray = NDArray[np.float64]
 
@@ -68,7 +69,7 @@ DEFAULT_Q: tuple[tuple[float, float], tuple[float, float]] = (
 )
 DEFAULT_R = 1.0
 
-MJCF_PATH = Path(__file__).resolve().parent.parent / "mjcf" / "oscillator.xml"
+MJCF_PATH = mjcf_path("oscillator.xml")
 
 
 def oscillator_matrices(omega_n: float = OMEGA_N) -> tuple[FloatArray, FloatArray]:

@@ -26,7 +26,7 @@ from dataclasses import dataclass
 import numpy as np
 
 from odyssey_sim.conventions import INPUT_NAMES, STATE_NAMES
-from odyssey_sim.params import DEFAULT_PARAMS, VehicleParams
+from odyssey_sim.vehicles.params import DEFAULT_PARAMS, VehicleParams
 
 _LONGITUDINAL = [0, 2, 4]  # u, w, q in the 6-DOF body velocity
 

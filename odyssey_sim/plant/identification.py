@@ -1,7 +1,7 @@
 """Finite-difference linearization of the MuJoCo plant *through our own step's dynamics*.
 
-Kept apart from :mod:`odyssey_sim.linear_model` (the analytic model), so controllers never
-pull in MuJoCo. The derivative is :meth:`odyssey_sim.sim.Simulator.derivative`: MuJoCo's
+Kept apart from :mod:`odyssey_sim.linear.model` (the analytic model), so controllers never
+pull in MuJoCo. The derivative is :meth:`odyssey_sim.plant.simulator.Simulator.derivative`: MuJoCo's
 forward dynamics plus the hydrodynamic acceleration solve used by every step, so added mass,
 damping, buoyancy and the assembly's inertia are all in it. Central differences::
 
@@ -18,9 +18,9 @@ from __future__ import annotations
 
 import numpy as np
 
-from odyssey_sim.linear_model import LinearModel
-from odyssey_sim.params import DEFAULT_PARAMS, VehicleParams
-from odyssey_sim.sim import Simulator
+from odyssey_sim.linear.model import LinearModel
+from odyssey_sim.plant.simulator import Simulator
+from odyssey_sim.vehicles.params import DEFAULT_PARAMS, VehicleParams
 
 
 def linearize_mujoco(

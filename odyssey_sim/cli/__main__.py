@@ -1,0 +1,7 @@
+"""``python -m odyssey_sim.cli`` is ``odyssey-sim``."""
+
+import sys
+
+from odyssey_sim.cli.app import main
+
+sys.exit(main())
