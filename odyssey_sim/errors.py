@@ -1,7 +1,8 @@
 """Exception types of the testbed.
 
 * :class:`InputError` (a :class:`ValueError`): bad user input — the CLI prints its message on one
-  line and exits with status 2.
+  line and exits with status 2. ``parameter`` names what was checked (a Python name such as
+  ``n``), so the CLI can report the flag the user typed instead (:meth:`InputError.for_flag`).
 * :class:`DivergenceError` (a :class:`RuntimeError`): the simulation blew up (NaN/inf state or a
   MuJoCo warning) — the CLI exits with status 1.
 """
@@ -10,7 +11,25 @@ from __future__ import annotations
 
 
 class InputError(ValueError):
-    """Invalid user input (parameter, name, path, matrix)."""
+    """Invalid user input (parameter, name, path, matrix).
+
+    Parameters
+    ----------
+    message : one line, starting with the name of what was checked.
+    parameter : that name, when the message starts with it (``None`` otherwise).
+    """
+
+    def __init__(self, message: str, parameter: str | None = None) -> None:
+        super().__init__(message)
+        self.parameter = parameter
+
+    def for_flag(self, flag: str) -> InputError:
+        """The same error worded for the command line: the leading parameter name becomes
+        ``flag`` (e.g. ``"n must be ..."`` -> ``"--n must be ..."``)."""
+        text = str(self)
+        if self.parameter and text.startswith(self.parameter):
+            text = flag + text[len(self.parameter) :]
+        return InputError(text, flag)
 
 
 class DivergenceError(RuntimeError):
