@@ -1,5 +1,6 @@
-"""Tests for odyssey_sim.studies.montecarlo: sampler, nominal reproduction, the Martin-Hewer
-guarantee as implemented, the design-time prediction, a tiny end-to-end study and its CLI."""
+"""Tests for the Monte Carlo study: the sampler (studies.uncertainty), nominal reproduction, the
+Martin-Hewer guarantee as implemented and the design-time prediction (studies.margin_prediction),
+a tiny end-to-end study (studies.montecarlo), its report (io.tables) and its CLI."""
 
 from __future__ import annotations
 
@@ -16,8 +17,11 @@ from controllers.registry import make_controller
 from odyssey_sim.closed_loop.metrics import acceptable
 from odyssey_sim.closed_loop.runner import run_closed_loop
 from odyssey_sim.errors import InputError
+from odyssey_sim.io.tables import format_summary
 from odyssey_sim.linear.robustness import stability_radius
+from odyssey_sim.studies import margin_prediction as mp
 from odyssey_sim.studies import montecarlo as mc
+from odyssey_sim.studies import uncertainty as un
 from odyssey_sim.vehicles.params import DEFAULT_PARAMS
 
 TINY = dict(controllers=["direct-lqr", "split-zoh"], n_samples=3, seed=7, duration=6.0)
@@ -25,7 +29,7 @@ TINY = dict(controllers=["direct-lqr", "split-zoh"], n_samples=3, seed=7, durati
 
 # ---- sampler ----------------------------------------------------------------------------------
 def test_sampler_reproducible_and_within_ranges():
-    unc = mc.UncertaintyModel()
+    unc = un.UncertaintyModel()
     a, b = unc.sample(25, seed=3), unc.sample(25, seed=3)
     assert a == b
     assert a != unc.sample(25, seed=4)
@@ -46,7 +50,7 @@ def test_sampler_reproducible_and_within_ranges():
 
 
 def test_time_constant_is_log_uniform():
-    samples = mc.UncertaintyModel().sample(2000, seed=0)
+    samples = un.UncertaintyModel().sample(2000, seed=0)
     logs = np.log([s.thrust_time_constant for s in samples])
     # log-uniform: log tau uniform on [ln 0.03, ln 0.15]; median at the geometric mean 0.067 s
     # (a uniform tau would put it at 0.09 s)
@@ -56,7 +60,7 @@ def test_time_constant_is_log_uniform():
 
 
 def test_invalid_draws_are_redrawn_and_counted():
-    wide = mc.UncertaintyModel(damping_rel=1.5)  # damping factors can go negative
+    wide = un.UncertaintyModel(damping_rel=1.5)  # damping factors can go negative
     samples = wide.sample(10, seed=1)
     assert sum(s.rejected for s in samples) > 0
     for s in samples:
@@ -64,7 +68,7 @@ def test_invalid_draws_are_redrawn_and_counted():
         assert all(s.factor(n) > 0 for n in ("x_u", "z_w", "m_q", "x_uu", "z_ww", "m_qq"))
     assert samples == wide.sample(10, seed=1)
     with pytest.raises(InputError, match="too wide"):
-        mc.UncertaintyModel(damping_rel=50.0, max_attempts=1).sample(5, seed=0)
+        un.UncertaintyModel(damping_rel=50.0, max_attempts=1).sample(5, seed=0)
 
 
 @pytest.mark.parametrize(
@@ -79,14 +83,14 @@ def test_invalid_draws_are_redrawn_and_counted():
 )
 def test_bad_uncertainty_model(kwargs):
     with pytest.raises(InputError):
-        mc.UncertaintyModel(**kwargs)
+        un.UncertaintyModel(**kwargs)
 
 
 def test_bad_sample_arguments():
     with pytest.raises(InputError):
-        mc.UncertaintyModel().sample(0, seed=0)
+        un.UncertaintyModel().sample(0, seed=0)
     with pytest.raises(InputError):
-        mc.UncertaintyModel().sample(3, seed=-1)
+        un.UncertaintyModel().sample(3, seed=-1)
 
 
 # ---- nominal reproduction ---------------------------------------------------------------------
@@ -98,7 +102,7 @@ def _job(name, sample, duration=6.0):
 
 @pytest.mark.parametrize("name", ["split-zoh", "direct-lqr"])
 def test_nominal_sample_reproduces_nominal_run(name):
-    nominal = mc.nominal_sample()
+    nominal = un.nominal_sample()
     assert nominal.params() == DEFAULT_PARAMS
     expected = run_closed_loop(make_controller(name), "default", duration=6.0).metrics
     assert mc.run_job(_job(name, nominal)) == expected
@@ -107,8 +111,8 @@ def test_nominal_sample_reproduces_nominal_run(name):
 def test_thrust_gain_and_lag_act_on_every_controller():
     """Thrust gain and force lag apply to all actuators, the ideal body-force pair of the
     direct LQR included (mjcf_builder): a sample that changes only those two changes every run."""
-    nominal = mc.nominal_sample()
-    only = mc.ParameterSample(0, nominal.factors, 0.8, 0.15)
+    nominal = un.nominal_sample()
+    only = un.ParameterSample(0, nominal.factors, 0.8, 0.15)
     for name in ("direct-lqr", "split-zoh"):
         assert mc.run_job(_job(name, only)) != mc.run_job(_job(name, nominal)), name
 
@@ -118,7 +122,7 @@ def test_thrust_gain_and_lag_act_on_every_controller():
 def _split_zoh_loops():
     ctrl = make_controller("split-zoh")
     G = ctrl.augmented.Phi - ctrl.augmented.Gamma @ ctrl.K
-    return G, mc.scaled(G, mc.DEFAULT_SCALE)
+    return G, mp.scaled(G, mp.DEFAULT_SCALE)
 
 
 def _random_stable(seed, p=5):
@@ -148,7 +152,7 @@ def test_perturbations_inside_radius_keep_stability(which):
         D *= 0.999 * r / np.linalg.norm(D, 2)
         assert max(abs(np.linalg.eigvals(G + D))) < 1.0
     # the worst perturbation at that size is the constructed rank-one one
-    dG, _ = mc.destabilizing_perturbation(G)
+    dG, _ = mp.destabilizing_perturbation(G)
     assert max(abs(np.linalg.eigvals(G + 0.999 * dG))) < 1.0
 
 
@@ -156,7 +160,7 @@ def test_perturbations_inside_radius_keep_stability(which):
 def test_constructed_perturbation_of_norm_r_destabilizes(which):
     G = _loop(which)
     r = stability_radius(G)
-    dG, theta = mc.destabilizing_perturbation(G)
+    dG, theta = mp.destabilizing_perturbation(G)
     assert np.linalg.norm(dG, 2) == pytest.approx(r, rel=1e-6)
     z = np.exp(1j * theta)
     # (zI - G - ΔG) is singular: z on the unit circle is an eigenvalue of G + ΔG
@@ -183,21 +187,21 @@ def test_split_zoh_radii_raw_is_tiny_scaled_is_not():
 def test_perturbed_loop_code_path():
     ctrl = make_controller("split-zoh")
     G = ctrl.lqr.closed_loop
-    assert np.array_equal(mc.perturbed_split_zoh_loop(ctrl, DEFAULT_PARAMS), G)
+    assert np.array_equal(mp.perturbed_split_zoh_loop(ctrl, DEFAULT_PARAMS), G)
     # a pure thrust-gain change: ΔG = -(g - 1) [Γ; 0] K
     g = 1.15
-    dG = mc.perturbed_split_zoh_loop(ctrl, DEFAULT_PARAMS.replace(thrust_gain=g)) - G
+    dG = mp.perturbed_split_zoh_loop(ctrl, DEFAULT_PARAMS.replace(thrust_gain=g)) - G
     expected = np.zeros_like(G)
     expected[:-1] = -(g - 1.0) * ctrl.Gamma @ ctrl.K
     assert np.allclose(dG, expected, rtol=1e-12, atol=1e-12)
     # a lag change does not reach the design model
-    dG = mc.perturbed_split_zoh_loop(ctrl, DEFAULT_PARAMS.replace(thrust_time_constant=0.15)) - G
+    dG = mp.perturbed_split_zoh_loop(ctrl, DEFAULT_PARAMS.replace(thrust_time_constant=0.15)) - G
     assert not dG.any()
 
 
 def test_prediction_of_nominal_and_perturbed_samples():
-    samples = [mc.nominal_sample(index=0), *mc.UncertaintyModel().sample(3, seed=2)]
-    p = mc.split_zoh_prediction(samples)
+    samples = [un.nominal_sample(index=0), *un.UncertaintyModel().sample(3, seed=2)]
+    p = mp.split_zoh_prediction(samples)
     G, Gs = _split_zoh_loops()
     assert p.radius == stability_radius(G) and p.radius_scaled == stability_radius(Gs)
     assert p.dG_norm[0] == 0.0 and p.dG_norm_scaled[0] == 0.0
@@ -206,26 +210,26 @@ def test_prediction_of_nominal_and_perturbed_samples():
     assert np.all(p.dG_norm[1:] > 0)
     # the guarantee is consistent: inside the (raw or scaled) ball implies Schur stable
     assert np.all(p.schur_stable[p.inside_ball | p.inside_ball_scaled])
-    d = mc.direct_lqr_prediction(samples)
+    d = mp.direct_lqr_prediction(samples)
     assert d.max_real[0] == pytest.approx(d.nominal_max_real, abs=1e-12)
     assert d.nominal_max_real < 0 and d.hurwitz[0]
     assert np.all(np.isfinite(d.margins.phase_margin_deg))
 
 
 def test_one_at_a_time_sensitivity():
-    sens = mc.split_zoh_sensitivity()
-    assert set(sens) == set(mc.FACTOR_NAMES) | {"thrust_gain"}
+    sens = mp.split_zoh_sensitivity()
+    assert set(sens) == set(un.FACTOR_NAMES) | {"thrust_gain"}
     G = _split_zoh_loops()[0]
     ctrl = make_controller("split-zoh")
     # gain alone: ‖S ΔG S⁻¹‖ = |g - 1| ‖S [Γ K; 0] S⁻¹‖
     gk = np.zeros_like(G)
     gk[:-1] = ctrl.Gamma @ ctrl.K
-    base = np.linalg.norm(mc.scaled(gk, mc.DEFAULT_SCALE), 2)
+    base = np.linalg.norm(mp.scaled(gk, mp.DEFAULT_SCALE), 2)
     assert sens["thrust_gain"]["high"]["dG_norm_scaled"] == pytest.approx(0.2 * base, rel=1e-9)
     assert sens["thrust_gain"]["low"]["value"] == 0.8
     # the docstring's finding: single real parameter changes leave the scaled ball without
     # any loss of stability (the unstructured bound is conservative for them)
-    rs = stability_radius(mc.scaled(G, mc.DEFAULT_SCALE))
+    rs = stability_radius(mp.scaled(G, mp.DEFAULT_SCALE))
     for name in ("bg", "thrust_gain"):
         end = max(sens[name].values(), key=lambda e: e["dG_norm_scaled"])
         assert end["dG_norm_scaled"] > rs and end["spectral_radius"] < 1.0
@@ -234,7 +238,7 @@ def test_one_at_a_time_sensitivity():
 
 def test_weakest_point_of_split_zoh_loop_is_z_equals_one():
     for M in _split_zoh_loops():
-        _, theta = mc.destabilizing_perturbation(M)
+        _, theta = mp.destabilizing_perturbation(M)
         assert min(abs(theta), abs(theta - 2 * math.pi)) < 1e-3
 
 
@@ -248,7 +252,7 @@ def _metrics(ts, diverged=False, fe=0.001):
 
 
 def test_summarize_statistics_and_worst_case():
-    samples = mc.UncertaintyModel().sample(4, seed=0)
+    samples = un.UncertaintyModel().sample(4, seed=0)
     runs = [
         _metrics((5.0, 6.0, 7.0)),
         _metrics((None, None, None), diverged=True, fe=None),
@@ -263,7 +267,7 @@ def test_summarize_statistics_and_worst_case():
     assert s.worst_index == 1  # the diverged one
     runs[1] = _metrics((6.0, 6.0, 6.0))
     assert mc.summarize("x", runs, samples, duration=30.0).worst_index == 2  # one unsettled
-    assert set(s.factor_rank_correlation) == set(mc.FACTOR_NAMES) | {
+    assert set(s.factor_rank_correlation) == set(un.FACTOR_NAMES) | {
         "thrust_gain",
         "thrust_time_constant",
     }
@@ -278,7 +282,7 @@ def tiny_parallel():
 def test_tiny_study_end_to_end(tiny_parallel):
     r = tiny_parallel
     assert r.controllers == ("direct-lqr", "split-zoh")
-    assert len(r.samples) == 3 and r.samples == tuple(mc.UncertaintyModel().sample(3, seed=7))
+    assert len(r.samples) == 3 and r.samples == tuple(un.UncertaintyModel().sample(3, seed=7))
     for name in r.controllers:
         runs = r.metrics[name]
         assert len(runs) == 3
@@ -298,7 +302,7 @@ def test_tiny_study_end_to_end(tiny_parallel):
     assert comp["direct-lqr"]["fraction_hurwitz"] == np.mean(r.direct_lqr.hurwitz)
     text = json.dumps(r.to_json(), allow_nan=False)
     assert json.loads(text)["n_samples"] == 3
-    assert "split-zoh design-time prediction" in mc.format_summary(r)
+    assert "split-zoh design-time prediction" in format_summary(r)
 
 
 def test_parallel_equals_serial(tiny_parallel):
