@@ -96,7 +96,10 @@ A0, B0 = oscillator()
         ((A0, B0, np.eye(3), [[1.0]]), "Q must be 2x2"),
         ((A0, np.ones((3, 1)), np.eye(2), [[1.0]]), "B must have 2 rows"),
         ((np.ones((2, 3)), B0, np.eye(2), [[1.0]]), "A must be square"),
-        ((np.array([[np.nan, 1], [0, 0]]), B0, np.eye(2), [[1.0]]), "A must be a finite real matrix, got NaN or inf"),
+        (
+            (np.array([[np.nan, 1], [0, 0]]), B0, np.eye(2), [[1.0]]),
+            "A must be a finite real matrix, got NaN or inf",
+        ),
         ((A0, B0, np.eye(2), [[np.inf]]), "R must be a finite real matrix, got NaN or inf"),
         ((A0, B0, np.eye(2), [[1.0]], np.ones((2, 2))), "N must be 2x1"),
     ],

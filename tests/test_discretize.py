@@ -269,7 +269,11 @@ B2 = np.array([[0.0], [1.0]])
         ((np.ones((2, 3)), [B2], [1.0]), {}, "A must be square"),
         ((A2, [np.ones((3, 1))], [1.0]), {}, r"Bs\[0\] must have 2 rows"),
         ((A2, [np.zeros((2, 0))], [1.0]), {}, "at least one column"),
-        ((np.array([[np.nan, 0], [0, 0]]), [B2], [1.0]), {}, "A must be a finite real matrix, got NaN or inf"),
+        (
+            (np.array([[np.nan, 0], [0, 0]]), [B2], [1.0]),
+            {},
+            "A must be a finite real matrix, got NaN or inf",
+        ),
         ((A2, [np.array([[np.inf], [0]])], [1.0]), {}, "NaN or inf"),
         ((A2, [B2], [np.nan]), {}, "widths contains NaN"),
         ((A2, B2, [1.0]), {}, "sequence of input matrices"),
