@@ -339,8 +339,10 @@ def test_bad_input_before_any_run(kwargs, monkeypatch):
 
 # ---- command line ---------------------------------------------------------------------------
 def _parse(argv):
+    from odyssey_sim.cli import robustness
+
     parser = argparse.ArgumentParser()
-    mc.add_subcommand(parser.add_subparsers(dest="command"))
+    robustness.add_parser(parser.add_subparsers(dest="command"))
     return parser.parse_args(["robustness", *argv])
 
 
@@ -358,14 +360,18 @@ def _parse(argv):
         ["--scenario", "nope"],
     ],
 )
-def test_cli_bad_input(argv, monkeypatch, tmp_path):
+def test_cli_bad_input(argv, monkeypatch, tmp_path, capsys):
+    """Refused (exit 2, one line naming the flag) before any run, at parse time or in the
+    handler's preflight."""
+    from odyssey_sim.cli import app as cli
+
     def boom(*a, **k):
         raise AssertionError("a run started")
 
     monkeypatch.setattr("odyssey_sim.studies.parallel.parallel_map", boom)
-    args = _parse(argv)
-    with pytest.raises(InputError):
-        args.handler(args)
+    assert cli.main(["robustness", *argv]) == 2
+    err = capsys.readouterr().err
+    assert err.count("\n") == 1 and argv[0] in err, err
 
 
 def test_cli_json_is_a_folder(tmp_path):
@@ -417,19 +423,14 @@ def test_cli_writes_json_atomically(tiny_parallel, monkeypatch, tmp_path, capsys
     ],
 )
 def test_registered_in_odyssey_sim_cli(argv, monkeypatch, capsys):
-    """Through ``odyssey_sim.cli.app.main`` once ``odyssey_sim.studies.montecarlo`` is in
-    ``SUBCOMMAND_MODULES``: one line on stderr, exit 2, no run."""
+    """Through ``odyssey_sim.cli.app.main``: one line on stderr, exit 2, no run."""
     from odyssey_sim.cli import app as cli
 
     def boom(*a, **k):
         raise AssertionError("a run started")
 
     monkeypatch.setattr("odyssey_sim.studies.parallel.parallel_map", boom)
-    monkeypatch.setattr(cli, "SUBCOMMAND_MODULES", ("odyssey_sim.studies.montecarlo",))
-    try:
-        status = cli.main(argv)
-    except SystemExit as exc:  # argparse type errors exit from the parser
-        status = exc.code
+    status = cli.main(argv)
     assert status == 2
     err = capsys.readouterr().err
     assert err.count("\n") == 1 and "error" in err

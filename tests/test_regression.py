@@ -42,20 +42,11 @@ from odyssey_sim.studies.regression import (
 CASE_NAMES = [c.name for c in CASES]
 
 
-def _modules() -> tuple[str, ...]:
-    return tuple(dict.fromkeys((*cli.SUBCOMMAND_MODULES, "odyssey_sim.studies.regression")))
-
-
 def run_check(*argv: str) -> tuple[int, str, str]:
     """``odyssey-sim check ARGV`` through the real CLI entry point: (status, stdout, stderr)."""
     out, err = io.StringIO(), io.StringIO()
-    with pytest.MonkeyPatch.context() as mp:
-        mp.setattr(cli, "SUBCOMMAND_MODULES", _modules())
-        with contextlib.redirect_stdout(out), contextlib.redirect_stderr(err):
-            try:
-                code = cli.main(["check", *argv])
-            except SystemExit as exc:  # argparse errors
-                code = exc.code
+    with contextlib.redirect_stdout(out), contextlib.redirect_stderr(err):
+        code = cli.main(["check", *argv])
     return code, out.getvalue(), err.getvalue()
 
 
@@ -123,7 +114,7 @@ def test_committed_baselines_are_complete_and_follow_the_tolerance_rule():
 
 @pytest.fixture(scope="module")
 def full_check() -> tuple[int, str, str]:
-    return run_check()
+    return run_check("--verbose")
 
 
 @pytest.mark.slow
@@ -165,6 +156,8 @@ def test_metric_moved_beyond_tolerance_is_a_regression(tmp_path):
     assert code == 1, out
     assert _regression_rows(out) == [("split-zoh-dt1.0", "settling_time_s.X")]
     assert "split-zoh-dt1.0:settling_time_s.X" in out.splitlines()[-1]
+    # without --verbose only the drifting row is printed: header, rule, the row, the summary
+    assert len(out.splitlines()) == 4, out
 
 
 @pytest.mark.slow
@@ -302,4 +295,4 @@ def test_update_writes_baselines_that_then_pass(tmp_path):
     )
     code, out, err = run_check("--baseline", str(target), "--case", "split-zoh-dt1.0")
     assert code == 0, out + err
-    assert "split-zoh-dt1.0" in out and "REGRESSION" not in out
+    assert out.splitlines() == [f"all 17 metrics of 1 cases within tolerance ({target})"]

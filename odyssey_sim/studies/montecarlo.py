@@ -11,12 +11,11 @@ everything in :class:`MonteCarloResult` (``to_json``, ``comparison``). The text 
 them: ``docs/findings.md`` ("Monte Carlo robustness").
 
 Entry points: :func:`run_monte_carlo` (returns :class:`MonteCarloResult`) and the
-``odyssey-sim robustness`` subcommand.
+``odyssey-sim robustness`` command (:mod:`odyssey_sim.cli.robustness`).
 """
 
 from __future__ import annotations
 
-import argparse
 import dataclasses
 import math
 from collections.abc import Mapping, Sequence
@@ -31,7 +30,6 @@ from odyssey_sim.closed_loop.metrics import POSE_STATES, acceptable
 from odyssey_sim.closed_loop.runner import run_closed_loop
 from odyssey_sim.closed_loop.scenarios import get_scenario
 from odyssey_sim.errors import InputError
-from odyssey_sim.io.tables import format_summary
 from odyssey_sim.studies.margin_prediction import (
     DEFAULT_SCALE,
     DirectLQRPrediction,
@@ -387,59 +385,3 @@ def run_monte_carlo(
         direct_lqr=direct_lqr_prediction(samples) if "direct-lqr" in names else None,
         split_zoh_sensitivity=split_zoh_sensitivity(unc) if "split-zoh" in names else None,
     )
-
-
-# ---- command line ------------------------------------------------------------------------------
-def _cmd_robustness(args: argparse.Namespace) -> int:
-    names = [c.strip() for c in args.controllers.split(",") if c.strip()]
-    _validate_controllers(names)
-    if args.samples < 1:
-        raise InputError(f"--samples must be >= 1, got {args.samples!r}")
-    if args.seed < 0:
-        raise InputError(f"--seed must be >= 0, got {args.seed!r}")
-    if not (math.isfinite(args.duration) and args.duration > 0):
-        raise InputError(f"--duration must be a number of seconds > 0, got {args.duration!r}")
-    if args.workers is not None and args.workers < 1:
-        raise InputError(f"--workers must be >= 1, got {args.workers!r}")
-    from odyssey_sim.io.outputs import check_writable, write_json_atomic
-
-    target = check_writable(args.json, "--json") if args.json else None
-    result = run_monte_carlo(
-        names,
-        args.samples,
-        args.seed,
-        scenario=args.scenario,
-        duration=args.duration,
-        workers=args.workers,
-        progress=True,
-    )
-    print(format_summary(result))
-    if target is not None:
-        write_json_atomic(target, result.to_json())
-        print(f"results written to {target}")
-    return 0
-
-
-def add_subcommand(sub: Any) -> None:
-    """Register ``odyssey-sim robustness`` (see :mod:`odyssey_sim.cli.app`)."""
-    p = sub.add_parser(
-        "robustness",
-        help="Monte Carlo over parameter uncertainty vs the design-time robustness figures",
-        description="Run each controller (designed on nominal parameters) on plants with "
-        "perturbed added masses, damping, BG, thrust gain and force lag, in parallel over the "
-        "cores; print the fraction of acceptable / diverged runs, the settling-time spread, "
-        "the worst sample, and compare with split-zoh's stability radius and direct-lqr's "
-        "loop margins. Exit 0 (diverged samples are a finding, not an error).",
-    )
-    p.add_argument(
-        "--controllers",
-        default=",".join(DEFAULT_CONTROLLERS),
-        help="comma-separated controller names (default: all three)",
-    )
-    p.add_argument("--samples", type=int, default=40, help="parameter samples (default 40)")
-    p.add_argument("--seed", type=int, default=0, help="sampling seed (default 0)")
-    p.add_argument("--duration", type=float, default=30.0, help="run length (s, default 30)")
-    p.add_argument("--scenario", default="default", help="scenario name (default: default)")
-    p.add_argument("--workers", type=int, help="worker processes (default: all cores)")
-    p.add_argument("--json", metavar="PATH", help="write the full result as JSON (atomically)")
-    p.set_defaults(handler=_cmd_robustness)

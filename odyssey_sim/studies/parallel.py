@@ -1,26 +1,53 @@
 """Run independent jobs over the machine's cores, with a progress bar on stderr.
 
-Used by the cycle-time sweep, the Monte Carlo robustness study and the figures. Jobs must be
-picklable top-level callables with picklable arguments (each worker builds its own MuJoCo
-model). Results come back in input order, so a parallel run equals the serial one.
+Used by the cycle-time sweep, the Monte Carlo robustness study, the regression check and the
+figures. Jobs must be picklable top-level callables with picklable arguments (each worker
+builds its own MuJoCo model). Results come back in input order, so a parallel run equals the
+serial one.
+
+Why not :class:`concurrent.futures.ProcessPoolExecutor`: after a SIGINT to the main process
+alone (``timeout -s INT``), its ``shutdown`` and its ``atexit`` hook wait for the workers to
+finish every queued job — the command hung for minutes after printing "interrupted". Here the
+pool is a handful of processes, each with its own pipe, and the rules are:
+
+* a worker ignores SIGINT (Ctrl-C goes to the whole process group; the main process decides)
+  and dies on SIGTERM (default action). Signals are blocked from before the fork until the
+  worker has set those dispositions, so no signal can reach the worker's Python code while it
+  still has the default handler (which would print a ``KeyboardInterrupt`` traceback);
+* when the main process leaves :func:`parallel_map` for any reason (an error, a signal turned
+  into an exception), every worker is sent SIGTERM, joined for at most 0.5 s, then SIGKILLed:
+  no worker outlives the call. :func:`kill_all` does the same from the interrupt watchdog;
+* an exception in a job comes back to the main process and is raised there as the same type
+  with the same message (an :class:`~odyssey_sim.errors.InputError` from a worker is the same
+  one-line CLI error as in a serial run); a worker that dies raises :class:`WorkerError`.
 
 Workers are forked from this process when that is safe (Linux, and no other Python thread
 running), so they start in milliseconds with everything already imported. Otherwise they come
-from a ``forkserver`` that imports :data:`PRELOAD` once (~2 s) and forks each worker from there;
-``spawn`` would pay that import in every worker.
+from a ``forkserver`` that imports :data:`PRELOAD` once (~2 s) and forks each worker from there.
+
+The progress bar is `tqdm <https://tqdm.github.io>`_ on stderr: drawn live from the start on a
+terminal; on a non-terminal stream (CI logs) only one final line, so logs stay short.
 """
 
 from __future__ import annotations
 
+import contextlib
 import os
+import pickle
+import signal
 import sys
 import threading
 import time
-from collections.abc import Callable, Iterable, Sequence
-from concurrent.futures import ProcessPoolExecutor
+import warnings
+from collections.abc import Callable, Iterable, Iterator, Sequence
 from multiprocessing import get_all_start_methods, get_context
+from multiprocessing.connection import Connection, wait
 from multiprocessing.context import BaseContext
-from typing import TextIO, TypeVar
+from typing import Any, TextIO, TypeVar
+
+from tqdm import tqdm
+
+from odyssey_sim.errors import DivergenceError, InputError
 
 #: Modules the fork server imports once, before forking workers.
 PRELOAD: tuple[str, ...] = (
@@ -32,43 +59,94 @@ PRELOAD: tuple[str, ...] = (
 T = TypeVar("T")
 R = TypeVar("R")
 
+_SIGNALS = {signal.SIGINT, signal.SIGTERM}
+#: Seconds a worker gets to exit after SIGTERM before SIGKILL.
+TERMINATE_GRACE_S = 0.5
+#: How often the main process wakes up while waiting (progress-bar refresh).
+POLL_S = 0.25
 
-class Progress:
-    """A one-line text progress bar (``[#####-----] 5/10 label 3.2 s``) on a stream.
+#: Worker processes alive right now (for :func:`kill_all`).
+_LIVE: dict[int, Any] = {}
+_LIVE_LOCK = threading.Lock()
 
-    Draws in place on a terminal; on a non-terminal stream (CI logs) it prints only the final
-    line, so logs stay short.
-    """
 
-    def __init__(self, total: int, label: str = "", stream: TextIO | None = None) -> None:
-        self.total = max(int(total), 0)
-        self.label = label
+class WorkerError(RuntimeError):
+    """A worker process died (killed, out of memory) or returned something unpicklable."""
+
+
+class _Bar(tqdm):  # type: ignore[misc]
+    # no monitor thread: a second thread would make parallel_map use the slow forkserver
+    monitor_interval = 0
+
+
+class ProgressBar:
+    """A tqdm bar on ``stream`` (default stderr), live on a terminal; on another stream only a
+    final line when the work completes. ``enabled=False`` shows nothing at all."""
+
+    def __init__(
+        self, total: float, label: str, *, enabled: bool = True, stream: TextIO | None = None
+    ) -> None:
         self.stream = sys.stderr if stream is None else stream
-        self.done = 0
-        self.start = time.perf_counter()
-        self.interactive = bool(getattr(self.stream, "isatty", lambda: False)())
-
-    def _line(self, width: int = 30) -> str:
-        frac = self.done / self.total if self.total else 1.0
-        filled = int(round(width * frac))
-        elapsed = time.perf_counter() - self.start
-        return (
-            f"[{'#' * filled}{'-' * (width - filled)}] {self.done}/{self.total} "
-            f"{self.label} {elapsed:.1f} s"
+        self.enabled = enabled
+        self.interactive = enabled and bool(getattr(self.stream, "isatty", lambda: False)())
+        self.label = label
+        self.total = total
+        self.n: float = 0
+        self.start = time.monotonic()
+        self._bar = (
+            _Bar(
+                total=total,
+                desc=label,
+                file=self.stream,
+                leave=False,
+                mininterval=POLL_S,
+                dynamic_ncols=True,
+            )
+            if self.interactive
+            else None
         )
 
-    def advance(self, n: int = 1) -> None:
-        self.done = min(self.total, self.done + n)
-        if self.interactive:
-            self.stream.write("\r" + self._line())
-            self.stream.flush()
+    def update(self, n: float = 1) -> None:
+        self.n += n
+        if self._bar is not None:
+            self._bar.update(n)
 
-    def close(self) -> None:
-        if self.interactive:
-            self.stream.write("\r" + self._line() + "\n")
-        else:
-            self.stream.write(self._line() + "\n")
-        self.stream.flush()
+    def advance_to(self, value: float) -> None:
+        """Set the count to ``value`` (e.g. simulated seconds) if it moved forward."""
+        if value > self.n:
+            self.update(value - self.n)
+
+    def refresh(self) -> None:
+        """Redraw (the elapsed time moves even when no job has finished)."""
+        if self._bar is not None:
+            self._bar.refresh()
+
+    def close(self, completed: bool) -> None:
+        if self._bar is not None:
+            self._bar.close()
+        if self.enabled and completed:
+            line = tqdm.format_meter(
+                self.n, self.total, time.monotonic() - self.start, prefix=self.label, ascii=True
+            )
+            try:
+                self.stream.write(line + "\n")
+                self.stream.flush()
+            except (OSError, ValueError):
+                pass
+
+
+@contextlib.contextmanager
+def progress_bar(
+    total: float, label: str, *, enabled: bool = True, stream: TextIO | None = None
+) -> Iterator[ProgressBar]:
+    """:class:`ProgressBar` as a context manager: the final line only on success."""
+    bar = ProgressBar(total, label, enabled=enabled, stream=stream)
+    completed = False
+    try:
+        yield bar
+        completed = True
+    finally:
+        bar.close(completed)
 
 
 def _worker_context() -> BaseContext:
@@ -89,6 +167,162 @@ def default_workers() -> int:
         return max(1, os.cpu_count() or 1)
 
 
+# ---- errors across the pipe ------------------------------------------------------------------
+def _pack(exc: BaseException) -> tuple[Any, ...]:
+    if isinstance(exc, InputError):
+        return ("input", str(exc), exc.parameter)
+    if isinstance(exc, DivergenceError):
+        return ("divergence", str(exc), exc.time)
+    try:
+        return ("pickled", pickle.dumps(exc))
+    except Exception:  # noqa: BLE001 - any unpicklable exception is reported by name
+        return ("other", type(exc).__name__, str(exc))
+
+
+def _unpack(packed: tuple[Any, ...]) -> BaseException:
+    kind = packed[0]
+    if kind == "input":
+        return InputError(packed[1], packed[2])
+    if kind == "divergence":
+        return DivergenceError(packed[1], packed[2])
+    if kind == "pickled":
+        return pickle.loads(packed[1])
+    return WorkerError(f"{packed[1]}: {packed[2]}")
+
+
+def _worker_main(conn: Connection, fn: Callable[[Any], Any], filters: list[Any]) -> None:
+    """Loop of one worker: ``(index, job)`` in, ``(index, ok, result or packed error)`` out."""
+    signal.signal(signal.SIGINT, signal.SIG_IGN)
+    signal.signal(signal.SIGTERM, signal.SIG_DFL)
+    signal.pthread_sigmask(signal.SIG_UNBLOCK, _SIGNALS)
+    warnings.filters[:] = filters  # the caller's (the CLI silences RuntimeWarnings)
+    while True:
+        try:
+            message = conn.recv()
+        except (EOFError, OSError):
+            return
+        if message is None:
+            return
+        index, job = message
+        try:
+            reply = (index, True, fn(job))
+        except Exception as exc:  # noqa: BLE001 - every job error goes back to the caller
+            reply = (index, False, _pack(exc))
+        try:
+            conn.send(reply)
+        except (pickle.PicklingError, TypeError, AttributeError) as exc:
+            conn.send((index, False, ("other", "WorkerError", f"unpicklable result: {exc}")))
+        except (BrokenPipeError, OSError):
+            return
+
+
+def _stop(procs: Sequence[Any], *, graceful: bool) -> None:
+    """End ``procs``: graceful = they were told to exit; else SIGTERM. SIGKILL after the grace
+    period; every process is joined (no zombie, no orphan)."""
+    if not graceful:
+        for p in procs:
+            if p.is_alive():
+                with contextlib.suppress(OSError):
+                    p.terminate()
+    deadline = time.monotonic() + TERMINATE_GRACE_S
+    for p in procs:
+        p.join(max(0.0, deadline - time.monotonic()))
+    for p in procs:
+        if p.is_alive():
+            with contextlib.suppress(OSError):
+                p.kill()
+            p.join(1.0)
+    with _LIVE_LOCK:
+        for p in procs:
+            _LIVE.pop(p.pid, None)
+
+
+def kill_all() -> None:
+    """SIGKILL every worker still alive (the interrupt watchdog's last resort)."""
+    with _LIVE_LOCK:
+        pids = list(_LIVE)
+    for pid in pids:
+        with contextlib.suppress(OSError):
+            os.kill(pid, signal.SIGKILL)
+
+
+def _start_workers(
+    context: BaseContext, fn: Callable[[Any], Any], count: int, into: list[Any]
+) -> None:
+    """Start ``count`` workers, appending ``(process, connection)`` to ``into`` as they start
+    (the caller stops them whatever happens, a signal raised here included)."""
+    old = signal.pthread_sigmask(signal.SIG_BLOCK, _SIGNALS)
+    try:
+        for _ in range(count):
+            mine, theirs = context.Pipe()
+            proc = context.Process(
+                target=_worker_main, args=(theirs, fn, list(warnings.filters)), daemon=True
+            )
+            try:
+                proc.start()
+            finally:
+                theirs.close()
+            with _LIVE_LOCK:
+                _LIVE[proc.pid] = proc
+            into.append((proc, mine))
+    finally:
+        signal.pthread_sigmask(signal.SIG_SETMASK, old)  # a pending signal is raised here
+
+
+def _pool_map(fn: Callable[[T], R], jobs: Sequence[T], count: int, bar: ProgressBar) -> list[R]:
+    workers: list[tuple[Any, Connection]] = []
+    results: list[Any] = [None] * len(jobs)
+    graceful = False
+    try:
+        _start_workers(_worker_context(), fn, count, workers)
+        by_conn = {conn: proc for proc, conn in workers}
+        busy: dict[Connection, int] = {}
+        next_job = 0
+        for conn in by_conn:
+            if next_job < len(jobs):
+                conn.send((next_job, jobs[next_job]))
+                busy[conn] = next_job
+                next_job += 1
+        done = 0
+        while done < len(jobs):
+            ready = wait(list(busy), timeout=POLL_S)
+            bar.refresh()
+            for conn in ready:
+                try:
+                    index, ok, payload = conn.recv()  # type: ignore[union-attr]
+                except (EOFError, OSError):
+                    proc = by_conn[conn]  # type: ignore[index]
+                    proc.join(0.2)
+                    # a signal to the whole group kills the workers too: let this process's
+                    # own handler (already pending) win over the "worker died" report
+                    time.sleep(0.2)
+                    code = proc.exitcode
+                    how = f"killed by signal {-code}" if code and code < 0 else f"exit {code}"
+                    raise WorkerError(
+                        f"worker process {proc.pid} died ({how}) while running job "
+                        f"{busy[conn] + 1} of {len(jobs)}"  # type: ignore[index]
+                    ) from None
+                if not ok:
+                    raise _unpack(payload)
+                results[index] = payload
+                done += 1
+                bar.update(1)
+                del busy[conn]  # type: ignore[arg-type]
+                if next_job < len(jobs):
+                    conn.send((next_job, jobs[next_job]))  # type: ignore[union-attr]
+                    busy[conn] = next_job  # type: ignore[index]
+                    next_job += 1
+        for conn in by_conn:
+            with contextlib.suppress(OSError):
+                conn.send(None)
+        graceful = True
+    finally:
+        _stop([p for p, _ in workers], graceful=graceful)
+        for _, conn in workers:
+            conn.close()
+    return results
+
+
 def parallel_map(
     fn: Callable[[T], R],
     items: Iterable[T],
@@ -100,24 +334,16 @@ def parallel_map(
 ) -> list[R]:
     """``[fn(x) for x in items]`` over ``workers`` processes (default: all cores), in order.
 
-    ``workers=1`` runs serially in this process (no pickling), which tests use to compare.
+    ``workers=1`` (or a single job) runs serially in this process (no pickling), which tests
+    use to compare. ``progress`` shows a bar on ``stream`` (default stderr).
     """
     jobs: Sequence[T] = list(items)
     n_workers = default_workers() if workers is None else max(1, int(workers))
-    bar = Progress(len(jobs), label, stream) if progress else None
-    results: list[R] = []
-    if n_workers == 1 or len(jobs) <= 1:
-        for job in jobs:
-            results.append(fn(job))
-            if bar:
-                bar.advance()
-    else:
-        context = _worker_context()
-        with ProcessPoolExecutor(max_workers=min(n_workers, len(jobs)), mp_context=context) as pool:
-            for result in pool.map(fn, jobs):
-                results.append(result)
-                if bar:
-                    bar.advance()
-    if bar:
-        bar.close()
-    return results
+    with progress_bar(len(jobs), label, enabled=progress, stream=stream) as bar:
+        if n_workers == 1 or len(jobs) <= 1:
+            results = []
+            for job in jobs:
+                results.append(fn(job))
+                bar.update(1)
+            return results
+        return _pool_map(fn, jobs, min(n_workers, len(jobs)), bar)

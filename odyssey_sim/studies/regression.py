@@ -81,25 +81,25 @@ Baseline file (``<case>.json``)
 
 Command line
 ------------
-``odyssey-sim check`` recomputes every case of the matrix (or ``--case NAME ...``) in parallel
-over the cores (:func:`odyssey_sim.studies.parallel.parallel_map`, progress bar on stderr),
-prints the drift table (case, metric, baseline, now, ``|diff|``, tolerance, OK/REGRESSION) and
-exits 0 when everything is within tolerance, 1 on any regression, 2 on bad input (missing or
-unreadable baseline folder, a missing baseline for a selected case, malformed JSON, a baseline
-whose case spec differs from the matrix, a ``*.json`` that is not a known case, an unknown
-``--case``, ``--workers < 1``). ``--update`` rewrites the selected baselines (creating the
-folder if its parent exists) with fresh metrics and tolerances; every output path is checked
-before the first run and each file is written atomically (:mod:`odyssey_sim.io.outputs`).
+``odyssey-sim check`` (:mod:`odyssey_sim.cli.check`) recomputes every case of the matrix (or
+``--case NAME ...``) in parallel over the cores
+(:func:`odyssey_sim.studies.parallel.parallel_map`, progress bar on stderr), prints the
+drifting rows of the drift table (case, metric, baseline, now, ``|diff|``, tolerance,
+OK/REGRESSION; every row with ``--verbose``) and a summary line, and exits 0 when everything
+is within tolerance, 1 on any regression, 2 on bad input (missing or unreadable baseline
+folder, a missing baseline for a selected case, malformed JSON, a baseline whose case spec
+differs from the matrix, a ``*.json`` that is not a known case, an unknown ``--case``).
+``--update`` rewrites the selected baselines (creating the folder if its parent exists) with
+fresh metrics and tolerances; every output path is checked before the first run and the
+files are written all or nothing, each keeping its mode (:class:`odyssey_sim.io.outputs.OutputSet`).
 """
 
 from __future__ import annotations
 
-import argparse
 import json
 import math
 import os
 import platform
-import sys
 from collections.abc import Mapping, Sequence
 from dataclasses import dataclass
 from datetime import datetime, timezone
@@ -117,7 +117,6 @@ __all__ = [
     "Case",
     "CheckRow",
     "DEFAULT_BASELINE_DIR",
-    "add_subcommand",
     "compare",
     "flatten_metrics",
     "format_drift_table",
@@ -397,14 +396,14 @@ def _run_jobs(jobs: Sequence[_Job], workers: int | None, label: str) -> list[dic
     return parallel_map(_run_job, jobs, workers=workers, label=label)
 
 
-def select_cases(names: Sequence[str] | None) -> list[Case]:
+def select_cases(names: Sequence[str] | None, name: str = "--case") -> list[Case]:
     """The matrix cases named (all when ``names`` is empty/None); unknown -> InputError."""
     if not names:
         return list(CASES)
     unknown = [n for n in names if n not in _CASES_BY_NAME]
     if unknown:
         known = ", ".join(_CASES_BY_NAME)
-        raise InputError(f"unknown case {unknown[0]!r}; known cases: {known}")
+        raise InputError(f"{name} must be one of {known}; got {unknown[0]!r}", name)
     seen: dict[str, Case] = {}
     for n in names:
         seen.setdefault(n, _CASES_BY_NAME[n])
@@ -508,17 +507,18 @@ def update_baselines(
 ) -> tuple[list[Path], list[str]]:
     """Re-run ``cases`` (nominal + :data:`VARIANTS`, + seed+1 for noisy cases) and rewrite
     their baselines in ``directory`` atomically. Returns (written paths, warnings)."""
-    from odyssey_sim.io.outputs import check_writable, write_json_atomic
+    from odyssey_sim.io.outputs import OutputSet
 
     path = Path(directory).expanduser()
-    if path.exists() and not path.is_dir():
-        raise InputError(f"baseline path is not a folder: {path}")
-    if path.is_dir():
-        for case in cases:  # before any run: a bad path fails fast, nothing written
-            check_writable(path / f"{case.name}.json", "baseline")
-    else:  # created just before writing, so a failed run leaves no empty folder behind
-        check_writable(path, "baseline folder")
+    with OutputSet() as outputs:
+        # every path checked before any run; all files written or none
+        folder = outputs.folder(path, "baseline folder")
+        files = {case.name: folder.file(f"{case.name}.json") for case in cases}
+        warnings = _update(cases, workers, files)
+        return outputs.commit(), warnings
 
+
+def _update(cases: Sequence[Case], workers: int | None, files: Mapping[str, Any]) -> list[str]:
     from odyssey_sim.closed_loop.scenarios import get_scenario
 
     jobs: list[_Job] = []
@@ -534,7 +534,6 @@ def update_baselines(
 
     versions = _versions()
     today = datetime.now(timezone.utc).date().isoformat()
-    payloads: list[tuple[Path, dict[str, Any]]] = []
     warnings: list[str] = []
     for case in cases:
         runs = by_case[case.name]
@@ -587,11 +586,8 @@ def update_baselines(
             "tolerances": tolerances,
             "provenance": provenance,
         }
-        payloads.append((path / f"{case.name}.json", payload))
-    path.mkdir(exist_ok=True)
-    for file, payload in payloads:
-        write_json_atomic(file, payload)
-    return [f for f, _ in payloads], warnings
+        files[case.name].write_json(payload)
+    return warnings
 
 
 def run_check(
@@ -638,59 +634,3 @@ def format_drift_table(rows: Sequence[CheckRow]) -> str:
             f"{diff:>10} {_fmt(r.tolerance):>10}  {status}"
         )
     return "\n".join(lines)
-
-
-# ---- command line --------------------------------------------------------------------------
-def _cmd_check(args: argparse.Namespace) -> int:
-    if args.workers is not None and args.workers < 1:
-        raise InputError(f"--workers must be >= 1, got {args.workers!r}")
-    cases = select_cases(args.case)
-    directory = Path(args.baseline) if args.baseline is not None else DEFAULT_BASELINE_DIR
-    if args.update:
-        written, warnings = update_baselines(directory, cases, workers=args.workers)
-        for w in warnings:
-            print(f"warning: {w}", file=sys.stderr)
-        for file in written:
-            print(f"baseline written: {file}")
-        return 0
-    rows = run_check(directory, cases, workers=args.workers)
-    print(format_drift_table(rows))
-    bad = [r for r in rows if not r.ok]
-    if bad:
-        names = ", ".join(f"{r.case}:{r.metric}" for r in bad)
-        print(f"REGRESSION: {len(bad)} of {len(rows)} metrics out of tolerance: {names}")
-        return 1
-    print(f"all {len(rows)} metrics of {len(cases)} cases within tolerance ({directory})")
-    return 0
-
-
-def add_subcommand(sub: Any) -> None:
-    """Register ``check`` on the CLI's subparsers (``odyssey_sim.cli.app.SUBCOMMAND_MODULES``)."""
-    parser = sub.add_parser(
-        "check",
-        help="regression check: recompute the golden-baseline cases, print the drift table",
-        description="Recompute every case of the regression matrix (in parallel over the "
-        "cores), compare each metric with tests/baselines/<case>.json within its tolerance "
-        "(chosen from measured variation: physics step 1 ms vs 2 ms, logging every 2nd step) "
-        "and print the drift table. Exit 0 if all within tolerance, 1 on any regression, 2 on "
-        "bad input. --update rewrites the baselines and their tolerances deliberately.",
-    )
-    parser.add_argument(
-        "--baseline",
-        metavar="DIR",
-        help=f"baseline folder (default: {DEFAULT_BASELINE_DIR})",
-    )
-    parser.add_argument(
-        "--update",
-        action="store_true",
-        help="re-run the cases with their variants and rewrite the baselines (atomically)",
-    )
-    parser.add_argument(
-        "--case",
-        nargs="+",
-        action="extend",
-        metavar="NAME",
-        help="only these cases (default: all of " + ", ".join(_CASES_BY_NAME) + ")",
-    )
-    parser.add_argument("--workers", type=int, help="worker processes (default: all cores)")
-    parser.set_defaults(handler=_cmd_check)

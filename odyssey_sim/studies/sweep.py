@@ -25,44 +25,48 @@ from odyssey_sim.errors import InputError
 MAX_SWEEP_POINTS = 10_000
 
 
-def parse_cycle_range(text: str) -> list[float]:
+def parse_cycle_range(text: str, name: str = "cycle") -> list[float]:
     """Cycle times (s) from ``"start:stop:step"`` (stop inclusive) or ``"a,b,c"``.
 
-    Raises :class:`InputError` for non-numbers, non-positive values, an empty range, or more
-    than :data:`MAX_SWEEP_POINTS` values.
+    Raises :class:`InputError` (its message starts with ``name``, e.g. the flag ``--cycle``)
+    for non-numbers, non-positive or non-finite values, an empty range, or more than
+    :data:`MAX_SWEEP_POINTS` values — counted before any list is built.
     """
+    form = f"{name} must be 'start:stop:step' or 'a,b,c' in seconds"
     if not isinstance(text, str):
-        raise InputError(f"cycle range must be a string like '0.6:1.6:0.1', got {text!r}")
+        raise InputError(f"{form}, got {text!r}", name)
+    too_many = f"{name} {text!r} asks for more than {MAX_SWEEP_POINTS} cycle times (the limit)"
     try:
         if ":" in text:
             parts = [float(p) for p in text.split(":")]
             if len(parts) != 3:
                 raise ValueError
             start, stop, step = parts
-            if not (step > 0 and math.isfinite(start + stop + step)):
+            if not (step > 0 and math.isfinite(start) and math.isfinite(stop)):
+                raise ValueError
+            if not math.isfinite(step):
                 raise ValueError
             span = (stop - start) / step
             if not math.isfinite(span) or span + 1 > MAX_SWEEP_POINTS:
-                raise InputError(
-                    f"cycle range {text!r} has more than {MAX_SWEEP_POINTS} cycle times"
-                )
+                raise InputError(too_many, name)
             count = int(math.floor(span + 1e-9)) + 1
             values = [round(start + i * step, 12) for i in range(max(count, 0))]
         else:
-            values = [float(p) for p in text.split(",") if p.strip()]
-            if len(values) > MAX_SWEEP_POINTS:
-                raise InputError(f"cycle list has more than {MAX_SWEEP_POINTS} cycle times")
+            pieces = text.split(",")
+            if len(pieces) > MAX_SWEEP_POINTS:
+                raise InputError(too_many, name)
+            values = [float(p) for p in pieces if p.strip()]
     except (ValueError, OverflowError) as exc:
         if isinstance(exc, InputError):
             raise
-        raise InputError(
-            f"cycle range must be 'start:stop:step' or 'a,b,c' in seconds, got {text!r}"
-        ) from None
+        raise InputError(f"{form}, got {text!r}", name) from None
     if not values:
-        raise InputError(f"cycle range {text!r} is empty")
+        raise InputError(f"{name} {text!r} is an empty range", name)
     bad = [v for v in values if not (math.isfinite(v) and v > 0)]
     if bad:
-        raise InputError(f"cycle times must be > 0 s, got {bad[0]!r} in {text!r}")
+        raise InputError(
+            f"{name} times must be finite numbers in (0, inf) s, got {bad[0]!r} in {text!r}", name
+        )
     return values
 
 
@@ -136,30 +140,51 @@ def _save_run_recording(result: Any, path: Path, controller: Controller, scenari
     save_recording(result.trajectory, path, model=result.model, properties=props)
 
 
-def make_figures(out_dir: str | Path, *, workers: int | None = None) -> list[Path]:
+#: Closed-loop figure cases, then the sweep: the steps of the figures progress bar.
+_FIGURE_STEPS = ("fig2", "fig3", "fig4", "sweep nonlinear-thruster", "sweep split-zoh", "png")
+
+
+def make_figures(
+    out_dir: str | Path, *, workers: int | None = None, what: str = "figures folder"
+) -> list[Path]:
     """Write fig2.png, fig3.png, fig4.png, cycle_sweep.png and a .rrd per closed-loop run.
 
-    Returns the written paths. ``out_dir`` is created if missing (its parent must exist).
+    All or nothing: ``out_dir`` (created if missing; its parent must exist) and every file in
+    it are checked first, the files are staged and renamed into place only when all are
+    written (:class:`odyssey_sim.io.outputs.OutputSet`). Returns the written paths. ``what``
+    names the folder in error messages (the CLI passes its flag, ``--out``).
     """
+    from odyssey_sim.io.outputs import OutputSet
+    from odyssey_sim.studies.parallel import progress_bar
+
+    if isinstance(out_dir, str) and not out_dir.strip():
+        raise InputError(f"{what} must name a folder, got {out_dir!r}", what)
+    with OutputSet() as outputs:
+        folder = outputs.folder(out_dir, what)
+        names = (
+            "fig2.png",
+            "fig2_direct.rrd",
+            "fig2_nonlinear.rrd",
+            "fig3.png",
+            "fig4.png",
+            "fig4_split_zoh.rrd",
+            "cycle_sweep.png",
+        )
+        files = {name: folder.file(name) for name in names}
+        with progress_bar(len(_FIGURE_STEPS), "figures") as bar:
+            _draw_figures(files, workers, bar)
+        targets = outputs.commit()
+    return targets
+
+
+def _draw_figures(files: Mapping[str, Any], workers: int | None, bar: Any) -> None:
     from controllers.registry import make_controller
     from odyssey_sim.closed_loop.runner import run_closed_loop
     from odyssey_sim.io import plots as figures
-    from odyssey_sim.io.recording import check_writable
     from odyssey_sim.studies.oscillator import run_fig3_study
-    from odyssey_sim.studies.parallel import Progress
 
-    out = Path(out_dir)
-    if not out.parent.is_dir():
-        raise InputError(f"cannot create figures folder {out}: {out.parent} is not a folder")
-    if out.exists() and not out.is_dir():
-        raise InputError(f"figures output {out} exists and is not a folder")
-    try:
-        out.mkdir(exist_ok=True)
-    except OSError as exc:
-        raise InputError(f"cannot create figures folder {out}: {exc.strerror}") from exc
-    check_writable(out / "fig2.png")
-    written: list[Path] = []
-    bar = Progress(6, "figures")
+    def save(fig: Any, name: str) -> None:
+        figures.save_figure(fig, files[name].staged)
 
     # Fig. 2: direct LQR vs nonlinear thruster control at the paper's 1.0 s cycle.
     cycle2 = 1.0
@@ -167,20 +192,14 @@ def make_figures(out_dir: str | Path, *, workers: int | None = None) -> list[Pat
     nonlinear = make_controller("nonlinear-thruster", cycle=cycle2)
     r_direct = run_closed_loop(direct, "default")
     r_nl = run_closed_loop(nonlinear, "default")
-    written.append(
-        figures.save_figure(
-            figures.figure2(r_direct.trajectory, r_nl.trajectory, cycle2), out / "fig2.png"
-        )
-    )
+    save(figures.figure2(r_direct.trajectory, r_nl.trajectory, cycle2), "fig2.png")
     for name, res, ctrl in (("direct", r_direct, direct), ("nonlinear", r_nl, nonlinear)):
-        path = out / f"fig2_{name}.rrd"
-        _save_run_recording(res, path, ctrl, "default")
-        written.append(path)
-    bar.advance()
+        _save_run_recording(res, files[f"fig2_{name}.rrd"].staged, ctrl, "default")
+    bar.update(1)
 
     # Fig. 3: the oscillator study.
-    written.append(figures.save_figure(figures.figure3(run_fig3_study()), out / "fig3.png"))
-    bar.advance()
+    save(figures.figure3(run_fig3_study()), "fig3.png")
+    bar.update(1)
 
     # Fig. 4: split-ZOH with the paper's weights, the discrete model and the open loop.
     split = make_controller("split-zoh")
@@ -191,32 +210,25 @@ def make_figures(out_dir: str | Path, *, workers: int | None = None) -> list[Pat
     model_states = split.predict(x0, cycles)
     t_k = np.arange(cycles + 1) * split.cycle
     levels = r_split.trajectory.thrust_cmd.sum(axis=1)
-    written.append(
-        figures.save_figure(
-            figures.figure4(
-                r_split.trajectory,
-                r_open.trajectory,
-                (t_k, model_states),
-                (r_split.trajectory.t, levels),
-                f"Fig. 4: split-ZOH discrete LQR, Δt = {split.cycle:g} s, n = {split.n}, "
-                f"a = {split.a:g}, b = {split.b:g} ({split.design_model} design)",
-            ),
-            out / "fig4.png",
-        )
+    save(
+        figures.figure4(
+            r_split.trajectory,
+            r_open.trajectory,
+            (t_k, model_states),
+            (r_split.trajectory.t, levels),
+            f"Fig. 4: split-ZOH discrete LQR, Δt = {split.cycle:g} s, n = {split.n}, "
+            f"a = {split.a:g}, b = {split.b:g} ({split.design_model} design)",
+        ),
+        "fig4.png",
     )
-    path = out / "fig4_split_zoh.rrd"
-    _save_run_recording(r_split, path, split, "default")
-    written.append(path)
-    bar.advance()
+    _save_run_recording(r_split, files["fig4_split_zoh.rrd"].staged, split, "default")
+    bar.update(1)
 
     # Cycle-time sweep: nonlinear thruster vs split-ZOH.
     cycles_s = parse_cycle_range("0.6:1.6:0.1")
-    sweeps = {
-        name: parallel_sweep(name, cycles_s, workers=workers, progress=False)
-        for name in ("nonlinear-thruster", "split-zoh")
-    }
-    bar.advance(2)
-    written.append(figures.save_figure(figures.cycle_sweep_figure(sweeps), out / "cycle_sweep.png"))
-    bar.advance()
-    bar.close()
-    return written
+    sweeps = {}
+    for name in ("nonlinear-thruster", "split-zoh"):
+        sweeps[name] = parallel_sweep(name, cycles_s, workers=workers, progress=False)
+        bar.update(1)
+    save(figures.cycle_sweep_figure(sweeps), "cycle_sweep.png")
+    bar.update(1)

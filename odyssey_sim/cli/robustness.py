@@ -1,0 +1,103 @@
+"""``odyssey-sim robustness``: the Monte Carlo over parameter uncertainty
+(:mod:`odyssey_sim.studies.montecarlo`) next to the design-time robustness figures.
+
+Sizes are bounded (``--samples``, the run length, the study's total physics steps) and every
+input is checked before the first sample is drawn; an error inside a worker comes back as the
+same one-line error. The JSON is written atomically after the study.
+"""
+
+from __future__ import annotations
+
+import argparse
+from typing import Any
+
+from odyssey_sim.cli import common
+from odyssey_sim.errors import InputError
+
+
+def add_parser(sub: Any) -> None:
+    p = sub.add_parser(
+        "robustness",
+        help="Monte Carlo over parameter uncertainty vs the design-time robustness figures",
+        description="Run each controller (designed on nominal parameters) on plants with "
+        "perturbed added masses, damping, BG, thrust gain and force lag, in parallel over the "
+        "cores; print the fraction of acceptable / diverged runs, the settling-time spread, "
+        "the worst sample, and compare with split-zoh's stability radius and direct-lqr's "
+        "loop margins. Exit 0 (diverged samples are a finding, not an error).",
+    )
+    p.add_argument(
+        "--controllers",
+        default=",".join(common.CONTROLLER_NAMES),
+        help="comma-separated controller names",
+    )
+    p.add_argument(
+        "--samples",
+        type=common.integer("--samples", low=1, high=common.MAX_SAMPLES),
+        default=40,
+        help="parameter samples",
+    )
+    common.add_seed(p, "sampling seed (also the sensor-noise seed)")
+    p.add_argument(
+        "--duration",
+        type=common.number("--duration", low=0.0, low_open=True),
+        default=30.0,
+        help="run length (s)",
+    )
+    p.add_argument(
+        "--scenario", default="default", help=f"one of {', '.join(common.scenario_names())}"
+    )
+    common.add_workers(p)
+    p.add_argument(
+        "--json",
+        metavar="PATH",
+        type=common.path_text("--json"),
+        help="write the full result as JSON (atomically)",
+    )
+    p.set_defaults(handler=handle)
+
+
+def preflight(args: argparse.Namespace) -> list[str]:
+    """The controller names, once every check that needs no simulation has passed."""
+    names = [c.strip() for c in args.controllers.split(",") if c.strip()]
+    if not names:
+        raise InputError(
+            f"--controllers must list one or more of {', '.join(common.CONTROLLER_NAMES)}; "
+            f"got {args.controllers!r}",
+            "--controllers",
+        )
+    for name in names:
+        common.check_controller(name, "--controllers")
+    if len(set(names)) != len(names):
+        raise InputError(
+            f"--controllers must not repeat a name, got {args.controllers!r}", "--controllers"
+        )
+    common.check_scenario(args.scenario)
+    steps = common.run_steps(args.duration, common.DEFAULT_TIMESTEP)
+    common.study_steps(args.samples * len(names), steps, "robustness --samples x --duration")
+    return names
+
+
+def handle(args: argparse.Namespace) -> int:
+    from odyssey_sim.io.outputs import OutputSet
+    from odyssey_sim.io.tables import format_summary
+    from odyssey_sim.studies import montecarlo as mc
+
+    names = preflight(args)
+    with OutputSet() as outputs:
+        target = outputs.file(args.json, "--json") if args.json else None
+        result = mc.run_monte_carlo(
+            names,
+            args.samples,
+            args.seed,
+            scenario=args.scenario,
+            duration=args.duration,
+            workers=args.workers,
+            progress=True,
+        )
+        if target is not None:
+            target.write_json(result.to_json())
+        outputs.commit()
+    print(format_summary(result))
+    if target is not None:
+        print(f"results written to {target.target}")
+    return 0

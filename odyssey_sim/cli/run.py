@@ -1,0 +1,300 @@
+"""``odyssey-sim run``: one closed loop headlessly, its metrics table, JSON and recording.
+
+Every input is checked before the run starts (names, ranges, the number of physics steps and
+logged rows, the output paths); the metrics JSON and the recording are staged and renamed
+into place together at the end (:class:`odyssey_sim.io.outputs.OutputSet`), so a failed or
+interrupted run leaves neither.
+"""
+
+from __future__ import annotations
+
+import argparse
+import math
+import sys
+from typing import Any
+
+from odyssey_sim.cli import common
+from odyssey_sim.errors import InputError
+
+DEFAULT_RRD = "odyssey-run.rrd"
+#: Runs longer than this many physics steps show a progress bar (~2 s of simulation).
+PROGRESS_MIN_STEPS = 500_000
+
+METRICS_HELP = (
+    "Metrics table columns: Ts_X, Ts_Z, Ts_theta = settling time (s) of each held DOF into "
+    "its band (null/never if it does not settle), overshoot, peak thrust (N), thrust effort "
+    "(N s), azimuth travel (rad), thrust reversals, final error, diverged."
+)
+
+
+# ---- controller-specific flags ----------------------------------------------------------------
+# The lead engineer will replace this block by flags derived from the controllers' config
+# dataclasses; until then every controller flag lives here, in one place.
+#: CLI flag -> controller option name (passed only when given).
+CONTROLLER_FLAGS: dict[str, str] = {
+    "--cycle": "cycle",
+    "--n": "n",
+    "--a": "a",
+    "--b": "b",
+    "--design": "design",
+    "--phase": "phase",
+    "--sweep-amplitude": "sweep_amplitude",
+    "--lag-compensation": "lag_compensation",
+    "--width": "width",
+    "--signum": "signum",
+}
+
+
+def add_controller_flags(parser: argparse.ArgumentParser) -> None:
+    """The controller options as flags (``--cycle`` ... ``--signum``); see the note above."""
+    g = parser.add_argument_group("controller options (only for the controllers named)")
+    g.add_argument(
+        "--cycle",
+        type=common.number("--cycle", low=0.0, low_open=True, high=common.MAX_CYCLE_S),
+        help="nonlinear-thruster, split-zoh: cycle time Δt (s; at most the run length) "
+        "(default 1.0)",
+    )
+    g.add_argument(
+        "--n",
+        type=common.integer("--n", low=1, high=common.MAX_SUBINTERVALS),
+        help="split-zoh: sub-intervals per cycle (default 4)",
+    )
+    g.add_argument(
+        "--a",
+        type=common.number("--a"),
+        help="split-zoh: thrust-level weight a (> 0; default 1e-4)",
+    )
+    g.add_argument(
+        "--b",
+        type=common.number("--b"),
+        help="split-zoh: thrust-change weight b (>= 0; default 1e-2)",
+    )
+    g.add_argument(
+        "--design", choices=("exact", "quarter"), help="split-zoh design model (default exact)"
+    )
+    g.add_argument(
+        "--phase", choices=("centered", "start"), help="split-zoh azimuth phase (default centered)"
+    )
+    g.add_argument(
+        "--sweep-amplitude",
+        type=common.number("--sweep-amplitude"),
+        help="split-zoh: sweep ᾱ cos(2πt/Δt) (rad, (0, π]) instead of spinning",
+    )
+    g.add_argument(
+        "--lag-compensation",
+        action="store_const",
+        const=True,
+        default=None,
+        help="split-zoh: lock the spin omega*tau behind the design azimuth (not in the paper)",
+    )
+    g.add_argument(
+        "--width",
+        type=common.number("--width"),
+        help="nonlinear-thruster: signum width (rad, > 0)",
+    )
+    g.add_argument(
+        "--signum", choices=("clip", "tanh"), help="nonlinear-thruster: smoothing (default clip)"
+    )
+
+
+def controller_options(args: argparse.Namespace) -> dict[str, Any]:
+    """``{option: value}`` of the controller flags the user gave."""
+    return {
+        opt: getattr(args, flag[2:].replace("-", "_"))
+        for flag, opt in CONTROLLER_FLAGS.items()
+        if getattr(args, flag[2:].replace("-", "_")) is not None
+    }
+
+
+def build_controller(name: str, options: dict[str, Any]) -> Any:
+    """``make_controller(name, **options)`` with errors worded in flags.
+
+    An option the controller does not take is refused here, naming the flag and the flags the
+    controller does take.
+    """
+    from controllers.registry import controller_options as accepted_options
+    from controllers.registry import make_controller
+
+    common.check_controller(name)
+    # registry entries are option names or OptionSpec records (with .name)
+    accepted = {getattr(o, "name", o) for o in accepted_options(name)}
+    for flag, opt in CONTROLLER_FLAGS.items():
+        if opt in options and opt not in accepted:
+            own = [f for f, o in CONTROLLER_FLAGS.items() if o in accepted]
+            raise InputError(
+                f"{flag} is not an option of controller {name}; its options: "
+                f"{', '.join(own) or 'none'}",
+                flag,
+            )
+    by_option = {opt: flag for flag, opt in CONTROLLER_FLAGS.items()}
+    try:
+        return make_controller(name, **options)
+    except InputError as exc:
+        raise common.reword(exc, by_option) from None
+
+
+def check_period(controller: Any, timestep: float) -> None:
+    """The controller's update period must be at least the physics step (named in flags)."""
+    period = getattr(controller, "update_period", None)
+    if period is not None and period < timestep * (1.0 - 1e-9):
+        raise InputError(
+            f"--cycle / --n give a controller update period of {period:g} s, shorter than the "
+            f"physics step --timestep {timestep:g} s",
+            "--cycle",
+        )
+
+
+def check_cycle_fits(options: dict[str, Any], duration: float) -> None:
+    """At least one cycle in the run: ``--cycle`` must not exceed the run length."""
+    cycle = options.get("cycle")
+    if cycle is not None and cycle > duration:
+        raise InputError(
+            f"--cycle must be a finite number in (0, {duration:g}] (at least one cycle in the "
+            f"{duration:g} s run), got {cycle:g}",
+            "--cycle",
+        )
+
+
+# ---- the command ---------------------------------------------------------------------------------
+def add_parser(sub: Any) -> None:
+    scenarios = ", ".join(common.scenario_names())
+    run = sub.add_parser(
+        "run",
+        help="run one closed loop headlessly and print its metrics",
+        description="Run one controller against the MuJoCo plant on a scenario, print the "
+        "metrics table, write the metrics JSON (--metrics) and a Rerun recording "
+        f"(--rrd, default {DEFAULT_RRD}; view it with `rerun {DEFAULT_RRD}`). " + METRICS_HELP,
+    )
+    run.add_argument(
+        "--controller",
+        default="split-zoh",
+        help=f"one of {', '.join(common.CONTROLLER_NAMES)}",
+    )
+    run.add_argument(
+        "--duration",
+        type=common.number("--duration", low=0.0, low_open=True),
+        help="run length (s; default: the scenario's, 30 s for the built-in ones)",
+    )
+    run.add_argument("--scenario", default="default", help=f"one of {scenarios}")
+    common.add_seed(run, "sensor-noise seed")
+    run.add_argument(
+        "--metrics",
+        metavar="PATH",
+        type=common.path_text("--metrics"),
+        help="write the metrics JSON here",
+    )
+    out = run.add_mutually_exclusive_group()
+    out.add_argument(
+        "--rrd",
+        metavar="PATH",
+        type=common.path_text("--rrd"),
+        help=f"Rerun recording path (default {DEFAULT_RRD})",
+    )
+    out.add_argument("--no-rrd", action="store_true", help="do not write a recording")
+    add_controller_flags(run)
+    run.add_argument(
+        "--timestep",
+        type=common.number("--timestep", low=0.0, low_open=True, high=common.MAX_TIMESTEP_S),
+        default=common.DEFAULT_TIMESTEP,
+        help="physics step (s)",
+    )
+    run.add_argument("--no-lag", action="store_true", help="switch the thrust lag off")
+    run.add_argument(
+        "--spin-up",
+        action="store_true",
+        help="start the assembly at rest instead of in the controller's steady cycle",
+    )
+    run.add_argument(
+        "--log-every",
+        type=common.integer("--log-every", low=1, high=common.MAX_STEPS),
+        default=1,
+        help="log every N physics steps",
+    )
+    run.set_defaults(handler=handle)
+
+
+def _duration(args: argparse.Namespace) -> float:
+    from odyssey_sim.closed_loop.scenarios import get_scenario
+
+    common.check_scenario(args.scenario)
+    return args.duration if args.duration is not None else get_scenario(args.scenario).duration_s
+
+
+def preflight(args: argparse.Namespace) -> tuple[Any, float, int]:
+    """Every check of ``run`` that needs no simulation: (controller, duration, steps)."""
+    duration = _duration(args)
+    steps = common.run_steps(duration, args.timestep, flags="--duration")
+    rows = steps // args.log_every + 2
+    if rows > common.MAX_LOG_ROWS:
+        raise InputError(
+            f"--duration {duration:g} s at --timestep {args.timestep:g} s with --log-every "
+            f"{args.log_every} logs {rows:.3g} rows; the limit is {common.MAX_LOG_ROWS:.0e} "
+            "(raise --log-every)",
+            "--log-every",
+        )
+    common.check_controller(args.controller)
+    options = controller_options(args)
+    check_cycle_fits(options, duration)
+    controller = build_controller(args.controller, options)
+    check_period(controller, args.timestep)
+    return controller, duration, steps
+
+
+def handle(args: argparse.Namespace) -> int:
+    from odyssey_sim.io.outputs import OutputSet
+
+    controller, duration, steps = preflight(args)
+    with OutputSet() as outputs:
+        rrd = None
+        if not args.no_rrd:
+            rrd = outputs.file(DEFAULT_RRD if args.rrd is None else args.rrd, "--rrd")
+        metrics_file = None
+        if args.metrics is not None:
+            metrics_file = outputs.file(args.metrics, "--metrics")
+        return _run(args, controller, duration, steps, outputs, rrd, metrics_file)
+
+
+def _run(args, controller, duration, steps, outputs, rrd, metrics_file) -> int:  # type: ignore[no-untyped-def]
+    from odyssey_sim.closed_loop.metrics import format_metrics_table
+    from odyssey_sim.closed_loop.runner import run_closed_loop
+    from odyssey_sim.studies.parallel import progress_bar
+
+    recording = _recording_module() if rrd is not None else None
+    with progress_bar(
+        math.ceil(duration), "run (simulated s)", enabled=steps >= PROGRESS_MIN_STEPS
+    ):
+        result = run_closed_loop(
+            controller,
+            args.scenario,
+            duration=duration,
+            seed=args.seed,
+            timestep=args.timestep,
+            thrust_lag=not args.no_lag,
+            log_every=args.log_every,
+            spin_up=args.spin_up,
+        )
+    metrics = dict(result.metrics)
+    if metrics_file is not None:
+        metrics_file.write_json(metrics)
+    if recording is not None and rrd is not None:
+        recording.save_recording(
+            result.trajectory, rrd.staged, model=result.model, properties={"metrics": metrics}
+        )
+    outputs.commit()
+    print(format_metrics_table([metrics]))
+    if metrics_file is not None:
+        print(f"metrics written to {metrics_file.target}")
+    if rrd is not None:
+        print(f"recording written to {rrd.target}; open it with: rerun {rrd.shown}")
+    if result.diverged:
+        print("odyssey-sim: the closed loop diverged", file=sys.stderr)
+        return 1
+    return 0
+
+
+def _recording_module() -> Any:
+    try:
+        from odyssey_sim.io import recording
+    except ImportError as exc:
+        raise InputError(f"Rerun recording is not available ({exc}); run with --no-rrd") from None
+    return recording

@@ -1,0 +1,105 @@
+"""``odyssey-sim sweep``: one closed loop per cycle time, in parallel over the cores.
+
+All inputs, every controller design and the study's size are checked before the first run;
+the metrics JSON is written atomically after the last one.
+"""
+
+from __future__ import annotations
+
+import argparse
+from typing import Any
+
+from odyssey_sim.cli import common
+from odyssey_sim.errors import InputError
+
+
+def add_parser(sub: Any) -> None:
+    from odyssey_sim.studies.sweep import MAX_SWEEP_POINTS
+
+    sweep = sub.add_parser(
+        "sweep",
+        help="one closed loop per cycle time, in parallel over the cores",
+        description="Run a controller over a range of cycle times Δt (one process per core) and "
+        "print the metrics table and where it stays acceptable.",
+    )
+    sweep.add_argument(
+        "--controller",
+        default="split-zoh",
+        help="a cyclic controller: nonlinear-thruster or split-zoh",
+    )
+    sweep.add_argument(
+        "--cycle",
+        default="0.6:1.6:0.1",
+        help="cycle times (s): start:stop:step (stop inclusive) or a,b,c; each in "
+        f"(0, {common.MAX_CYCLE_S:g}], at most {MAX_SWEEP_POINTS} of them",
+    )
+    sweep.add_argument(
+        "--scenario", default="default", help=f"one of {', '.join(common.scenario_names())}"
+    )
+    sweep.add_argument(
+        "--duration",
+        type=common.number("--duration", low=0.0, low_open=True),
+        help="run length (s; default: the scenario's)",
+    )
+    common.add_seed(sweep, "sensor-noise seed")
+    common.add_workers(sweep)
+    sweep.add_argument(
+        "--metrics",
+        metavar="PATH",
+        type=common.path_text("--metrics"),
+        help="write the list of metrics as JSON",
+    )
+    sweep.set_defaults(handler=handle)
+
+
+def preflight(args: argparse.Namespace) -> tuple[list[float], float]:
+    """(cycle times, duration) once every check that needs no simulation has passed."""
+    from odyssey_sim.cli.run import build_controller, check_period
+    from odyssey_sim.closed_loop.scenarios import get_scenario
+    from odyssey_sim.studies.sweep import parse_cycle_range
+
+    common.check_controller(args.controller)
+    common.check_scenario(args.scenario)
+    cycles = parse_cycle_range(args.cycle, name="--cycle")
+    duration = (
+        args.duration if args.duration is not None else get_scenario(args.scenario).duration_s
+    )
+    steps = common.run_steps(duration, common.DEFAULT_TIMESTEP)
+    common.study_steps(len(cycles), steps, "sweep --cycle x --duration")
+    for cycle in cycles:
+        if cycle > min(common.MAX_CYCLE_S, duration):
+            high = min(common.MAX_CYCLE_S, duration)
+            raise InputError(
+                f"--cycle times must be in (0, {high:g}] s (at most {common.MAX_CYCLE_S:g} s "
+                f"and at least one cycle in the {duration:g} s run), got {cycle:g}",
+                "--cycle",
+            )
+        check_period(build_controller(args.controller, {"cycle": cycle}), common.DEFAULT_TIMESTEP)
+    return cycles, duration
+
+
+def handle(args: argparse.Namespace) -> int:
+    from odyssey_sim.closed_loop.metrics import acceptable, format_metrics_table
+    from odyssey_sim.io.outputs import OutputSet
+    from odyssey_sim.studies.sweep import parallel_sweep
+
+    cycles, duration = preflight(args)
+    with OutputSet() as outputs:
+        metrics = outputs.file(args.metrics, "--metrics") if args.metrics else None
+        runs = parallel_sweep(
+            args.controller,
+            cycles,
+            scenario=args.scenario,
+            duration=duration,
+            seed=args.seed,
+            workers=args.workers,
+        )
+        if metrics is not None:
+            metrics.write_json(runs)
+        outputs.commit()
+    print(format_metrics_table(runs))
+    ok = [c for c, m in zip(cycles, runs, strict=True) if acceptable(m)]
+    print(f"acceptable (all of X, Z, theta settle, no divergence) at Δt = {ok or 'none'}")
+    if metrics is not None:
+        print(f"metrics written to {metrics.target}")
+    return 1 if any(m["diverged"] for m in runs) else 0
