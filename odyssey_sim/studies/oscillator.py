@@ -57,11 +57,9 @@ FIT_CRITERION = 0.01
 #: Q = I, R = 1: the "plain" weights, reported alongside.
 IDENTITY_Q: tuple[tuple[float, float], tuple[float, float]] = ((1.0, 0.0), (0.0, 1.0))
 #: Study default state weight, inferred by :func:`infer_weights`: ``Q = diag(q, 0)`` (position
-#: only), ``R = 1``, ``q = 3.65193``, reproduces the paper's radii 0.42 / 0.45 / 0.30 to
-#: 0.0006 / 0.00002 / 0.0039 (max 0.0039 < FIT_CRITERION = 0.01, one parameter for three
-#: numbers), so it is adopted. The free ``diag(q1, q2)`` search converges to the same point
-#: (q2 → 0); ``Q = q I`` fits no better than 0.048. ``tests/test_oscillator_study.py``
-#: re-runs the search and checks this value.
+#: only), ``R = 1``; adopted because it matches the paper's three radii within
+#: :data:`FIT_CRITERION` with one parameter (residuals: ``docs/findings.md``, Figure 3).
+#: ``tests/test_oscillator_study.py`` re-runs the search and checks this value.
 INFERRED_Q_POSITION = 3.65193
 DEFAULT_Q: tuple[tuple[float, float], tuple[float, float]] = (
     (INFERRED_Q_POSITION, 0.0),
