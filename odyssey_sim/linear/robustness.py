@@ -28,12 +28,14 @@ FloatArray = NDArray[np.float64]
 
 #: Grid points per half circle for the stability-radius search (plus the eigenvalue angles).
 RADIUS_GRID = 128
-#: Number of best grid minima refined by a bounded scalar search.
+#: Number of best grid minima refined by a safeguarded Newton search.
 RADIUS_CANDIDATES = 3
-#: Absolute tolerance on the angle (rad) in the refinement: σ_min is quadratic at a smooth
-#: minimum, so the radius error is of order σ'' * xatol^2 ~ 1e-12, far below the 1e-6 the
-#: brute-force tests demand (1e-9 cost 15 % more time for nothing).
-RADIUS_XATOL = 1e-6
+#: Newton steps (on the angle, rad) below this end the refinement. Newton on
+#: ``λ_min(θ) = σ_min²`` converges quadratically (``λ_min`` is a parabola at a narrow dip), so
+#: the last step taken is far below it; the radius error is of order ``σ'' · step²``.
+RADIUS_THETA_TOL = 1e-10
+#: Most Newton / bisection iterations per candidate.
+RADIUS_MAX_ITER = 60
 
 
 def _square(G: ArrayLike, name: str) -> NDArray:
@@ -59,6 +61,97 @@ def sigma_min_on_circle(G: ArrayLike, theta: ArrayLike) -> FloatArray:
     return np.linalg.svd(M, compute_uv=False)[:, -1]
 
 
+def _slope_curvature(G: NDArray, theta: FloatArray) -> tuple[FloatArray, FloatArray, FloatArray]:
+    """``(σ, λ', λ'')`` at each ``θ`` for ``λ(θ) = σ(θ)²``, ``σ = σ_min(e^{jθ}I - G)``.
+
+    From one SVD ``M = zI - G = Σ σ_k u_k v_kᴴ`` (``σ = σ_0`` the smallest), with
+    ``M' = j z I``, ``M'' = -z I``, ``a_k = u_kᴴ M' v``, ``b_k = uᴴ M' v_k`` (second-order
+    perturbation of the Hermitian dilation ``[[0, M], [Mᴴ, 0]]``, eigenvalues ``±σ_k``)::
+
+        σ'  = Re(a_0)
+        σ'' = Re(uᴴ M'' v) + |a_0 - conj(b_0)|² / (4σ)
+              + ½ Σ_{k>0} [ |a_k + conj(b_k)|² / (σ - σ_k) + |a_k - conj(b_k)|² / (σ + σ_k) ]
+
+    and ``λ' = 2σσ'``, ``λ'' = 2(σ'² + σσ'')``. Every term is as accurate as the SVD.
+    """
+    z = np.exp(1j * theta)
+    U, sv, Vh = np.linalg.svd(z[:, None, None] * np.eye(G.shape[0]) - G)
+    W = U.conj().transpose(0, 2, 1) @ Vh.conj().transpose(0, 2, 1)  # W[k, l] = u_kᴴ v_l
+    jz = (1j * z)[:, None]
+    sig = sv[:, -1]
+    a = jz * W[:, :, -1]  # a_k = u_kᴴ M' v
+    b = jz * W[:, -1, :]  # b_k = uᴴ M' v_k
+    d1s = a[:, -1].real
+    plus = np.abs(a + b.conj()) ** 2
+    minus = np.abs(a - b.conj()) ** 2
+    others = sv[:, :-1]
+    with np.errstate(divide="ignore", invalid="ignore", over="ignore"):
+        d2s = (
+            (-z * W[:, -1, -1]).real
+            + minus[:, -1] / (4.0 * sig)
+            + 0.5
+            * np.sum(
+                plus[:, :-1] / (sig[:, None] - others) + minus[:, :-1] / (sig[:, None] + others),
+                axis=1,
+            )
+        )
+        d2 = 2.0 * (d1s**2 + sig * d2s)
+    return sig, 2.0 * sig * d1s, d2
+
+
+def _newton_minimise(
+    G: NDArray,
+    x: FloatArray,
+    lo: FloatArray,
+    hi: FloatArray,
+    symmetric: bool,
+) -> FloatArray:
+    """Smallest ``σ_min(e^{jθ}I - G)`` met by a safeguarded Newton search for a local minimum
+    of ``λ(θ) = σ_min²`` in each ``[lo, hi]``, started at ``x`` (all candidates at once).
+
+    The ends are evaluated first: where ``λ`` is monotone towards an end the minimum over the
+    bracket is that end. Otherwise the bracket shrinks on the sign of ``λ'``
+    (:func:`_slope_curvature`); a Newton step leaving it (or ``λ'' ≤ 0``, e.g. at a crossing
+    of the two smallest singular values) is replaced by bisection. The value returned per
+    candidate is the least SVD ``σ_min`` among the angles visited. ``symmetric`` (real
+    ``G``): ``θ = 0`` and ``π`` are taken as exactly stationary.
+    """
+    nc = x.shape[0]
+    sig, d1_all, d2_all = _slope_curvature(G, np.concatenate((x, lo, hi)))
+    best = sig.reshape(3, nc).min(axis=0)
+    d1, d1_lo, d1_hi = d1_all.reshape(3, nc)
+    d2 = d2_all[:nc]
+    if symmetric:  # real G: σ is even in θ, so θ = 0 and π are exactly stationary
+        d1[(x == 0.0) | (x == math.pi)] = 0.0
+    x, lo, hi = x.copy(), lo.copy(), hi.copy()
+    active = ~(((d1_lo >= 0) & (d1 > 0)) | ((d1_hi <= 0) & (d1 < 0)))
+    for _ in range(RADIUS_MAX_ITER):
+        idx = np.flatnonzero(active)
+        if idx.size == 0:
+            break
+        xa, g1, g2 = x[idx], d1[idx], d2[idx]
+        # a stationary point that is not a minimum (e.g. θ = 0 between two symmetric dips):
+        # go on in the half whose end slopes down into the bracket
+        flat_max = (g1 == 0) & ~(g2 > 0)
+        left = flat_max & (d1_lo[idx] < 0)
+        la = np.where((g1 < 0) | (flat_max & ~left), xa, lo[idx])
+        ha = np.where((g1 > 0) | left, xa, hi[idx])
+        with np.errstate(divide="ignore", invalid="ignore"):
+            newton = xa - g1 / g2
+        ok = np.isfinite(newton) & (g2 > 0) & (newton >= la) & (newton <= ha)
+        xn = np.where((g1 == 0) & (g2 > 0), xa, np.where(ok, newton, 0.5 * (la + ha)))
+        lo[idx], hi[idx] = la, ha
+        moving = np.abs(xn - xa) > RADIUS_THETA_TOL
+        active[idx[~moving]] = False
+        idx, xn = idx[moving], xn[moving]
+        if idx.size == 0:
+            break
+        sig, d1[idx], d2[idx] = _slope_curvature(G, xn)
+        x[idx] = xn
+        best[idx] = np.minimum(best[idx], sig)
+    return best
+
+
 def stability_radius(G: ArrayLike) -> float:
     """Complex unstructured stability radius of a discrete closed-loop matrix ``G``.
 
@@ -71,11 +164,14 @@ def stability_radius(G: ArrayLike) -> float:
     Schur stable (``max |eig(G)| ≥ 1``).
 
     Method: σ_min on a grid of ``RADIUS_GRID`` angles per half circle plus the angles of the
-    eigenvalues of ``G`` (where the narrow dips of lightly damped modes lie); then a bounded
-    Brent search (:func:`scipy.optimize.minimize_scalar`) over ± one grid spacing around each
-    of the ``RADIUS_CANDIDATES`` best local grid minima. For real ``G`` the function is even in
-    ``θ`` and only ``[0, π]`` is searched. For a normal ``G`` the result is
-    ``1 - max |eig(G)|``.
+    eigenvalues of ``G`` (where the narrow dips of lightly damped modes lie), one batched SVD;
+    then a safeguarded Newton search on ``σ_min(θ)²`` (slope and curvature from the SVD, see
+    :func:`_slope_curvature`) over ± one grid spacing around each of the
+    ``RADIUS_CANDIDATES`` best local grid minima, all candidates in one batched SVD per step.
+    The result is the least σ_min met. (The Gram matrix ``(zI - G)ᴴ(zI - G)`` would be cheaper
+    per angle but its smallest eigenvalue carries a rounding of ``eps σ_max²``: ~1e-3
+    relative for the vehicle's closed loop.) For real ``G`` the function is even
+    in ``θ`` and only ``[0, π]`` is searched. For a normal ``G`` the result is ``1 - max |eig(G)|``.
     """
     G = _square(G, "G")
     eig = np.linalg.eigvals(G)
@@ -89,6 +185,7 @@ def stability_radius(G: ArrayLike) -> float:
     if real:
         ang = np.where(ang > math.pi, 2.0 * math.pi - ang, ang)
     theta = np.unique(np.concatenate((base, ang)))
+    theta = theta[np.concatenate(([True], np.diff(theta) > 1e-12))]  # a pair's two roundings
     f = sigma_min_on_circle(G, theta)
     # local minima of the sampled function (ends included: θ = 0 and π are symmetric points)
     left = np.concatenate(([np.inf], f[:-1]))
@@ -96,21 +193,10 @@ def stability_radius(G: ArrayLike) -> float:
     if not real:  # periodic
         left[0], right[-1] = f[-2], f[1]
     idx = np.flatnonzero((f <= left) & (f <= right))
-    idx = idx[np.argsort(f[idx])][:RADIUS_CANDIDATES]
-    best = float(f.min())
+    idx = idx[np.argsort(f[idx], kind="stable")][:RADIUS_CANDIDATES]
     h = top / n_grid
-    eye = np.eye(G.shape[0])
-
-    def fun(x: float) -> float:
-        return float(np.linalg.svd(np.exp(1j * x) * eye - G, compute_uv=False)[-1])
-
-    for i in idx:
-        lo, hi = theta[i] - h, theta[i] + h
-        res = minimize_scalar(
-            fun, bounds=(lo, hi), method="bounded", options={"xatol": RADIUS_XATOL}
-        )
-        best = min(best, float(res.fun))
-    return best
+    x0 = theta[idx]
+    return float(_newton_minimise(G, x0, x0 - h, x0 + h, real).min())
 
 
 # ---- loop margins -----------------------------------------------------------------------------

@@ -1,0 +1,213 @@
+"""Peer benchmark: PythonVehicleSimulator's own ``simulate()`` loop vs our plant, same run.
+
+The peer (T. I. Fossen's PythonVehicleSimulator, MIT licence) is imported from ``--peer PATH``
+(its package folder, default ``/work/shared/peer/python_vehicle_simulator``); none of its code
+is copied here. Timed, best of ``--repeat``, all in this process:
+
+* ``peer supply DP`` — ``simulate(N, 0.02, supply('DPcontrol', 4, 4, 50, 0.5, 20))``, the
+  offshore supply vessel's DP case of the peer's ``main.py`` at its own 20 ms step
+  (``--peer-duration`` simulated seconds, default 100 s = 5000 steps);
+* ``bare mj_step`` — a Python ``mujoco.mj_step`` loop of our model
+  (:func:`odyssey_sim.plant.simulator.load_model`);
+* ``plant Simulator.step`` — our plant with hydrodynamics, no controller (thrust and spin held);
+* ``plant compiled`` — the same steps through :mod:`odyssey_sim.plant.compiled_step`
+  (numba; skipped without it) — trajectory checked equal to ``Simulator.step`` in this run;
+* ``split-zoh`` / ``direct-lqr`` — :func:`odyssey_sim.closed_loop.runner.run_closed_loop` on
+  scenario ``default`` at the default 2 ms step, and the same two with the runner's plant
+  stepping through the compiled loop (a patch of this benchmark only), whose metrics are
+  checked equal to the plain runs.
+
+Real-time factor = simulated s / wall s. Ratios (ours / peer, plant / bare) come from the same
+run. Prints a table and one JSON line.
+
+    .venv/bin/python benchmarks/bench_peer.py [--peer PATH] [--duration 30] [--repeat 3]
+"""
+
+from __future__ import annotations
+
+import argparse
+import contextlib
+import importlib
+import io
+import json
+import math
+import sys
+import time
+from pathlib import Path
+
+import mujoco
+import numpy as np
+
+from controllers.base import PlantCommand
+from controllers.registry import make_controller
+from odyssey_sim.closed_loop import runner
+from odyssey_sim.closed_loop.runner import run_closed_loop
+from odyssey_sim.closed_loop.scenarios import get_scenario
+from odyssey_sim.plant import compiled_step
+from odyssey_sim.plant.simulator import Simulator, load_model
+
+DEFAULT_PEER = Path("/work/shared/peer/python_vehicle_simulator")
+PEER_STEP = 0.02  # s, the peer's own sample time (its main.py)
+
+
+def best_of(fn, repeat: int) -> float:
+    """Least wall time (s) of ``repeat`` calls."""
+    best = math.inf
+    for _ in range(repeat):
+        t0 = time.perf_counter()
+        fn()
+        best = min(best, time.perf_counter() - t0)
+    return best
+
+
+def load_peer(path: Path):
+    """``(simulate, supply)`` imported from the peer's package folder ``path``."""
+    path = Path(path).resolve()
+    if not (path / "__init__.py").is_file() and not (path / "lib" / "mainLoop.py").is_file():
+        raise SystemExit(f"--peer {path}: not the python_vehicle_simulator package folder")
+    parent = str(path.parent)
+    if parent not in sys.path:
+        sys.path.insert(0, parent)
+    lib = importlib.import_module(f"{path.name}.lib")
+    vehicles = importlib.import_module(f"{path.name}.vehicles")
+    return lib.simulate, vehicles.supply
+
+
+class _CompiledPlant(Simulator):
+    """The runner's plant with :meth:`step` through the compiled loop (benchmark patch)."""
+
+    _stepper = None
+
+    def step(self, nsteps: int = 1, log=None) -> None:
+        if self._stepper is None:
+            self._stepper = compiled_step.CompiledStepper(self)
+        self._stepper.step(nsteps, log)
+
+
+@contextlib.contextmanager
+def compiled_runner():
+    saved = runner.Simulator
+    runner.Simulator = _CompiledPlant
+    try:
+        yield
+    finally:
+        runner.Simulator = saved
+
+
+def main() -> None:
+    ap = argparse.ArgumentParser(description=__doc__.splitlines()[0])
+    ap.add_argument("--peer", type=Path, default=DEFAULT_PEER)
+    ap.add_argument("--peer-duration", type=float, default=100.0, help="peer simulated s")
+    ap.add_argument("--duration", type=float, default=30.0, help="our simulated s per run")
+    ap.add_argument("--repeat", type=int, default=3)
+    args = ap.parse_args()
+    simulate, supply = load_peer(args.peer)
+    n_peer = int(round(args.peer_duration / PEER_STEP))
+
+    def peer() -> None:
+        vessel = supply("DPcontrol", 4.0, 4.0, 50.0, 0.5, 20.0)
+        with contextlib.redirect_stdout(io.StringIO()):
+            simulate(n_peer, PEER_STEP, vessel)
+
+    sim = Simulator()
+    dt = sim.dt
+    n = int(round(args.duration / dt))
+    model = load_model()
+    data = mujoco.MjData(model)
+    cmd = PlantCommand(vectored_thrust=40.0, assembly_rate=2 * math.pi)
+    sc = get_scenario("default")
+
+    def bare() -> None:
+        mujoco.mj_resetData(model, data)
+        data.ctrl[:] = sim.data.ctrl
+        step = mujoco.mj_step
+        for _ in range(n):
+            step(model, data)
+
+    def plant(step) -> None:
+        sim.reset(sc.x0)
+        sim.apply_command(cmd)
+        step(n)
+
+    rows: list[tuple[str, float, float]] = []  # (label, simulated s, wall s)
+    rows.append(("peer supply DP (20 ms)", (n_peer + 1) * PEER_STEP, best_of(peer, args.repeat)))
+    rows.append(("bare mj_step (2 ms)", n * dt, best_of(bare, args.repeat)))
+    rows.append(("plant Simulator.step", n * dt, best_of(lambda: plant(sim.step), args.repeat)))
+    checks: dict[str, bool] = {}
+    if compiled_step.AVAILABLE:
+        t_compile = time.perf_counter()  # the first call compiles the loop (numba)
+        stepper = compiled_step.CompiledStepper(sim)
+        stepper.step(1)
+        t_compile = time.perf_counter() - t_compile
+        plant(sim.step)
+        ref = (sim.data.qpos.copy(), sim.data.qvel.copy())
+        plant(stepper.step)
+        checks["plant_compiled_equal"] = bool(
+            np.array_equal(ref[0], sim.data.qpos) and np.array_equal(ref[1], sim.data.qvel)
+        )
+        rows.append(("plant compiled (numba)", n * dt, best_of(lambda: plant(stepper.step), 3)))
+    for name in ("split-zoh", "direct-lqr"):
+
+        def loop(name=name):
+            return run_closed_loop(make_controller(name), "default", duration=args.duration)
+
+        rows.append((name, args.duration, best_of(loop, args.repeat)))
+        if compiled_step.AVAILABLE:
+            plain = loop().metrics
+            with compiled_runner():
+                fast = loop().metrics
+                wall = best_of(loop, args.repeat)
+            checks[f"{name}_compiled_metrics_equal"] = json.dumps(plain, sort_keys=True) == (
+                json.dumps(fast, sort_keys=True)
+            )
+            rows.append((f"{name} + compiled plant", args.duration, wall))
+
+    rtf = {label: sim_s / wall for label, sim_s, wall in rows}
+    peer_rtf = rtf["peer supply DP (20 ms)"]
+    bare_rtf = rtf["bare mj_step (2 ms)"]
+    print(f"{'loop':30s} {'sim s':>7s} {'wall s':>8s} {'x real time':>12s} {'/ peer':>8s}")
+    for label, sim_s, wall in rows:
+        print(
+            f"{label:30s} {sim_s:7.1f} {wall:8.3f} {rtf[label]:12.1f} {rtf[label] / peer_rtf:8.2f}"
+        )
+    ratios = {
+        "plant_over_bare": rtf["plant Simulator.step"] / bare_rtf,
+        "split_zoh_over_peer": rtf["split-zoh"] / peer_rtf,
+        "direct_lqr_over_peer": rtf["direct-lqr"] / peer_rtf,
+    }
+    if compiled_step.AVAILABLE:
+        ratios.update(
+            {
+                "compiled_plant_over_bare": rtf["plant compiled (numba)"] / bare_rtf,
+                "compiled_over_plant": rtf["plant compiled (numba)"] / rtf["plant Simulator.step"],
+                "split_zoh_compiled_over_peer": rtf["split-zoh + compiled plant"] / peer_rtf,
+                "direct_lqr_compiled_over_peer": rtf["direct-lqr + compiled plant"] / peer_rtf,
+            }
+        )
+    for key, value in ratios.items():
+        print(f"{key:32s} {value:8.3f}")
+    for key, ok in checks.items():
+        print(f"{key:32s} {ok}")
+    out = {
+        "benchmark": "peer",
+        "peer_path": str(args.peer),
+        "peer_step_s": PEER_STEP,
+        "peer_steps": n_peer,
+        "timestep_s": dt,
+        "duration_s": args.duration,
+        "repeat": args.repeat,
+        "results": [
+            {"loop": label, "simulated_s": s, "wall_s": w, "realtime_factor": rtf[label]}
+            for label, s, w in rows
+        ],
+        "ratios": ratios,
+        "checks": checks,
+        "numba": compiled_step.AVAILABLE,
+    }
+    if compiled_step.AVAILABLE:
+        out["numba_first_call_s"] = t_compile
+    print(json.dumps(out))
+
+
+if __name__ == "__main__":
+    main()

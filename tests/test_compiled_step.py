@@ -1,0 +1,74 @@
+"""The numba-compiled step loop gives the same trajectory as ``Simulator.step``, bit for bit."""
+
+from __future__ import annotations
+
+import numpy as np
+import pytest
+
+from controllers.base import PlantCommand
+from odyssey_sim.plant import compiled_step
+from odyssey_sim.plant.hydrodynamics import HydroSwitches
+from odyssey_sim.plant.simulator import Simulator, StepLog
+
+pytest.importorskip("numba", reason="numba is not installed (optional compiled step loop)")
+
+
+def _drive(sim: Simulator, step, every: int) -> StepLog:
+    """A run through both servo modes, a thrust reversal, cross thrust and a body wrench."""
+    sim.reset(np.array([0.3, 0.3, 0.1, 0.05, -0.02, 0.01]), assembly_angle=0.2)
+    log = StepLog(sim.model, 4000, every)
+    sim.apply_command(PlantCommand(vectored_thrust=40.0, assembly_rate=2 * np.pi))
+    step(700, log)
+    sim.apply_command(
+        PlantCommand(
+            vectored_thrust=-25.0,
+            assembly_angle=1.0,
+            assembly_rate=0.5,
+            cross_thrust=(3.0, -2.0),
+        )
+    )
+    step(601, log)
+    sim.set_body_wrench((5.0, 1.0, -3.0), (0.2, 0.5, 0.1))
+    step(1, log)
+    step(0, log)
+    sim.apply_command(PlantCommand(vectored_thrust=60.0, assembly_rate=-30.0))  # slew-clipped
+    step(900, log)
+    step(300)  # unlogged steps keep the log's pending count untouched
+    return log
+
+
+@pytest.mark.parametrize(
+    ("current", "hydro", "every"),
+    [
+        ((0.0, 0.0), None, 1),
+        ((0.2, -0.05), None, 3),
+        ((0.1, 0.05, 0.0), HydroSwitches(added_mass=False, fin_lift=False), 7),
+    ],
+)
+def test_same_trajectory_bitwise(current, hydro, every) -> None:
+    ref = Simulator(current=current, hydro=hydro)
+    log_ref = _drive(ref, ref.step, every)
+    sim = Simulator(current=current, hydro=hydro)
+    stepper = compiled_step.CompiledStepper(sim)
+    log = _drive(sim, stepper.step, every)
+    assert log.rows == log_ref.rows > 0
+    assert log.pending == log_ref.pending
+    for field in ("t", "qpos", "qvel", "force"):
+        np.testing.assert_array_equal(
+            getattr(log, field)[: log.rows], getattr(log_ref, field)[: log.rows], err_msg=field
+        )
+    np.testing.assert_array_equal(sim.data.qpos, ref.data.qpos)
+    np.testing.assert_array_equal(sim.data.qvel, ref.data.qvel)
+    np.testing.assert_array_equal(sim.data.act, ref.data.act)
+    assert sim.data.time == ref.data.time
+
+
+def test_bad_nsteps_refused() -> None:
+    stepper = compiled_step.CompiledStepper(Simulator())
+    with pytest.raises(ValueError, match="nsteps"):
+        stepper.step(-1)
+
+
+def test_library_found() -> None:
+    assert "mujoco" in compiled_step.mujoco_library_path()
+    assert compiled_step.AVAILABLE
