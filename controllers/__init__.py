@@ -4,7 +4,7 @@ with one or more azimuthing thrusters").
 The common interface lives in :mod:`controllers.base`; :mod:`controllers.registry` maps names
 (``direct-lqr``, ``nonlinear-thruster``, ``split-zoh``) to factories
 (:func:`controllers.registry.make_controller`). The concrete modules are not imported here, so
-``import controllers`` (done by the simulator for the interface types) stays light.
+``import controllers`` stays light.
 """
 
 from controllers.base import Controller, Measurement, PlantCommand

@@ -1,87 +1,134 @@
-"""The one interface between controllers and the simulator.
+"""The controller interface and the configuration every controller is built from.
 
-A controller sees only :class:`Measurement` (measured plant state, optionally noisy) and
-returns :class:`PlantCommand` (actuator commands). The simulator never imports a concrete
-controller; the runner calls :meth:`Controller.update` at the controller's own update times.
+A controller is a class with a frozen :class:`ControllerConfig` dataclass (``Config``). The
+config is the single place an option is written: its fields (with ``metadata["help"]``) give
+the registry's option names, the command line's flags and defaults, :meth:`Controller.describe`
+and the recording's properties, and a Monte Carlo study redesigns a controller on a perturbed
+plant with :meth:`Controller.redesigned` (``dataclasses.replace(config, vehicle=...)``).
+
+A controller sees only :class:`~odyssey_sim.interfaces.Measurement` and returns
+:class:`~odyssey_sim.interfaces.PlantCommand` (both keyed by the vehicle's actuator names); the
+simulator never imports a concrete controller. The runner calls :meth:`Controller.update`
+every ``update_period`` seconds.
 """
 
 from __future__ import annotations
 
+import dataclasses
 from abc import ABC, abstractmethod
-from dataclasses import dataclass
+from collections.abc import Mapping
+from dataclasses import dataclass, field
+from typing import Any, ClassVar
 
 import numpy as np
 
+from odyssey_sim.errors import InputError
+from odyssey_sim.interfaces import Measurement, PlantCommand, UnitCommand
+from odyssey_sim.validation import real_number
+from odyssey_sim.vehicles.catalog import DEFAULT_VEHICLE, get_vehicle
+from odyssey_sim.vehicles.spec import AzimuthUnit, VehicleSpec
+
+__all__ = [
+    "Controller",
+    "ControllerConfig",
+    "Measurement",
+    "PlantCommand",
+    "UnitCommand",
+    "option",
+]
+
+#: Default rate of the continuous-time controllers (Hz): the 2 ms physics step of the paper
+#: reproduction, now a property of the controller and not of the plant.
+DEFAULT_CONTROL_RATE_HZ = 500.0
+
+
+def option(default: Any, help: str, *, cli: bool = True, **metadata: Any) -> Any:
+    """A config field with its help text; ``cli=False`` keeps it off the command line
+    (matrices such as ``Q``). ``choices=(...)`` lists accepted strings."""
+    if isinstance(default, (list, dict, np.ndarray)):
+        raise TypeError("use a tuple for sequence defaults (configs are frozen)")
+    return field(default=default, metadata={"help": help, "cli": cli, **metadata})
+
 
 @dataclass(frozen=True)
-class Measurement:
-    """What a controller may see at time ``t`` (paper frame, see ``odyssey_sim.conventions``).
+class ControllerConfig:
+    """Options every controller has: the vehicle it is designed for."""
 
-    Attributes
-    ----------
-    t : float
-        Simulation time (s).
-    state : numpy.ndarray
-        Paper state ``[X, Z, theta, Xdot, Zdot, thetadot]`` (m, m, rad, m/s, m/s, rad/s).
-    assembly_angle : float
-        Accumulated assembly angle ``alpha`` (rad, no wrap).
-    assembly_rate : float
-        Assembly rate relative to the hull (rad/s).
-    """
+    vehicle: VehicleSpec | str = option(
+        DEFAULT_VEHICLE, "vehicle the design model is built from", cli=False
+    )
 
-    t: float
-    state: np.ndarray
-    assembly_angle: float
-    assembly_rate: float
+    def spec(self) -> VehicleSpec:
+        """The vehicle description (a registered name resolved)."""
+        return get_vehicle(self.vehicle)
 
-
-@dataclass(frozen=True)
-class PlantCommand:
-    """Actuator commands, held by the plant until the next command.
-
-    Attributes
-    ----------
-    vectored_thrust : float
-        Total thrust of the vectored pair along the assembly direction (N, signed; split equally
-        between the two thrusters; the plant clips each at its limit).
-    assembly_rate : float
-        Assembly rate command, or rate feed-forward when ``assembly_angle`` is given (rad/s).
-    assembly_angle : float or None
-        Accumulated angle reference at the command time (rad). When given, the drive's own
-        position loop tracks the ramp ``assembly_angle + assembly_rate * (t - t_cmd)``.
-    ideal_force : tuple of float
-        Ideal body-frame force ``(u_U, u_V)`` at the assembly axis (N) — the paper's
-        direct-LQR idealisation, not a physical thruster.
-    cross_thrust : tuple of float
-        Bow and stern cross-body thrusters, positive to starboard (N).
-    subinterval : int or None
-        Split-ZOH sub-interval index in force (for recordings), ``None`` otherwise.
-    """
-
-    vectored_thrust: float = 0.0
-    assembly_rate: float = 0.0
-    assembly_angle: float | None = None
-    ideal_force: tuple[float, float] = (0.0, 0.0)
-    cross_thrust: tuple[float, float] = (0.0, 0.0)
-    subinterval: int | None = None
+    def describe(self) -> dict[str, Any]:
+        """JSON-ready values of every option (the vehicle by name)."""
+        out: dict[str, Any] = {}
+        for f in dataclasses.fields(self):
+            value = getattr(self, f.name)
+            if f.name == "vehicle":
+                value = get_vehicle(value).name
+            elif isinstance(value, np.ndarray):
+                value = value.tolist()
+            elif isinstance(value, tuple):
+                value = [list(v) if isinstance(v, tuple) else v for v in value]
+            out[f.name] = value
+        return out
 
 
 class Controller(ABC):
     """Base class of every controller.
 
-    ``update_period`` is the time between calls (s); ``None`` means "every physics step"
-    (a continuous-time controller).
-
-    ``steady_assembly_rate`` is the assembly rate relative to the hull (rad/s) of the
-    controller's steady cycle (``2 pi / Δt`` for a constantly spinning split-ZOH, 0 otherwise).
-    The runner starts the assembly at that rate — the steady cycle the paper's design assumes —
-    unless asked to spin it up from rest, whose reaction torque on the hull
-    (``I_axial * rate``, an angular impulse of ~1.9 N m s at 1 s cycles) pitches the vehicle.
+    Class attributes: ``name`` (registry name), ``Config`` (its config dataclass),
+    ``uses_ideal_wrench`` (it commands the ideal body wrench, so the plant needs those
+    actuators). Instance attributes set by the subclass: ``update_period`` (s between
+    :meth:`update` calls), ``continuous_time`` (see below), ``cycle_s`` (its cycle time Δt, ``None`` for a continuous
+    controller) and ``steady_unit_rates`` (each unit's rate relative to the hull in the
+    controller's steady cycle, rad/s: the runner starts the units there unless asked to spin up
+    from rest, whose reaction torque pitches the vehicle).
     """
 
-    name: str = "controller"
-    update_period: float | None = None
-    steady_assembly_rate: float = 0.0
+    name: ClassVar[str] = "controller"
+    Config: ClassVar[type[ControllerConfig]] = ControllerConfig
+    uses_ideal_wrench: ClassVar[bool] = False
+
+    update_period: float = 1.0 / DEFAULT_CONTROL_RATE_HZ
+    cycle_s: float | None = None
+    #: The update law is a continuous-time one sampled every ``update_period``: on a physics
+    #: step coarser than that period the runner samples it every step instead (a discrete-time
+    #: design, whose period is part of the design, is refused there).
+    continuous_time: bool = False
+
+    def __init__(self, config: ControllerConfig | None = None, **options: Any) -> None:
+        if config is not None and options:
+            raise InputError("give either a config or keyword options, not both")
+        if config is None:
+            config = self.make_config(**options)
+        elif not isinstance(config, self.Config):
+            raise InputError(
+                f"controller {self.name!r} needs a {self.Config.__name__}, got {config!r}"
+            )
+        self.config = config
+        self.vehicle = config.spec()
+        self.steady_unit_rates: Mapping[str, float] = {}
+
+    @classmethod
+    def make_config(cls, **options: Any) -> ControllerConfig:
+        """``Config(**options)``, an unknown option named with the accepted ones."""
+        known = [f.name for f in dataclasses.fields(cls.Config)]
+        for key in options:
+            if key not in known:
+                raise InputError(
+                    f"{key} is not an option of controller {cls.name!r}; its options: "
+                    f"{', '.join(known)}",
+                    key,
+                )
+        return cls.Config(**options)
+
+    def redesigned(self, vehicle: VehicleSpec) -> Controller:
+        """The same design recomputed for another (e.g. perturbed) ``vehicle``."""
+        return type(self)(dataclasses.replace(self.config, vehicle=vehicle))
 
     @abstractmethod
     def reset(self, measurement: Measurement) -> None:
@@ -93,4 +140,30 @@ class Controller(ABC):
 
     def describe(self) -> dict[str, object]:
         """Design parameters for recordings and metrics (JSON-serialisable)."""
-        return {"name": self.name, "update_period": self.update_period}
+        return {
+            "name": self.name,
+            "update_period": self.update_period,
+            "cycle_s": self.cycle_s,
+            **self.config.describe(),
+        }
+
+
+def single_unit(vehicle: VehicleSpec, controller: str) -> AzimuthUnit:
+    """The vehicle's one azimuth unit, for the one-unit designs of the paper."""
+    if len(vehicle.azimuth_units) != 1:
+        raise InputError(
+            f"controller {controller!r} is the paper's one-unit design; vehicle "
+            f"{vehicle.name!r} has {len(vehicle.azimuth_units)} azimuth units"
+        )
+    return vehicle.azimuth_units[0]
+
+
+def equal_split(unit: AzimuthUnit, total: float) -> tuple[float, ...]:
+    """A unit's total thrust ``total`` (N) shared equally by its (parallel) thrusters."""
+    share = total / len(unit.thrusters)
+    return (share,) * len(unit.thrusters)
+
+
+def control_period(rate_hz: object) -> float:
+    """``1 / rate`` (s) of a control rate in Hz, at most 100 kHz."""
+    return 1.0 / real_number(rate_hz, "control_rate_hz", low=0.0, low_open=True, high=1e5)

@@ -6,12 +6,12 @@ Design (paper §2): the 3-DOF vessel model about hover, ``xdot = A x + B u`` wit
 :func:`odyssey_sim.linear.model.hover_linear_model`, and the continuous LQR
 ``u = -K x`` minimising ``∫ xᵀQx + uᵀRu dt`` (:func:`odyssey_sim.linear.design.lqr`).
 
-The force is applied through the plant's *ideal* actuator (``PlantCommand.ideal_force``), i.e.
+The force is applied through the plant's *ideal* actuator (``PlantCommand.ideal_wrench``), i.e.
 with no azimuth dynamics — exactly what the paper calls "the LQR implemented perfectly". The
 command is clipped in magnitude, ``u <- u * min(1, F_max / |u|)`` with
-``F_max = params.max_vectored_thrust`` (200 N, the vectored pair's total), so that the reference
-never uses more force than the physical thrusters could give. The plant's 68 ms force lag acts on
-it as on every actuator; the design neglects the lag, as the paper does.
+``F_max`` = the azimuth units' total thrust (200 N for Odyssey IV's vectored pair), so that the
+reference never uses more force than the physical thrusters could give. The plant's 68 ms force lag
+acts on it as on every actuator; the design neglects the lag, as the paper does.
 
 Default weights (Bryson-style, ``Q_ii = 1 / x_i,max²``, ``R = I / u_max²``)
 --------------------------------------------------------------------------
@@ -37,16 +37,27 @@ because ``Q`` weights ``theta`` directly (the zeros are those of the position ou
 from __future__ import annotations
 
 import math
+from dataclasses import dataclass
 from typing import Any
 
 import numpy as np
 from numpy.typing import ArrayLike
 
-from controllers.base import Controller, Measurement, PlantCommand
+from controllers.base import (
+    DEFAULT_CONTROL_RATE_HZ,
+    Controller,
+    ControllerConfig,
+    Measurement,
+    PlantCommand,
+    control_period,
+    option,
+)
 from odyssey_sim.errors import InputError
 from odyssey_sim.linear.design import LQRResult, lqr
 from odyssey_sim.linear.model import hover_linear_model
-from odyssey_sim.vehicles.params import DEFAULT_PARAMS, VehicleParams
+from odyssey_sim.validation import positive_number, weight_matrix
+from odyssey_sim.vehicles.catalog import DEFAULT_VEHICLE
+from odyssey_sim.vehicles.spec import VehicleSpec
 
 #: Default state weight (see the module docstring for how it was chosen).
 DEFAULT_Q: tuple[float, ...] = (1e2, 10**2.4, 10**3.5, 1e2, 1e2, 1e2)
@@ -54,85 +65,58 @@ DEFAULT_Q: tuple[float, ...] = (1e2, 10**2.4, 10**3.5, 1e2, 1e2, 1e2)
 DEFAULT_R: tuple[float, ...] = (2.5e-5, 2.5e-5)
 
 
-def weight_matrix(value: ArrayLike, size: int, name: str) -> np.ndarray:
-    """A ``size × size`` weight from a full matrix or a length-``size`` diagonal.
-
-    Raises :class:`InputError` for a wrong shape or non-finite entries (definiteness is checked
-    by :mod:`odyssey_sim.linear.design`).
-    """
-    try:
-        arr = np.asarray(value, dtype=float)
-    except (TypeError, ValueError):
-        raise InputError(f"{name} must be a numeric vector or matrix, got {value!r}") from None
-    if arr.ndim == 0:
-        arr = np.full(size, float(arr))
-    if arr.shape == (size,):
-        arr = np.diag(arr)
-    if arr.shape != (size, size):
-        raise InputError(
-            f"{name} must be a {size}-vector (diagonal) or a {size}x{size} matrix, "
-            f"got shape {arr.shape}"
-        )
-    if not np.all(np.isfinite(arr)):
-        raise InputError(f"{name} contains NaN or inf entries")
-    return arr
-
-
-def positive_number(value: object, name: str, *, allow_zero: bool = False) -> float:
-    """``float(value)`` if finite and > 0 (or >= 0), else :class:`InputError`."""
-    if isinstance(value, bool):
-        raise InputError(f"{name} must be a number, got {value!r}")
-    try:
-        x = float(value)  # type: ignore[arg-type]
-    except (TypeError, ValueError):
-        raise InputError(f"{name} must be a number, got {value!r}") from None
-    if not math.isfinite(x) or x < 0 or (x == 0 and not allow_zero):
-        bound = ">= 0" if allow_zero else "> 0"
-        raise InputError(f"{name} must be a finite number {bound}, got {value!r}")
-    return x
-
-
 def design_force_lqr(
-    Q: ArrayLike = DEFAULT_Q, R: ArrayLike = DEFAULT_R, params: VehicleParams = DEFAULT_PARAMS
+    Q: ArrayLike = DEFAULT_Q,
+    R: ArrayLike = DEFAULT_R,
+    vehicle: VehicleSpec | str = DEFAULT_VEHICLE,
 ) -> LQRResult:
     """Continuous LQR on the hover model: ``u = [u_U, u_V] = -K x`` (K is 2×6, N per state unit).
 
     Raises :class:`InputError` if ``Q`` is not PSD, ``R`` not PD, or either is non-finite.
     """
-    model = hover_linear_model(params)
+    model = hover_linear_model(vehicle)
     return lqr(model.A, model.B, weight_matrix(Q, 6, "Q"), weight_matrix(R, 2, "R"))
 
 
-class DirectLQR(Controller):
-    """``u = sat(-K x)`` applied as an ideal body force at the assembly, every physics step.
+def total_azimuth_thrust(vehicle: VehicleSpec) -> float:
+    """Sum of the thrust limits of every azimuth unit (N): the default force limit."""
+    return float(sum(u.max_total_thrust for u in vehicle.azimuth_units))
 
-    Parameters
-    ----------
-    Q : 6-vector (diagonal) or 6×6 state weight, default :data:`DEFAULT_Q`.
-    R : 2-vector (diagonal) or 2×2 input weight (1/N²), default :data:`DEFAULT_R`.
-    params : vehicle parameters of the design model (and the force limit).
-    force_limit : magnitude limit of the commanded force (N), default
-        ``params.max_vectored_thrust``.
-    """
+
+@dataclass(frozen=True)
+class DirectLQRConfig(ControllerConfig):
+    """Options of :class:`DirectLQR`."""
+
+    Q: tuple[float, ...] = option(
+        DEFAULT_Q, "state weight diagonal (X, Z, theta, rates)", cli=False
+    )
+    R: tuple[float, ...] = option(DEFAULT_R, "input weight diagonal (1/N^2)", cli=False)
+    force_limit: float | None = option(
+        None, "magnitude limit of the commanded force (N; default: the units' total thrust)"
+    )
+    control_rate_hz: float = option(DEFAULT_CONTROL_RATE_HZ, "control rate (Hz)")
+
+
+class DirectLQR(Controller):
+    """``u = sat(-K x)`` applied as the ideal body force at the assembly (see module docstring)."""
 
     name = "direct-lqr"
-    update_period = None
+    Config = DirectLQRConfig
+    uses_ideal_wrench = True
 
-    def __init__(
-        self,
-        *,
-        Q: ArrayLike = DEFAULT_Q,
-        R: ArrayLike = DEFAULT_R,
-        params: VehicleParams = DEFAULT_PARAMS,
-        force_limit: float | None = None,
-    ) -> None:
-        self.params = params
-        self.design = design_force_lqr(Q, R, params)
+    def __init__(self, config: DirectLQRConfig | None = None, **options: Any) -> None:
+        super().__init__(config, **options)
+        c = self.config
+        if self.vehicle.ideal_wrench is None:
+            raise InputError(f"vehicle {self.vehicle.name!r} has no ideal body wrench")
+        self.design = design_force_lqr(c.Q, c.R, self.vehicle)
         self.K = self.design.K
-        self.Q = weight_matrix(Q, 6, "Q")
-        self.R = weight_matrix(R, 2, "R")
-        limit = params.max_vectored_thrust if force_limit is None else force_limit
+        self.Q = weight_matrix(c.Q, 6, "Q")
+        self.R = weight_matrix(c.R, 2, "R")
+        limit = total_azimuth_thrust(self.vehicle) if c.force_limit is None else c.force_limit
         self.force_limit = positive_number(limit, "force_limit")
+        self.update_period = control_period(c.control_rate_hz)
+        self.continuous_time = True
 
     def reset(self, measurement: Measurement) -> None:
         """Stateless: nothing to clear."""
@@ -146,13 +130,11 @@ class DirectLQR(Controller):
         mag = math.hypot(u[0], u[1])
         if mag > self.force_limit:
             u = u * (self.force_limit / mag)
-        return PlantCommand(ideal_force=(float(u[0]), float(u[1])))
+        return PlantCommand(ideal_wrench=(float(u[0]), 0.0, float(u[1]), 0.0, 0.0, 0.0))
 
     def describe(self) -> dict[str, Any]:
         return {
-            "name": self.name,
-            "update_period": self.update_period,
-            "cycle_s": None,
+            **super().describe(),
             "Q_diag": np.diag(self.Q).tolist(),
             "R_diag": np.diag(self.R).tolist(),
             "force_limit_N": self.force_limit,

@@ -21,31 +21,57 @@ Vessel control: ``u = [u_U, u_V] = -K x`` with the same ``K`` as
 * Smoothed signum, width ``w`` (rad, default 0.05): ``"clip"``: ``clip(e / w, -1, 1)``
   (a proportional band of ±w around the reference), or ``"tanh"``: ``tanh(e / w)``.
 * Cycle time ``Δt`` (s) sets the maximum slew rate ``ubar_p = 2π / Δt`` (rad/s), as in the
-  paper's Fig. 2 discussion; the plant's own drive limit (``params.max_slew_rate``, 4π rad/s)
+  paper's Fig. 2 discussion; the plant's own drive limit (the unit's ``rate_limit``, 4π rad/s)
   caps it further for ``Δt < 0.5 s``.
 * Where ``|u| < min_force`` (N, default 1e-6) the direction is undefined: the rate command is 0
   (hold).
 
-Updated every physics step (``update_period = None``), like a continuous controller. The
+Updated at its control rate (``control_rate_hz``, default 500 Hz), like a continuous controller. The
 plant's 68 ms thrust lag and thrust limits apply; the design neglects them (as the paper).
 """
 
 from __future__ import annotations
 
 import math
+from dataclasses import dataclass
 from typing import Any
 
 import numpy as np
-from numpy.typing import ArrayLike
 
-from controllers.base import Controller, Measurement, PlantCommand
-from controllers.direct_lqr import DEFAULT_Q, DEFAULT_R, design_force_lqr, positive_number
+from controllers.base import (
+    DEFAULT_CONTROL_RATE_HZ,
+    Controller,
+    ControllerConfig,
+    Measurement,
+    PlantCommand,
+    UnitCommand,
+    control_period,
+    equal_split,
+    option,
+    single_unit,
+)
+from controllers.direct_lqr import DEFAULT_Q, DEFAULT_R, design_force_lqr
 from odyssey_sim.conventions import wrap_angle
-from odyssey_sim.errors import InputError
-from odyssey_sim.vehicles.params import DEFAULT_PARAMS, VehicleParams
+from odyssey_sim.validation import choice, positive_number
 
 SIGNUM_SHAPES = ("clip", "tanh")
 _TWO_PI = 2.0 * math.pi
+
+
+@dataclass(frozen=True)
+class NonlinearThrusterConfig(ControllerConfig):
+    """Options of :class:`NonlinearThruster`."""
+
+    cycle: float = option(1.0, "cycle time Δt (s); sets the slew rate 2π/Δt")
+    width: float = option(0.05, "smoothed-signum width w (rad)")
+    signum: str = option("clip", "smoothed signum shape", choices=SIGNUM_SHAPES)
+    Q: tuple[float, ...] = option(DEFAULT_Q, "state weight of the force LQR", cli=False)
+    R: tuple[float, ...] = option(DEFAULT_R, "input weight of the force LQR", cli=False)
+    force_limit: float | None = option(
+        None, "thrust-level cap (N; default: the unit's total thrust)"
+    )
+    min_force: float = option(1e-6, "below this force magnitude (N) the unit holds still")
+    control_rate_hz: float = option(DEFAULT_CONTROL_RATE_HZ, "control rate (Hz)")
 
 
 class NonlinearThruster(Controller):
@@ -57,38 +83,30 @@ class NonlinearThruster(Controller):
     width : smoothing width of the signum (rad, > 0). Default 0.05.
     signum : ``"clip"`` (default) or ``"tanh"``.
     Q, R : LQR weights (as :class:`controllers.direct_lqr.DirectLQR`).
-    params : vehicle parameters of the design model.
-    force_limit : thrust-level cap (N), default ``params.max_vectored_thrust``.
+    vehicle : the vehicle (one azimuth unit) of the design model.
+    force_limit : thrust-level cap (N), default the unit's total thrust.
     min_force : below this force magnitude (N) the assembly holds still.
     """
 
     name = "nonlinear-thruster"
-    update_period = None
+    Config = NonlinearThrusterConfig
 
-    def __init__(
-        self,
-        *,
-        cycle: float = 1.0,
-        width: float = 0.05,
-        signum: str = "clip",
-        Q: ArrayLike = DEFAULT_Q,
-        R: ArrayLike = DEFAULT_R,
-        params: VehicleParams = DEFAULT_PARAMS,
-        force_limit: float | None = None,
-        min_force: float = 1e-6,
-    ) -> None:
-        self.cycle = positive_number(cycle, "cycle")
-        self.width = positive_number(width, "width")
-        if signum not in SIGNUM_SHAPES:
-            raise InputError(f"signum must be one of {SIGNUM_SHAPES}, got {signum!r}")
-        self.signum = signum
-        self.params = params
-        self.design = design_force_lqr(Q, R, params)
+    def __init__(self, config: NonlinearThrusterConfig | None = None, **options: Any) -> None:
+        super().__init__(config, **options)
+        c = self.config
+        self.unit = single_unit(self.vehicle, self.name)
+        self.cycle = positive_number(c.cycle, "cycle")
+        self.cycle_s = self.cycle
+        self.width = positive_number(c.width, "width")
+        self.signum = choice(c.signum, "signum", SIGNUM_SHAPES)
+        self.design = design_force_lqr(c.Q, c.R, self.vehicle)
         self.K = self.design.K
-        limit = params.max_vectored_thrust if force_limit is None else force_limit
+        limit = self.unit.max_total_thrust if c.force_limit is None else c.force_limit
         self.force_limit = positive_number(limit, "force_limit")
-        self.min_force = positive_number(min_force, "min_force", allow_zero=True)
+        self.min_force = positive_number(c.min_force, "min_force", allow_zero=True)
         self.max_rate = 2.0 * math.pi / self.cycle
+        self.update_period = control_period(c.control_rate_hz)
+        self.continuous_time = True
 
     def reset(self, measurement: Measurement) -> None:
         """Stateless: nothing to clear."""
@@ -111,16 +129,16 @@ class NonlinearThruster(Controller):
         return ref, min(mag, self.force_limit), self.max_rate * self.smoothed_sign(err)
 
     def update(self, measurement: Measurement) -> PlantCommand:
-        _, thrust, rate = self.mapping(measurement.state, measurement.assembly_angle)
-        return PlantCommand(vectored_thrust=thrust, assembly_rate=rate)
+        unit = self.unit
+        _, thrust, rate = self.mapping(measurement.state, measurement.unit_angles[unit.name])
+        return PlantCommand(
+            units={unit.name: UnitCommand(thrust=equal_split(unit, thrust), rate=rate)}
+        )
 
     def describe(self) -> dict[str, Any]:
         return {
-            "name": self.name,
-            "update_period": self.update_period,
-            "cycle_s": self.cycle,
+            **super().describe(),
             "max_rate_rad_s": self.max_rate,
-            "signum": self.signum,
             "width_rad": self.width,
             "force_limit_N": self.force_limit,
         }

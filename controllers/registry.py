@@ -1,5 +1,10 @@
-"""Controllers by name. Only the CLI (and the cycle-time sweep helper) look controllers up here;
-the simulator and the runner take any :class:`controllers.base.Controller`.
+"""Controllers by name, and their options as data.
+
+The CLI and the studies look controllers up here; the simulator and the runner take any
+:class:`controllers.base.Controller`. A name is a registered controller
+(:data:`CONTROLLERS`) or a user's class given as ``package.module:ClassName`` (a
+:class:`~controllers.base.Controller` subclass with its own ``Config``), so
+``odyssey-sim run --controller mypkg.ctrl:MyController`` runs it.
 
 =====================  ==========================================================
 ``direct-lqr``         :class:`controllers.direct_lqr.DirectLQR` (ideal forces)
@@ -10,24 +15,45 @@ the simulator and the runner take any :class:`controllers.base.Controller`.
 
 from __future__ import annotations
 
-import inspect
+import dataclasses
+import importlib
 import math
-from collections.abc import Callable
+import types
+import typing
+from dataclasses import dataclass
+from typing import Any
 
 import numpy as np
 
-from controllers.base import Controller
+from controllers.base import Controller, ControllerConfig
 from controllers.direct_lqr import DirectLQR
 from controllers.nonlinear_thruster import NonlinearThruster
 from controllers.split_zoh import SplitZOH
 from odyssey_sim.errors import InputError
-from odyssey_sim.vehicles.params import VehicleParams
 
-CONTROLLERS: dict[str, Callable[..., Controller]] = {
+CONTROLLERS: dict[str, type[Controller]] = {
     DirectLQR.name: DirectLQR,
     NonlinearThruster.name: NonlinearThruster,
     SplitZOH.name: SplitZOH,
 }
+
+
+@dataclass(frozen=True)
+class OptionSpec:
+    """One controller option as the command line sees it.
+
+    ``name`` (Python), ``flag`` (``--name-with-dashes``), ``kind`` (``float``, ``int``,
+    ``str``, ``bool``), ``default``, ``help``, ``choices`` (or ``None``), ``optional`` (the
+    default is ``None``: "derived", e.g. a force limit from the vehicle).
+    """
+
+    name: str
+    flag: str
+    kind: type
+    default: Any
+    help: str
+    choices: tuple[str, ...] | None
+    optional: bool
 
 
 def list_controllers() -> list[str]:
@@ -35,18 +61,77 @@ def list_controllers() -> list[str]:
     return list(CONTROLLERS)
 
 
-def controller_options(name: str) -> list[str]:
-    """Keyword options accepted by controller ``name``."""
-    factory = _factory(name)
-    return [p for p in inspect.signature(factory).parameters]
-
-
-def _factory(name: str) -> Callable[..., Controller]:
-    try:
+def controller_class(name: str) -> type[Controller]:
+    """The class of a registered name or of ``package.module:ClassName``."""
+    if not isinstance(name, str):
+        raise InputError(f"controller must be a name, got {name!r}", "controller")
+    if name in CONTROLLERS:
         return CONTROLLERS[name]
-    except (KeyError, TypeError):
+    if ":" not in name:
         known = ", ".join(CONTROLLERS)
-        raise InputError(f"unknown controller {name!r}; known controllers: {known}") from None
+        raise InputError(
+            f"controller must be one of {known} or package.module:ClassName; got {name!r}",
+            "controller",
+        )
+    module_name, _, class_name = name.partition(":")
+    try:
+        module = importlib.import_module(module_name)
+    except ImportError as exc:
+        raise InputError(f"controller {name!r}: cannot import {module_name!r} ({exc})") from None
+    cls = getattr(module, class_name, None)
+    if not (isinstance(cls, type) and issubclass(cls, Controller)):
+        raise InputError(
+            f"controller {name!r}: {class_name!r} in {module_name!r} is not a "
+            "controllers.base.Controller subclass"
+        )
+    if not (isinstance(cls.Config, type) and issubclass(cls.Config, ControllerConfig)):
+        raise InputError(f"controller {name!r}: its Config is not a ControllerConfig")
+    return cls
+
+
+def _kind(annotation: Any) -> tuple[type, bool]:
+    """``(scalar type, optional)`` of a config field's annotation."""
+    hint = annotation
+    optional = False
+    if isinstance(hint, types.UnionType) or typing.get_origin(hint) is typing.Union:
+        args = [a for a in typing.get_args(hint) if a is not type(None)]
+        optional = len(args) < len(typing.get_args(hint))
+        hint = args[0] if len(args) == 1 else object
+    return (hint if hint in (float, int, str, bool) else object), optional
+
+
+def controller_options(name: str) -> list[OptionSpec]:
+    """Every option of controller ``name`` that the command line can set."""
+    cls = controller_class(name)
+    hints = typing.get_type_hints(cls.Config)
+    out = []
+    for f in dataclasses.fields(cls.Config):
+        if not f.metadata.get("cli", False):
+            continue
+        kind, optional = _kind(hints[f.name])
+        if kind is object:
+            continue
+        out.append(
+            OptionSpec(
+                name=f.name,
+                flag="--" + f.name.replace("_", "-"),
+                kind=kind,
+                default=f.default,
+                help=f.metadata.get("help", ""),
+                choices=f.metadata.get("choices"),
+                optional=optional,
+            )
+        )
+    return out
+
+
+def all_controller_options() -> dict[str, list[str]]:
+    """Option name -> the registered controllers that have it (for the CLI's flag table)."""
+    table: dict[str, list[str]] = {}
+    for name in CONTROLLERS:
+        for spec in controller_options(name):
+            table.setdefault(spec.name, []).append(name)
+    return table
 
 
 def _check_finite(key: str, value: object) -> None:
@@ -54,33 +139,26 @@ def _check_finite(key: str, value: object) -> None:
         return
     if isinstance(value, (int, float)) and not isinstance(value, bool):
         if not math.isfinite(float(value)):
-            raise InputError(f"option {key!r} must be finite, got {value!r}")
+            raise InputError(f"{key} must be a finite number, got {value!r}", key)
         return
     try:
         arr = np.asarray(value, dtype=float)
     except (TypeError, ValueError):
-        return  # not numeric (e.g. VehicleParams): the controller validates it
+        return  # not numeric (e.g. a VehicleSpec): the controller validates it
     if not np.all(np.isfinite(arr)):
-        raise InputError(f"option {key!r} contains NaN or inf entries")
+        raise InputError(f"{key} must be finite, got NaN or inf entries", key)
 
 
 def make_controller(name: str, **options: object) -> Controller:
-    """Build controller ``name`` with keyword ``options`` (see each class for its options).
+    """Build controller ``name`` with keyword ``options`` (the fields of its ``Config``).
 
     Raises
     ------
     InputError
-        Unknown name (the message lists the known ones), unknown option, NaN/inf option,
-        ``cycle <= 0``, ``n < 1``, ``Q`` not PSD, ``R`` not PD, ``a <= 0``, ``b < 0``, ...
+        Unknown name (the message lists the known ones), unknown option (``parameter`` names
+        it), NaN/inf option, ``cycle <= 0``, ``n < 1``, ``Q`` not PSD, ``R`` not PD, ...
     """
-    factory = _factory(name)
-    accepted = controller_options(name)
-    if "params" in options and not isinstance(options["params"], VehicleParams):
-        raise InputError(f"params must be a VehicleParams, got {type(options['params']).__name__}")
+    cls = controller_class(name)
     for key, value in options.items():
-        if key not in accepted:
-            raise InputError(
-                f"controller {name!r} has no option {key!r}; options: {', '.join(accepted)}"
-            )
         _check_finite(key, value)
-    return factory(**options)
+    return cls(cls.make_config(**options))

@@ -16,8 +16,8 @@ Phase ``α_0`` (rad, the azimuth at each sampling instant ``t_k``):
 * ``phase="start"``: ``α_0 = 0``, sub-interval ``i`` *starts* on the axis ``(i-1)·2π/n``.
 
 Option ``sweep_amplitude = ᾱ`` (rad, 0 < ᾱ <= π): the hard-limited sweep of §4,
-``α(t) = ᾱ cos(2π (t - t_k) / Δt)``; the controller is then called every physics step
-(``update_period = None``) to stream the angle reference ``ᾱ cos(·)`` with the rate
+``α(t) = ᾱ cos(2π (t - t_k) / Δt)``; the controller is then called at its control rate
+(``control_rate_hz``, default 500 Hz) to stream the angle reference ``ᾱ cos(·)`` with the rate
 feed-forward ``-ᾱ ω sin(·)``.
 
 Discrete design
@@ -39,8 +39,8 @@ The plant is augmented with the delay state ``x_7[k+1] = u_n[k]`` and the eq. 8 
 (:func:`odyssey_sim.linear.design.thrust_change_penalty`, weights ``a`` on levels and ``b``
 on changes, 1/N²), and ``u[k] = -K [x[k]; x_7[k]]`` comes from
 :func:`odyssey_sim.linear.design.dlqr`. The controller tracks ``x_7`` itself (the last *commanded*
-level of the previous cycle, after clipping each level to ``±F_max``, ``F_max =
-params.max_vectored_thrust``).
+level of the previous cycle, after clipping each level to ``±F_max``, ``F_max`` = the
+unit's total thrust).
 
 Timing: with ``update_period = Δt/n`` the runner calls :meth:`SplitZOH.update` at
 ``t_0 + j Δt/n``; call ``j`` applies ``u_{(j mod n) + 1}`` and, when ``j mod n = 0``, first
@@ -55,14 +55,24 @@ Defaults are the paper's Fig. 4 values: ``Δt = 1.0 s``, ``Q = diag(1e4, 1e4, 1e
 from __future__ import annotations
 
 import math
-from numbers import Integral
+from dataclasses import dataclass
 from typing import Any
 
 import numpy as np
 from numpy.typing import ArrayLike
 
-from controllers.base import Controller, Measurement, PlantCommand
-from controllers.direct_lqr import positive_number, weight_matrix
+from controllers.base import (
+    DEFAULT_CONTROL_RATE_HZ,
+    Controller,
+    ControllerConfig,
+    Measurement,
+    PlantCommand,
+    UnitCommand,
+    control_period,
+    equal_split,
+    option,
+    single_unit,
+)
 from odyssey_sim.errors import InputError
 from odyssey_sim.linear.design import AugmentedDesign, LQRResult, dlqr, thrust_change_penalty
 from odyssey_sim.linear.discretize import (
@@ -74,7 +84,9 @@ from odyssey_sim.linear.discretize import (
     sweep_azimuth,
 )
 from odyssey_sim.linear.model import hover_linear_model
-from odyssey_sim.vehicles.params import DEFAULT_PARAMS, VehicleParams
+from odyssey_sim.validation import boolean, choice, integer, positive_number, weight_matrix
+from odyssey_sim.vehicles.catalog import DEFAULT_VEHICLE, get_vehicle
+from odyssey_sim.vehicles.spec import VehicleSpec
 
 #: Fig. 4 state weight: Q_X = Q_Z = 1e4, Q_theta = 1e5, velocities 1e-4.
 FIG4_Q: tuple[float, ...] = (1e4, 1e4, 1e5, 1e-4, 1e-4, 1e-4)
@@ -82,21 +94,11 @@ DESIGNS = ("exact", "quarter")
 #: Most sub-intervals per cycle: a 1 s cycle at the 2 ms physics step holds 500 steps.
 MAX_SUBINTERVALS = 1000
 PHASES = ("centered", "start")
+PENALTY_FORMS = ("literal", "printed")
 
 
 def _validate_n(n: object) -> int:
-    if isinstance(n, bool) or not isinstance(n, (Integral, float)):
-        raise InputError(f"n (sub-intervals per cycle) must be an integer >= 1, got {n!r}")
-    if isinstance(n, float) and not (math.isfinite(n) and n.is_integer()):
-        raise InputError(f"n (sub-intervals per cycle) must be an integer >= 1, got {n!r}")
-    if int(n) < 1:
-        raise InputError(f"n (sub-intervals per cycle) must be an integer >= 1, got {n!r}")
-    if int(n) > MAX_SUBINTERVALS:
-        raise InputError(
-            f"n (sub-intervals per cycle) must be <= {MAX_SUBINTERVALS}, got {n!r} (each "
-            "sub-interval is at least one physics step)"
-        )
-    return int(n)
+    return integer(n, "n", low=1, high=MAX_SUBINTERVALS, allow_integral_float=True)
 
 
 def cycle_model(
@@ -106,14 +108,14 @@ def cycle_model(
     design: str = "exact",
     phase: str = "centered",
     sweep_amplitude: float | None = None,
-    params: VehicleParams = DEFAULT_PARAMS,
+    vehicle: VehicleSpec | str = DEFAULT_VEHICLE,
 ) -> tuple[np.ndarray, np.ndarray]:
     """``(Φ, Γ)`` (6×6, 6×n) of one cycle for the chosen design model (see module docstring)."""
-    if design not in DESIGNS:
-        raise InputError(f"design must be one of {DESIGNS}, got {design!r}")
-    if phase not in PHASES:
-        raise InputError(f"phase must be one of {PHASES}, got {phase!r}")
-    model = hover_linear_model(params)
+    choice(design, "design", DESIGNS)
+    choice(phase, "phase", PHASES)
+    spec = get_vehicle(vehicle)
+    unit = single_unit(spec, SplitZOH.name)
+    model = hover_linear_model(spec, point=unit.axis_point)
     A, Bc, Bs = model.A, model.B[:, :1], model.B[:, 1:]
     widths = even_widths(cycle, n)
     if sweep_amplitude is None:
@@ -129,6 +131,30 @@ def cycle_model(
     return split_zoh(A, fixed_direction_inputs(Bc, Bs, widths, alpha=alpha, at=0.5), widths)
 
 
+@dataclass(frozen=True)
+class SplitZOHConfig(ControllerConfig):
+    """Options of :class:`SplitZOH` (defaults: the paper's Fig. 4)."""
+
+    cycle: float = option(1.0, "cycle time Δt (s): one assembly turn")
+    n: int = option(4, "sub-intervals (thrust levels) per cycle")
+    Q: tuple[float, ...] = option(FIG4_Q, "state weight diagonal", cli=False)
+    a: float = option(1e-4, "thrust-level weight a (1/N^2)")
+    b: float = option(1e-2, "thrust-change weight b (1/N^2)")
+    design: str = option("exact", "design model", choices=DESIGNS)
+    phase: str = option("centered", "azimuth phase at the sample instants", choices=PHASES)
+    sweep_amplitude: float | None = option(
+        None, "sweep ᾱ cos(2πt/Δt) of amplitude ᾱ (rad) instead of spinning"
+    )
+    penalty_form: str = option("literal", "eq. 8 matrices", choices=PENALTY_FORMS)
+    force_limit: float | None = option(None, "clip of each level (N; default: the unit's total)")
+    lag_compensation: bool = option(
+        False, "lock the spin omega*tau behind the design azimuth (not in the paper)"
+    )
+    control_rate_hz: float = option(
+        DEFAULT_CONTROL_RATE_HZ, "rate of the angle-reference stream of the sweep (Hz)"
+    )
+
+
 class SplitZOH(Controller):
     """Sequential-linearization discrete LQR with a constantly turning (or sweeping) thruster.
 
@@ -142,76 +168,78 @@ class SplitZOH(Controller):
     phase : ``"centered"`` or ``"start"`` (see the module docstring).
     sweep_amplitude : ``None`` (constant rate) or ᾱ (rad) for the sweep ``ᾱ cos(2πt/Δt)``.
     penalty_form : ``"literal"`` or ``"printed"`` eq. 8 matrices (same gain).
-    params : vehicle parameters of the design model.
-    force_limit : clip of each level (N), default ``params.max_vectored_thrust``.
+    vehicle : the vehicle (one azimuth unit) of the design model.
+    force_limit : clip of each level (N), default the unit's total thrust.
     lag_compensation : **not in the paper** (default off). The thrusters' first-order force lag
-        ``tau`` (``params.thrust_time_constant``) delays each level by about ``tau``, while the
-        thrust direction keeps turning at ``omega``: the force arrives ``omega tau`` (24° at
+        ``tau`` (the unit thrusters' ``time_constant``) delays each level by about ``tau``, while
+        the thrust direction keeps turning at ``omega``: the force arrives ``omega tau`` (24° at
         Δt = 1 s) past the direction the design assumed. With compensation the assembly is
         phase-locked ``omega tau`` *behind* the design's azimuth, so the lagged force points
         where the design expects it (a delay approximation of the lag; constant spin only).
     """
 
     name = "split-zoh"
+    Config = SplitZOHConfig
 
-    def __init__(
-        self,
-        *,
-        cycle: float = 1.0,
-        n: int = 4,
-        Q: ArrayLike = FIG4_Q,
-        a: float = 1e-4,
-        b: float = 1e-2,
-        design: str = "exact",
-        phase: str = "centered",
-        sweep_amplitude: float | None = None,
-        penalty_form: str = "literal",
-        params: VehicleParams = DEFAULT_PARAMS,
-        force_limit: float | None = None,
-        lag_compensation: bool = False,
-    ) -> None:
-        self.cycle = positive_number(cycle, "cycle")
-        if not isinstance(lag_compensation, bool):
-            raise InputError(f"lag_compensation must be True or False, got {lag_compensation!r}")
+    def __init__(self, config: SplitZOHConfig | None = None, **options: Any) -> None:
+        super().__init__(config, **options)
+        c = self.config
+        self.unit = single_unit(self.vehicle, self.name)
+        self.cycle = positive_number(c.cycle, "cycle")
+        self.cycle_s = self.cycle
+        lag_compensation = boolean(c.lag_compensation, "lag_compensation")
+        sweep_amplitude = c.sweep_amplitude
         if lag_compensation and sweep_amplitude is not None:
             raise InputError("lag_compensation applies to the constant spin, not to the sweep")
-        self.n = _validate_n(n)
-        self.Q = weight_matrix(Q, 6, "Q")
-        self.a = positive_number(a, "a")
-        self.b = positive_number(b, "b", allow_zero=True)
+        self.n = _validate_n(c.n)
+        self.Q = weight_matrix(c.Q, 6, "Q")
+        self.a = positive_number(c.a, "a")
+        self.b = positive_number(c.b, "b", allow_zero=True)
         if sweep_amplitude is not None:
             sweep_amplitude = positive_number(sweep_amplitude, "sweep_amplitude")
             if sweep_amplitude > math.pi:
-                raise InputError(f"sweep_amplitude must be <= pi rad, got {sweep_amplitude!r}")
+                raise InputError(
+                    f"sweep_amplitude must be a finite number in (0, 3.14159], got "
+                    f"{sweep_amplitude!r}",
+                    "sweep_amplitude",
+                )
         self.sweep_amplitude = sweep_amplitude
-        self.design_model, self.phase = design, phase
-        self.params = params
-        limit = params.max_vectored_thrust if force_limit is None else force_limit
+        self.design_model = choice(c.design, "design", DESIGNS)
+        self.phase = choice(c.phase, "phase", PHASES)
+        limit = self.unit.max_total_thrust if c.force_limit is None else c.force_limit
         self.force_limit = positive_number(limit, "force_limit")
         self.omega = 2.0 * math.pi / self.cycle
         self.lag_compensation = lag_compensation
+        tau = self.unit.thrusters[0].time_constant
         #: Azimuth lag of the drive's lock behind the design azimuth (rad), ``omega tau``.
-        self.phase_lag = self.omega * params.thrust_time_constant if lag_compensation else 0.0
-        self.alpha0 = -math.pi / self.n if phase == "centered" else 0.0
+        self.phase_lag = self.omega * tau if lag_compensation else 0.0
+        self.alpha0 = -math.pi / self.n if self.phase == "centered" else 0.0
         if sweep_amplitude is not None:
             self.alpha0 = sweep_amplitude
         self.Phi, self.Gamma = cycle_model(
             self.cycle,
             self.n,
-            design=design,
-            phase=phase,
+            design=self.design_model,
+            phase=self.phase,
             sweep_amplitude=sweep_amplitude,
-            params=params,
+            vehicle=self.vehicle,
         )
         self.augmented: AugmentedDesign = thrust_change_penalty(
-            self.Phi, self.Gamma, self.Q, self.a, self.b, form=penalty_form
+            self.Phi, self.Gamma, self.Q, self.a, self.b, form=c.penalty_form
         )
         aug = self.augmented
         self.lqr: LQRResult = dlqr(aug.Phi, aug.Gamma, aug.Q, aug.R, aug.N)
         self.K = self.lqr.K
-        self.update_period = None if sweep_amplitude is not None else self.cycle / self.n
+        if sweep_amplitude is not None:
+            # the sweep streams its angle reference at the control rate
+            self.update_period = control_period(c.control_rate_hz)
+            self.continuous_time = True
+        else:
+            self.update_period = self.cycle / self.n
         # the sweep starts each cycle at rest (alpha_dot = 0 at t_k); the spin at omega
-        self.steady_assembly_rate = 0.0 if sweep_amplitude is not None else self.omega
+        self.steady_unit_rates = {
+            self.unit.name: 0.0 if sweep_amplitude is not None else self.omega
+        }
         self._reset_state(0.0, 0.0)
 
     # ---- runtime ------------------------------------------------------------------------
@@ -228,7 +256,7 @@ class SplitZOH(Controller):
         self.history: list[tuple[float, np.ndarray, np.ndarray]] = []
 
     def reset(self, measurement: Measurement) -> None:
-        self._reset_state(float(measurement.t), float(measurement.assembly_angle))
+        self._reset_state(float(measurement.t), float(measurement.unit_angles[self.unit.name]))
 
     def levels(self, state: np.ndarray, delay: float) -> np.ndarray:
         """``u[k] = clip(-K [x; x_7], ±F_max)`` (N), the n thrust levels of one cycle."""
@@ -247,12 +275,12 @@ class SplitZOH(Controller):
             if i == 0:
                 self._new_cycle(measurement)
             self._calls += 1
-            return PlantCommand(
-                vectored_thrust=float(self._u[i]),
-                assembly_angle=self.alpha_lock + self.omega * tau,
-                assembly_rate=self.omega,
-                subinterval=i + 1,
+            command = UnitCommand(
+                thrust=equal_split(self.unit, float(self._u[i])),
+                rate=self.omega,
+                angle=self.alpha_lock + self.omega * tau,
             )
+            return PlantCommand(units={self.unit.name: command}, subinterval=i + 1)
         k = math.floor(tau / self.cycle + 1e-9)
         if k != self._cycle_index:
             self._cycle_index = k
@@ -261,12 +289,12 @@ class SplitZOH(Controller):
         i = min(int(phase_t / (self.cycle / self.n) + 1e-9), self.n - 1)
         arg = self.omega * phase_t
         amp = self.sweep_amplitude
-        return PlantCommand(
-            vectored_thrust=float(self._u[i]),
-            assembly_angle=self.alpha_lock - amp + amp * math.cos(arg),
-            assembly_rate=-amp * self.omega * math.sin(arg),
-            subinterval=i + 1,
+        command = UnitCommand(
+            thrust=equal_split(self.unit, float(self._u[i])),
+            rate=-amp * self.omega * math.sin(arg),
+            angle=self.alpha_lock - amp + amp * math.cos(arg),
         )
+        return PlantCommand(units={self.unit.name: command}, subinterval=i + 1)
 
     # ---- analysis -----------------------------------------------------------------------
     def predict(self, x0: ArrayLike, cycles: int, delay0: float = 0.0) -> np.ndarray:
@@ -287,14 +315,7 @@ class SplitZOH(Controller):
 
     def describe(self) -> dict[str, Any]:
         return {
-            "name": self.name,
-            "update_period": self.update_period,
-            "cycle_s": self.cycle,
-            "n": self.n,
-            "a": self.a,
-            "b": self.b,
-            "design": self.design_model,
-            "phase": self.phase,
+            **super().describe(),
             "alpha0_rad": self.alpha0,
             "lag_compensation_rad": self.phase_lag,
             "sweep_amplitude_rad": self.sweep_amplitude,

@@ -63,14 +63,27 @@ def positive_number(value: object, name: str, *, allow_zero: bool = False) -> fl
     return real_number(value, name, low=0.0, low_open=not allow_zero)
 
 
-def integer(value: object, name: str, *, low: int | None = None, high: int | None = None) -> int:
-    """``int(value)`` for an integer (or an integral float) within ``[low, high]``."""
+def integer(
+    value: object,
+    name: str,
+    *,
+    low: int | None = None,
+    high: int | None = None,
+    allow_integral_float: bool = False,
+) -> int:
+    """``int(value)`` for an integer within ``[low, high]`` (an integral float such as ``4.0``
+    only with ``allow_integral_float``: counts read from JSON)."""
     rng = _interval_text(low, high, False, False)
     if isinstance(value, bool):
         raise InputError(f"{name} must be an integer in {rng}, got {value!r}", name)
     if isinstance(value, (Integral, np.integer)):
         n = int(value)
-    elif isinstance(value, (float, np.floating)) and math.isfinite(value) and value.is_integer():
+    elif (
+        allow_integral_float
+        and isinstance(value, (float, np.floating))
+        and math.isfinite(value)
+        and value.is_integer()
+    ):
         n = int(value)
     else:
         raise InputError(f"{name} must be an integer in {rng}, got {value!r}", name)

@@ -22,8 +22,27 @@ from odyssey_sim.linear.model import hover_linear_model, transmission_zeros
 
 def meas(state=(0.0,) * 6, t=0.0, alpha=0.0):
     return Measurement(
-        t=t, state=np.array(state, dtype=float), assembly_angle=alpha, assembly_rate=0
+        t=t,
+        state=np.array(state, dtype=float),
+        unit_angles={"assembly": alpha},
+        unit_rates={"assembly": 0.0},
     )
+
+
+def ideal_force(cmd):
+    """``(u_U, u_V)`` of a command's ideal wrench (N)."""
+    return np.array([cmd.ideal_wrench[0], cmd.ideal_wrench[2]])
+
+
+def vectored_thrust(cmd):
+    """Total thrust of Odyssey's pair (N), ``None`` when the unit is not commanded."""
+    unit = cmd.units.get("assembly")
+    return None if unit is None else sum(unit.thrust)
+
+
+def assembly(cmd):
+    """The assembly's UnitCommand."""
+    return cmd.units["assembly"]
 
 
 # ---- registry & bad input ------------------------------------------------------------------
@@ -36,7 +55,7 @@ def test_registry_names():
 @pytest.mark.parametrize(
     "name, options, match",
     [
-        ("pid", {}, "known controllers: direct-lqr, nonlinear-thruster, split-zoh"),
+        ("pid", {}, "must be one of direct-lqr, nonlinear-thruster, split-zoh"),
         ("split-zoh", {"cycle": 0.0}, "cycle"),
         ("split-zoh", {"cycle": -1.0}, "cycle"),
         ("nonlinear-thruster", {"cycle": float("nan")}, "cycle"),
@@ -49,7 +68,7 @@ def test_registry_names():
         ("direct-lqr", {"Q": [1, 1, -1, 1, 1, 1]}, "positive semidefinite"),
         ("direct-lqr", {"R": [1.0, 0.0]}, "positive definite"),
         ("direct-lqr", {"Q": [1, 1, np.nan, 1, 1, 1]}, "NaN"),
-        ("direct-lqr", {"cycle": 1.0}, "no option 'cycle'"),
+        ("direct-lqr", {"cycle": 1.0}, "cycle is not an option of controller 'direct-lqr'"),
         ("split-zoh", {"design": "bogus"}, "design"),
         ("nonlinear-thruster", {"width": 0.0}, "width"),
     ],
@@ -83,12 +102,12 @@ def test_direct_lqr_command_and_clip():
     c = DirectLQR()
     x = np.array([0.01, -0.02, 0.001, 0, 0, 0])
     cmd = c.update(meas(x))
-    np.testing.assert_allclose(cmd.ideal_force, -c.K @ x, rtol=1e-12)
-    assert cmd.vectored_thrust == 0.0
+    np.testing.assert_allclose(ideal_force(cmd), -c.K @ x, rtol=1e-12)
+    assert vectored_thrust(cmd) is None
     big = c.update(meas([5.0, 5.0, 0, 0, 0, 0]))
-    assert math.hypot(*big.ideal_force) == pytest.approx(200.0)
+    assert math.hypot(*ideal_force(big)) == pytest.approx(200.0)
     u = -c.K @ np.array([5.0, 5.0, 0, 0, 0, 0])
-    assert math.atan2(big.ideal_force[1], big.ideal_force[0]) == pytest.approx(
+    assert math.atan2(ideal_force(big)[1], ideal_force(big)[0]) == pytest.approx(
         math.atan2(u[1], u[0])
     )
     np.testing.assert_allclose(np.diag(c.Q), DEFAULT_Q)
@@ -123,8 +142,8 @@ def test_nonlinear_mapping_direction_magnitude_rate():
     assert t.mapping(x, ref + 0.05)[2] == pytest.approx(-t.max_rate * math.tanh(0.5))
     # thrust is applied along the current direction, never negative, even when pointing away
     cmd = c.update(meas(x, alpha=ref + math.pi))
-    assert cmd.vectored_thrust == pytest.approx(thrust) and cmd.assembly_angle is None
-    assert c.update(meas(np.zeros(6))).assembly_rate == 0.0  # no force: hold
+    assert vectored_thrust(cmd) == pytest.approx(thrust) and assembly(cmd).angle is None
+    assert assembly(c.update(meas(np.zeros(6)))).rate == 0.0  # no force: hold
 
 
 # ---- split ZOH -----------------------------------------------------------------------------
@@ -172,20 +191,20 @@ def test_split_zoh_sequencing_delay_state_and_phase_lock():
     cmds = [c.update(meas(x, t=0.25 * j)) for j in range(8)]
     assert [k.subinterval for k in cmds] == [1, 2, 3, 4, 1, 2, 3, 4]
     u0 = c.levels(x, 0.0)
-    np.testing.assert_allclose([k.vectored_thrust for k in cmds[:4]], u0)
-    np.testing.assert_allclose([k.vectored_thrust for k in cmds[4:]], c.levels(x, u0[-1]))
+    np.testing.assert_allclose([vectored_thrust(k) for k in cmds[:4]], u0)
+    np.testing.assert_allclose([vectored_thrust(k) for k in cmds[4:]], c.levels(x, u0[-1]))
     for j, k in enumerate(cmds):
-        assert k.assembly_rate == pytest.approx(2 * math.pi)
-        assert k.assembly_angle == pytest.approx(c.alpha_lock + 2 * math.pi * 0.25 * j)
+        assert assembly(k).rate == pytest.approx(2 * math.pi)
+        assert assembly(k).angle == pytest.approx(c.alpha_lock + 2 * math.pi * 0.25 * j)
     assert len(c.history) == 2
 
 
 def test_split_zoh_sweep_option():
     c = SplitZOH(sweep_amplitude=1.0)
-    assert c.update_period is None
+    assert c.update_period == pytest.approx(0.002) and c.continuous_time  # streamed at 500 Hz
     c.reset(meas())
     cmds = [c.update(meas(np.array(DEFAULT_OFFSET), t=0.002 * j)) for j in range(1000)]
-    ang = np.array([k.assembly_angle for k in cmds])
+    ang = np.array([assembly(k).angle for k in cmds])
     assert np.max(np.abs(ang)) <= 1.0 + 1e-12 and ang[0] == pytest.approx(1.0)
     assert ang[125] == pytest.approx(0.0, abs=1e-9) and ang[250] == pytest.approx(-1.0)
     assert ang[500] == pytest.approx(1.0)  # a new cycle starts at t = 1.0 s

@@ -405,7 +405,10 @@ def _api_cases():
         "make_controller-phase": (lambda: make_controller("split-zoh", phase="x"), "phase"),
         "make_controller-Q-indefinite": (lambda: make_controller("split-zoh", Q=-1.0), "Q"),
         "make_controller-R-shape": (lambda: make_controller("direct-lqr", R=[1, 2, 3]), "R"),
-        "make_controller-unknown-option": (lambda: make_controller("direct-lqr", n=4), "'n'"),
+        "make_controller-unknown-option": (
+            lambda: make_controller("direct-lqr", n=4),
+            "n is not an option",
+        ),
         "run-duration-neg": (lambda: run(duration=-1.0), "duration"),
         "run-duration-nan": (lambda: run(duration=math.nan), "duration"),
         "run-timestep-zero": (lambda: run(timestep=0.0), "timestep"),
@@ -780,13 +783,16 @@ class _NaNAfter:
 
     @staticmethod
     def make(k: int):
-        from controllers.base import Controller, PlantCommand
+        from odyssey_plant import odyssey_command
+
+        from controllers.base import Controller
 
         class NaNController(Controller):
             name = "nan-after"
-            update_period = 0.1
 
             def __init__(self):
+                super().__init__()
+                self.update_period = 0.1
                 self.calls = 0
 
             def reset(self, measurement):
@@ -795,7 +801,7 @@ class _NaNAfter:
             def update(self, measurement):
                 self.calls += 1
                 thrust = math.nan if self.calls > k else 10.0
-                return PlantCommand(vectored_thrust=thrust, assembly_rate=1.0)
+                return odyssey_command(vectored_thrust=thrust, assembly_rate=1.0)
 
         return NaNController()
 

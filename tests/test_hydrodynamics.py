@@ -18,6 +18,7 @@ from fossen_reference import (
     quat_rotation,
     state_from_mujoco,
 )
+from odyssey_plant import odyssey_simulator
 
 from odyssey_sim.conventions import pitch_quat_mj
 from odyssey_sim.plant.hydrodynamics import Hydrodynamics, HydroSwitches
@@ -30,7 +31,7 @@ INERTIA_ONLY = HydroSwitches(damping=False, buoyancy=False, fin_lift=False)
 
 def vacuum_sim(params: VehicleParams = P, switches: HydroSwitches = INERTIA_ONLY) -> Simulator:
     """Plant with only the added-mass inertia (and its Munk/Coriolis terms), gravity off."""
-    sim = Simulator(params, hydro=switches, thrust_lag=False)
+    sim = odyssey_simulator(params, hydro=switches, thrust_lag=False)
     sim.model.opt.gravity[:] = 0.0
     return sim
 
@@ -168,7 +169,7 @@ def test_tumbling_energy_error_is_first_order_in_the_timestep():
     when the step halves (a missing or wrong term would give an O(1) drift at any step)."""
     drifts = []
     for dt in (0.002, 0.001):
-        sim = Simulator(hydro=INERTIA_ONLY, thrust_lag=False, timestep=dt)
+        sim = odyssey_simulator(hydro=INERTIA_ONLY, thrust_lag=False, timestep=dt)
         sim.model.opt.gravity[:] = 0.0
         drifts.append(rel_drift(energy(tumble_mujoco(sim, NU_FAST))))
     print(
@@ -194,7 +195,7 @@ def test_energy_test_has_teeth_mujoco_without_munk_terms():
     """The same MuJoCo run with the Munk/Coriolis terms removed breaks energy conservation."""
     sim = vacuum_sim()
     no_munk = Hydrodynamics(
-        sim.model, P, switches=HydroSwitches(False, False, False, False)
+        sim.model, sim.vehicle.hull, switches=HydroSwitches(False, False, False, False)
     )  # wrench without any added-mass term
     hydro = sim.hydro
     hydro.wrench = no_munk.wrench  # keep the added-mass inertia, drop its velocity terms
@@ -263,7 +264,7 @@ def roll_quat_mj(phi: float) -> np.ndarray:
 
 def test_pitch_oscillates_at_hydrostatic_frequency():
     """Damping off, released at 10 deg: omega = sqrt(W BG / (I_yy - M_qdot)) within 2 %."""
-    sim = Simulator(hydro=HydroSwitches(damping=False))
+    sim = odyssey_simulator(hydro=HydroSwitches(damping=False))
     t, ang = run_attitude(sim, pitch_quat_mj(np.radians(10.0)), 25.0)
     theta = ang[:, 1]
     omega = zero_crossing_frequency(t, theta)
@@ -279,7 +280,7 @@ def test_pitch_oscillates_at_hydrostatic_frequency():
 
 
 def test_pitch_decays_with_damping():
-    sim = Simulator()
+    sim = odyssey_simulator()
     t, ang = run_attitude(sim, pitch_quat_mj(np.radians(10.0)), 30.0)
     pk = peaks(ang[:, 1])
     assert np.all(np.diff(pk) < 0)
@@ -289,7 +290,7 @@ def test_pitch_decays_with_damping():
 
 def test_roll_oscillates_at_hydrostatic_frequency():
     """Roll restores too: omega = sqrt(W BG / (I_xx - K_pdot)) within 2 %, undamped."""
-    sim = Simulator(hydro=HydroSwitches(damping=False))
+    sim = odyssey_simulator(hydro=HydroSwitches(damping=False))
     t, ang = run_attitude(sim, roll_quat_mj(np.radians(10.0)), 10.0)
     phi = ang[:, 0]
     omega = zero_crossing_frequency(t, phi)
@@ -301,7 +302,7 @@ def test_roll_oscillates_at_hydrostatic_frequency():
 
 
 def test_roll_decays_with_damping():
-    sim = Simulator()
+    sim = odyssey_simulator()
     t, ang = run_attitude(sim, roll_quat_mj(np.radians(10.0)), 30.0)
     pk = peaks(ang[:, 0])
     assert np.all(np.diff(pk) < 0)
@@ -310,7 +311,7 @@ def test_roll_decays_with_damping():
 
 def test_neutral_vehicle_stays_put_at_hover():
     """Neutral buoyancy, level: W and B cancel, no acceleration."""
-    sim = Simulator()
+    sim = odyssey_simulator()
     acc = body_accel_solve(sim)
     assert np.abs(acc).max() < 1e-9
 
@@ -318,7 +319,7 @@ def test_neutral_vehicle_stays_put_at_hover():
 def test_gravity_parameter_reaches_mujoco():
     """params.gravity must reach MuJoCo's <option gravity>, else a 'neutral' vehicle sinks."""
     params = P.replace(gravity=9.0)
-    sim = Simulator(params)
+    sim = odyssey_simulator(params)
     assert sim.model.opt.gravity[2] == pytest.approx(-params.gravity)
     assert np.abs(body_accel_solve(sim)).max() < 1e-9
 
@@ -330,7 +331,7 @@ def test_gravity_parameter_reaches_mujoco():
 )
 @pytest.mark.parametrize("current", [(0.0, 0.0, 0.0), (0.1, 0.0, 0.05), (-0.2, 0.15, 0.07)])
 def test_fast_apply_matches_numpy_solve(switches, current):
-    sim = Simulator(current=current, hydro=switches)
+    sim = odyssey_simulator(current=current, hydro=switches)
     rng = np.random.default_rng(abs(hash((current, switches))) % 2**32)
     for _ in range(10):
         quat = rng.normal(size=4)

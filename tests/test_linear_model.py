@@ -17,6 +17,7 @@ from odyssey_sim.linear.model import (
     transmission_zeros,
 )
 from odyssey_sim.plant.identification import linearize_mujoco, max_relative_difference
+from odyssey_sim.vehicles.odyssey4 import odyssey4
 from odyssey_sim.vehicles.params import DEFAULT_PARAMS
 
 
@@ -77,7 +78,7 @@ def test_transmission_zeros_reported():
     # (I_yy - M_qdot) s^2 - M_q s + W BG = 0 as the zero dynamics (the heave input absorbs
     # the heave-pitch coupling).
     p = DEFAULT_PARAMS
-    at_cg = hover_linear_model(p.replace(assembly_x=0.0, assembly_z=0.0))
+    at_cg = hover_linear_model(odyssey4(p.replace(assembly_x=0.0, assembly_z=0.0)))
     expected = np.roots([p.iyy - p.m_qdot, -p.m_q, p.restoring_stiffness_pitch()])
     zeros_cg = transmission_zeros(at_cg)
     np.testing.assert_allclose(

@@ -51,29 +51,40 @@ def make_traj(
     thrust: np.ndarray | None = None,
     azimuth: np.ndarray | None = None,
 ) -> Trajectory:
-    """A Trajectory with the given signals and zeros everywhere else."""
+    """A Trajectory of a one-unit, two-thruster vehicle with the given signals and zeros
+    everywhere else; ``force`` is ``(F_x, F_z)`` (N, 2) in the vertical plane."""
     t = np.asarray(t, dtype=float)
     n = t.size
     state = np.zeros((n, 6))
     state[:, 0] = X
     state[:, 1] = Z
     state[:, 2] = theta
+    pose = np.zeros((n, 6))
+    pose[:, 0], pose[:, 2], pose[:, 4] = state[:, 0], state[:, 1], state[:, 2]
     z2 = np.zeros((n, 2))
+    applied = np.zeros((n, 3))
+    if force is not None:
+        f = np.asarray(force, dtype=float)
+        applied = np.column_stack((f[:, 0], np.zeros(n), f[:, 1])) if f.shape[-1] == 2 else f
     return Trajectory(
         t=t,
         state=state,
+        pose=pose,
         nu=np.zeros((n, 6)),
         pos_mj=np.zeros((n, 3)),
         quat_mj=np.tile([1.0, 0.0, 0.0, 0.0], (n, 1)),
-        assembly_angle=np.zeros(n),
-        assembly_angle_ref=np.full(n, np.nan),
-        assembly_rate=np.zeros(n),
+        unit_names=("assembly",),
+        unit_angle=np.zeros((n, 1)),
+        unit_angle_ref=np.full((n, 1), np.nan),
+        unit_rate=np.zeros((n, 1)),
+        thruster_names=("thruster_port", "thruster_starboard"),
+        unit_thrusters=((0, 1),),
         thrust_cmd=z2.copy(),
         thrust_actual=z2.copy() if thrust is None else np.asarray(thrust, dtype=float),
-        ideal_force_cmd=z2.copy(),
-        ideal_force_actual=z2.copy(),
-        applied_force=z2.copy() if force is None else np.asarray(force, dtype=float),
-        azimuth=np.zeros(n) if azimuth is None else np.asarray(azimuth, dtype=float),
+        ideal_wrench_cmd=np.zeros((n, 6)),
+        ideal_wrench_actual=np.zeros((n, 6)),
+        applied_force=applied,
+        azimuth=np.zeros((n, 1)) if azimuth is None else np.asarray(azimuth, float).reshape(n, -1),
         subinterval=np.full(n, -1),
     )
 
@@ -426,8 +437,12 @@ def test_acceptable_rules() -> None:
     assert not acceptable(good, max_settling_s=5.0)
     bad = compute_metrics(make_traj(t, X=0.3 * np.exp(-t), theta=0.1 * np.cos(t)), "c", 1.0)
     assert not acceptable(bad)
-    with pytest.raises(InputError):
-        acceptable({"diverged": False, "settling_time_s": {"X": 1.0}})
+    # the held DOFs are the keys: a vehicle holding X alone is judged on X alone
+    assert acceptable({"diverged": False, "settling_time_s": {"X": 1.0}})
+    assert not acceptable({"diverged": False, "settling_time_s": {"X": 1.0, "psi": None}})
+    for malformed in ({}, {"bogus": 1.0}, None):
+        with pytest.raises(InputError):
+            acceptable({"diverged": False, "settling_time_s": malformed})
 
 
 # ---- input errors -------------------------------------------------------------------------------
@@ -443,7 +458,7 @@ def test_input_errors() -> None:
     with pytest.raises(InputError, match="increasing"):
         compute_metrics(bad_t, "c", None)
     short = make_traj(t)
-    short.applied_force = np.zeros((t.size - 1, 2))
+    short.applied_force = np.zeros((t.size - 1, 3))
     with pytest.raises(InputError, match="applied_force"):
         compute_metrics(short, "c", None)
     with pytest.raises(InputError, match="non-empty"):

@@ -1,4 +1,5 @@
-"""The MJCF model: generated from params, loads, has the parts and the mass properties."""
+"""The MJCF models: generated from the vehicle descriptions, load, have the parts and the mass
+properties, for every registered vehicle."""
 
 from __future__ import annotations
 
@@ -7,19 +8,23 @@ import numpy as np
 import pytest
 
 from odyssey_sim.plant.mjcf import (
-    ACTUATORS,
-    DEFAULT_MJCF,
+    IDEAL_ACTUATORS,
     MJCF_DIR,
-    build_odyssey_mjcf,
+    build_mjcf,
+    committed_models,
+    drive_name,
     hull_inertial,
 )
+from odyssey_sim.vehicles.catalog import get_vehicle, vehicle_names
+from odyssey_sim.vehicles.odyssey4 import odyssey4
 from odyssey_sim.vehicles.params import DEFAULT_PARAMS
 
 
-def test_committed_mjcf_is_generator_output():
-    """mjcf/odyssey4.xml must be regenerated (python -m odyssey_sim.plant.mjcf) after any
-    parameter change: a single source of numbers."""
-    assert DEFAULT_MJCF.read_text() == build_odyssey_mjcf(DEFAULT_PARAMS)
+@pytest.mark.parametrize("name", list(committed_models()))
+def test_committed_mjcf_is_generator_output(name):
+    """mjcf/<vehicle>.xml must be regenerated (python -m odyssey_sim.plant.mjcf) after any
+    description change: a single source of numbers."""
+    assert committed_models()[name].read_text() == build_mjcf(get_vehicle(name))
 
 
 @pytest.fixture(scope="module")
@@ -40,9 +45,22 @@ def test_scene_loads_and_steps(scene):
 def test_named_parts(scene):
     for body in ("hull", "assembly"):
         assert scene.body(body).id >= 0
-    for geom in ("hull", "fin_port", "fin_starboard", "pod_port", "pod_starboard", "shaft"):
+    for geom in (
+        "hull",
+        "fin_port",
+        "fin_starboard",
+        "pod_thruster_port",
+        "pod_thruster_starboard",
+        "shaft_assembly",
+    ):
         assert scene.geom(geom).id >= 0
-    assert [scene.actuator(i).name for i in range(scene.nu)] == list(ACTUATORS)
+    assert [scene.actuator(i).name for i in range(scene.nu)] == [
+        "thruster_port",
+        "thruster_starboard",
+        "assembly_drive",
+        "cross_bow",
+        "cross_stern",
+    ]
     for sensor in ("hull_pos", "hull_quat", "hull_vel", "hull_gyro", "assembly_angle"):
         assert scene.sensor(sensor).id >= 0
     hinge = scene.joint("assembly")
@@ -53,21 +71,40 @@ def test_named_parts(scene):
     assert np.all(scene.body_gravcomp == 0)
 
 
-def test_composite_mass_properties():
-    model = mujoco.MjModel.from_xml_string(build_odyssey_mjcf())
+@pytest.mark.parametrize("name", vehicle_names())
+def test_every_actuator_of_the_description_is_in_the_model(name):
+    vehicle = get_vehicle(name)
+    model = mujoco.MjModel.from_xml_string(build_mjcf(vehicle, ideal_wrench=True))
+    expected = []
+    for unit in vehicle.azimuth_units:
+        expected += [t.name for t in unit.thrusters] + [drive_name(unit)]
+    expected += [t.name for t in vehicle.fixed_thrusters] + list(IDEAL_ACTUATORS)
+    assert [model.actuator(i).name for i in range(model.nu)] == expected
+    assert model.njnt == 1 + len(vehicle.azimuth_units)
+    without = mujoco.MjModel.from_xml_string(build_mjcf(vehicle))
+    assert without.nu == model.nu - 6  # the ideal wrench only when asked for
+
+
+@pytest.mark.parametrize("name", vehicle_names())
+def test_composite_mass_properties(name):
+    """The composite CG is the origin and the inertia diag(I) at every unit angle: the hull's
+    inertia is chosen for that (hydrodynamics and linear model rely on it)."""
+    vehicle = get_vehicle(name)
+    model = mujoco.MjModel.from_xml_string(build_mjcf(vehicle))
     data = mujoco.MjData(model)
-    p = DEFAULT_PARAMS
-    for angle in (0.0, 0.9, 2.5):
-        data.qpos[:] = [0, 0, 0, 1, 0, 0, 0, angle]
+    hull = vehicle.hull
+    k = len(vehicle.azimuth_units)
+    for angles in ([0.0] * k, [0.9 * (i + 1) for i in range(k)], [2.5 - i for i in range(k)]):
+        data.qpos[:] = [0, 0, 0, 1, 0, 0, 0, *angles]
         mujoco.mj_forward(model, data)
         m = np.zeros((model.nv, model.nv))
         mujoco.mj_fullM(model, data, m)
-        np.testing.assert_allclose(np.diag(m)[:3], p.mass)
-        np.testing.assert_allclose(np.diag(m)[3:6], [p.ixx, p.iyy, p.izz], rtol=1e-9)
+        np.testing.assert_allclose(np.diag(m)[:3], hull.mass)
+        np.testing.assert_allclose(np.diag(m)[3:6], hull.inertia, rtol=1e-9)
         np.testing.assert_allclose(m[:6, :6] - np.diag(np.diag(m[:6, :6])), 0.0, atol=1e-9)
         np.testing.assert_allclose(data.subtree_com[model.body("hull").id], 0.0, atol=1e-12)
-    m_h, c_h, i_h = hull_inertial(p)
-    assert m_h + p.assembly_mass == pytest.approx(p.mass)
+    m_h, _, i_h = hull_inertial(vehicle)
+    assert m_h + sum(u.mass for u in vehicle.azimuth_units) == pytest.approx(hull.mass)
     assert np.all(np.linalg.eigvalsh(i_h) > 0)
 
 
@@ -79,12 +116,28 @@ def test_hull_dimensions_from_params(scene):
 
 
 def test_thrust_lag_switch():
-    with_lag = mujoco.MjModel.from_xml_string(build_odyssey_mjcf(thrust_lag=True))
-    without = mujoco.MjModel.from_xml_string(build_odyssey_mjcf(thrust_lag=False))
-    # vectored pair, cross-body pair and the ideal pair all lag
-    assert with_lag.na == 6 and without.na == 0
-    for name in ("thruster_port", "ideal_u", "ideal_v", "cross_bow"):
+    vehicle = odyssey4()
+    with_lag = mujoco.MjModel.from_xml_string(build_mjcf(vehicle, ideal_wrench=True))
+    without = mujoco.MjModel.from_xml_string(
+        build_mjcf(vehicle, thrust_lag=False, ideal_wrench=True)
+    )
+    # vectored pair, cross-body pair and the ideal wrench all lag
+    assert with_lag.na == 10 and without.na == 0
+    for name in ("thruster_port", "ideal_X", "ideal_Z", "cross_bow"):
         i = with_lag.actuator(name).id
         assert with_lag.actuator_dyntype[i] == mujoco.mjtDyn.mjDYN_FILTEREXACT
         tau = DEFAULT_PARAMS.thrust_time_constant
         assert with_lag.actuator_dynprm[i, 0] == pytest.approx(tau)
+
+
+def test_unit_thrust_direction_turns_with_the_unit():
+    """At unit angle +pi/2 Odyssey's thrust points down (body +z, MuJoCo -z): the hinge axis
+    is body -y, so the right-hand rule turns forward into down."""
+    model = mujoco.MjModel.from_xml_string(build_mjcf(odyssey4(), thrust_lag=False))
+    data = mujoco.MjData(model)
+    data.qpos[7] = np.pi / 2
+    data.ctrl[model.actuator("thruster_port").id] = 10.0
+    mujoco.mj_forward(model, data)
+    site = model.site("thruster_port").id
+    direction = data.site_xmat[site].reshape(3, 3)[:, 0]  # gear along the site's x axis
+    np.testing.assert_allclose(direction, [0.0, 0.0, -1.0], atol=1e-12)

@@ -20,8 +20,8 @@ from fossen_reference import (
     quat_rotation,
     state_from_mujoco,
 )
+from odyssey_plant import odyssey_command, odyssey_simulator
 
-from controllers.base import PlantCommand
 from odyssey_sim.plant.simulator import Simulator
 
 SAMPLE_STEPS = 5  # compare every 10 ms
@@ -40,7 +40,7 @@ def mujoco_run(sim: Simulator, sequence, sample_steps=SAMPLE_STEPS):
     """Step ``sim`` through ``sequence``; reference-format states ``y`` every sample."""
     ys = [state_from_mujoco(sim.data.qpos, sim.data.qvel)]
     for duration, u_u, u_v in sequence:
-        sim.apply_command(PlantCommand(ideal_force=(u_u, u_v)))
+        sim.apply_command(odyssey_command(ideal_force=(u_u, u_v)))
         n = int(round(duration / (sim.dt * sample_steps)))
         for _ in range(n):
             sim.step(sample_steps)
@@ -63,13 +63,10 @@ def relative_discrepancy(a: np.ndarray, b: np.ndarray) -> np.ndarray:
 @pytest.mark.parametrize("current", [(0.0, 0.0, 0.0), (0.1, 0.05, -0.07)])
 def test_accelerations_match_reference_at_random_states(current):
     """Full 6-DOF nu_dot (all terms, random attitude, velocity, inputs) equals Fossen's."""
-    sim = Simulator(thrust_lag=False, current=current)  # force = command, instantly
-    ref = FossenReference(sim.params, current=current)
+    sim = odyssey_simulator(thrust_lag=False, current=current)  # force = command, instantly
+    ref = FossenReference(sim.vehicle.parameters, current=current)
     rng = np.random.default_rng(7)
-    act = {
-        n: mujoco.mj_name2id(sim.model, mujoco.mjtObj.mjOBJ_ACTUATOR, n)
-        for n in ("ideal_u", "ideal_v")
-    }
+    act = {"ideal_u": sim.model.actuator("ideal_X").id, "ideal_v": sim.model.actuator("ideal_Z").id}
     worst = 0.0
     for _ in range(20):
         quat = rng.normal(size=4)
@@ -97,11 +94,11 @@ def test_accelerations_match_reference_at_random_states(current):
 @pytest.mark.parametrize("current", [(0.0, 0.0), (0.1, 0.05)])
 def test_longitudinal_trajectory_matches_reference(current):
     """Offsets, velocity, pitch and a thrust sequence: 20 s, every paper signal within 1 %."""
-    sim = Simulator(thrust_lag=False, current=current)
+    sim = odyssey_simulator(thrust_lag=False, current=current)
     sim.reset(np.array([0.3, -0.25, 0.12, 0.05, -0.04, 0.03]))
     y0 = state_from_mujoco(sim.data.qpos, sim.data.qvel)
     y_mj = mujoco_run(sim, THRUST_SEQUENCE)
-    ref = FossenReference(sim.params, current=(current[0], 0.0, current[1]))
+    ref = FossenReference(sim.vehicle.parameters, current=(current[0], 0.0, current[1]))
     _, y_ref = reference_run(ref, y0, THRUST_SEQUENCE, sim.dt * SAMPLE_STEPS)
     assert y_mj.shape == y_ref.shape
     s_mj, s_ref = paper_signals(y_mj), paper_signals(y_ref)
@@ -126,7 +123,7 @@ SIX_DOF_NAMES = ("N", "E", "D", "phi", "theta", "psi", "u", "v", "w", "p", "q", 
 
 @pytest.fixture(scope="module")
 def six_dof_mujoco():
-    sim = Simulator(thrust_lag=False, current=SIX_DOF_CURRENT)
+    sim = odyssey_simulator(thrust_lag=False, current=SIX_DOF_CURRENT)
     qpos, qvel = mujoco_from_state(SIX_DOF_Y0)
     sim.data.qpos[:7] = qpos
     sim.data.qvel[:6] = qvel
@@ -142,7 +139,7 @@ def six_dof_signals(y):
 def test_six_dof_trajectory_matches_reference(six_dof_mujoco):
     """Roll, yaw, sway and a 3-D current: the out-of-plane terms agree too (20 s, 1 %)."""
     sim, y_mj = six_dof_mujoco
-    ref = FossenReference(sim.params, current=SIX_DOF_CURRENT)
+    ref = FossenReference(sim.vehicle.parameters, current=SIX_DOF_CURRENT)
     _, y_ref = reference_run(ref, SIX_DOF_Y0, THRUST_SEQUENCE, sim.dt * SAMPLE_STEPS)
     disc = relative_discrepancy(six_dof_signals(y_mj), six_dof_signals(y_ref))
     print("6-DOF discrepancy / range:", dict(zip(SIX_DOF_NAMES, disc, strict=True)))
@@ -161,7 +158,7 @@ def test_trajectory_comparison_has_teeth(six_dof_mujoco, wrong):
     """The same 1 % comparison rejects a reference with one term wrong."""
     sim, y_mj = six_dof_mujoco
     kwargs = dict(wrong)
-    params = sim.params
+    params = sim.vehicle.parameters
     if kwargs.pop("params", None) == "bg":
         params = params.replace(bg=1.05 * params.bg)
     ref = FossenReference(params, current=SIX_DOF_CURRENT, **kwargs)

@@ -7,17 +7,13 @@ import math
 import mujoco
 import numpy as np
 import pytest
+from odyssey_plant import odyssey_command, odyssey_simulator
 
-from controllers.base import Controller, Measurement, PlantCommand
+from controllers.base import Controller, Measurement
 from controllers.registry import make_controller
-from odyssey_sim.closed_loop.runner import (
-    _hull_rotations,
-    ideal_force_azimuth,
-    paper_coordinates,
-    run_closed_loop,
-)
+from odyssey_sim.closed_loop.runner import ideal_force_azimuth, run_closed_loop
 from odyssey_sim.errors import InputError
-from odyssey_sim.plant.simulator import Simulator
+from odyssey_sim.plant.state import body_velocities, hull_rotations, paper_states
 
 
 class Probe(Controller):
@@ -26,7 +22,8 @@ class Probe(Controller):
     name = "probe"
 
     def __init__(self, period=None, thrust=20.0, nan_at=None):
-        self.update_period = period
+        super().__init__()
+        self.update_period = 0.002 if period is None else period  # None: every 2 ms step
         self.thrust, self.nan_at = thrust, nan_at
         self.calls: list[Measurement] = []
 
@@ -36,18 +33,21 @@ class Probe(Controller):
     def update(self, measurement):
         self.calls.append(measurement)
         if self.nan_at is not None and measurement.t >= self.nan_at:
-            return PlantCommand(vectored_thrust=float("nan"))
-        return PlantCommand(vectored_thrust=self.thrust, assembly_rate=1.0)
+            return odyssey_command(vectored_thrust=float("nan"))
+        return odyssey_command(vectored_thrust=self.thrust, assembly_rate=1.0)
 
 
 def test_paper_coordinates_match_simulator():
-    sim = Simulator()
+    sim = odyssey_simulator()
     sim.reset(np.array([0.2, -0.1, 0.3, 0.05, 0.02, 0.1]), assembly_angle=0.4)
-    sim.apply_command(PlantCommand(vectored_thrust=150.0, assembly_rate=2.0))
+    sim.apply_command(odyssey_command(vectored_thrust=150.0, assembly_rate=2.0))
     sim.step(700)
     d = sim.data
-    rot = _hull_rotations(d.qpos[None])
-    state, nu = paper_coordinates(d.qpos[None], d.qvel[None], rot)
+    rot = hull_rotations(d.qpos[None]).reshape(1, 9)
+    state, nu = (
+        paper_states(d.qpos[None], d.qvel[None]),
+        body_velocities(d.qpos[None], d.qvel[None]),
+    )
     np.testing.assert_allclose(state[0], sim.paper_state(), rtol=0, atol=1e-14)
     np.testing.assert_allclose(nu[0], sim.body_velocity(), rtol=0, atol=1e-14)
     # after mj_step, data.xmat is still the pose before the integration: one step behind qpos
@@ -80,13 +80,16 @@ def test_logging_fields_and_log_every():
     tr = r1.trajectory
     assert len(r5.trajectory) == 201
     np.testing.assert_array_equal(r5.trajectory.state[-1], tr.state[-1])
-    level = tr.thrust_actual.sum(axis=1)
+    assert tr.thruster_names == ("thruster_port", "thruster_starboard", "cross_bow", "cross_stern")
+    level = tr.thrust_actual[:, :2].sum(axis=1)
+    alpha = tr.assembly_angle
     np.testing.assert_allclose(
-        tr.applied_force,
-        np.column_stack((level * np.cos(tr.assembly_angle), level * np.sin(tr.assembly_angle))),
+        tr.applied_force, np.column_stack((level * np.cos(alpha), 0 * alpha, level * np.sin(alpha)))
     )
-    np.testing.assert_array_equal(tr.azimuth, tr.assembly_angle)
-    np.testing.assert_allclose(tr.thrust_cmd, 10.0)
+    np.testing.assert_array_equal(tr.azimuth[:, 0], tr.assembly_angle)
+    np.testing.assert_allclose(tr.thrust_cmd[:, :2], 10.0)
+    np.testing.assert_array_equal(tr.thrust_cmd[:, 2:], 0.0)
+    assert r5.metrics == r1.metrics  # metrics are scored on every step, whatever is logged
     assert 0 < level[1] < level[-1] <= 20.0 + 1e-9  # lagged delivery
     np.testing.assert_array_equal(tr.subinterval, -1)
     assert tr.t[0] == 0.0 and tr.t[-1] == pytest.approx(2.0)
@@ -103,8 +106,9 @@ def test_ideal_force_azimuth_unwraps_and_holds():
     r = run_closed_loop(make_controller("direct-lqr"), "default", duration=3.0)
     tr = r.trajectory
     assert np.all(tr.thrust_actual == 0) and np.any(tr.ideal_force_actual != 0)
-    np.testing.assert_allclose(tr.applied_force, tr.ideal_force_actual)
-    np.testing.assert_array_equal(tr.azimuth, ideal_force_azimuth(tr.ideal_force_cmd))
+    np.testing.assert_allclose(tr.applied_force[:, [0, 2]], tr.ideal_force_actual)
+    np.testing.assert_array_equal(tr.applied_force[:, 1], 0.0)
+    np.testing.assert_array_equal(tr.azimuth[:, 0], ideal_force_azimuth(tr.ideal_force_cmd))
 
 
 def test_noise_is_seeded_and_reaches_the_controller():

@@ -4,17 +4,17 @@ from __future__ import annotations
 
 import numpy as np
 import pytest
+from odyssey_plant import odyssey_command, odyssey_simulator, vectored_thrust
 
-from controllers.base import PlantCommand
 from odyssey_sim.errors import DivergenceError, InputError
-from odyssey_sim.plant.simulator import DEFAULT_TIMESTEP, Simulator
+from odyssey_sim.plant.simulator import DEFAULT_TIMESTEP
 
 COMMAND_PERIOD = 0.04  # s: a multiple of every timestep tried below
 
 
 def _driven_trajectory(dt: float, duration: float = 20.0) -> np.ndarray:
     """20 s with a spinning assembly, varying vectored thrust and ideal forces (lag on)."""
-    sim = Simulator(timestep=dt)
+    sim = odyssey_simulator(timestep=dt)
     sim.reset(np.array([0.3, 0.3, np.deg2rad(5.0), 0.0, 0.0, 0.0]))
     steps = round(COMMAND_PERIOD / dt)
     assert abs(steps * dt - COMMAND_PERIOD) < 1e-12
@@ -22,7 +22,7 @@ def _driven_trajectory(dt: float, duration: float = 20.0) -> np.ndarray:
     for k in range(round(duration / COMMAND_PERIOD)):
         t = k * COMMAND_PERIOD
         sim.apply_command(
-            PlantCommand(
+            odyssey_command(
                 vectored_thrust=60.0 * np.sin(0.7 * t) + 20.0,
                 assembly_rate=2 * np.pi / 1.3,
                 ideal_force=(10.0 * np.cos(0.3 * t), 5.0),
@@ -43,14 +43,14 @@ def test_timestep_convergence():
 
 
 def test_hover_is_an_equilibrium():
-    sim = Simulator()
+    sim = odyssey_simulator()
     sim.step(5000)
     np.testing.assert_allclose(sim.paper_state(), 0.0, atol=1e-9)
 
 
 def test_divergence_is_detected_not_silent(tmp_path, monkeypatch):
     monkeypatch.chdir(tmp_path)  # MuJoCo writes MUJOCO_LOG.TXT into the working directory
-    sim = Simulator()
+    sim = odyssey_simulator()
     sim.data.qvel[0] = np.nan
     with pytest.raises(DivergenceError, match="t ="):
         sim.step(1)
@@ -59,26 +59,26 @@ def test_divergence_is_detected_not_silent(tmp_path, monkeypatch):
 def test_divergence_from_unstable_timestep(tmp_path, monkeypatch):
     """A timestep far above the servo's stability limit (dt < 2 I/kv = 20 ms) blows up."""
     monkeypatch.chdir(tmp_path)  # MuJoCo writes MUJOCO_LOG.TXT into the working directory
-    sim = Simulator(timestep=0.2)
-    sim.apply_command(PlantCommand(assembly_rate=10.0, vectored_thrust=100.0))
+    sim = odyssey_simulator(timestep=0.2)
+    sim.apply_command(odyssey_command(assembly_rate=10.0, vectored_thrust=100.0))
     with pytest.raises(DivergenceError):
         sim.step(2000)
 
 
 def test_non_finite_command_rejected():
-    sim = Simulator()
+    sim = odyssey_simulator()
     with pytest.raises(DivergenceError, match="non-finite"):
-        sim.apply_command(PlantCommand(vectored_thrust=float("nan")))
+        sim.apply_command(odyssey_command(vectored_thrust=float("nan")))
 
 
 @pytest.mark.parametrize("dt", [0.0, -0.001, float("nan")])
 def test_bad_timestep(dt):
     with pytest.raises(InputError, match="timestep"):
-        Simulator(timestep=dt)
+        odyssey_simulator(timestep=dt)
 
 
 def test_bad_initial_state():
-    sim = Simulator()
+    sim = odyssey_simulator()
     with pytest.raises(InputError):
         sim.reset(np.array([0.0, np.inf, 0, 0, 0, 0]))
     with pytest.raises(InputError):
@@ -87,31 +87,33 @@ def test_bad_initial_state():
 
 def test_bad_current():
     with pytest.raises(InputError, match="current"):
-        Simulator(current=(0.1,))
+        odyssey_simulator(current=(0.1,))
 
 
 def test_unreadable_mjcf(tmp_path):
     with pytest.raises(InputError, match="not found"):
-        Simulator(mjcf_path=tmp_path / "missing.xml")
+        odyssey_simulator(mjcf_path=tmp_path / "missing.xml")
     bad = tmp_path / "bad.xml"
     bad.write_text("<mujoco><worldbody><body></mujoco>")
     with pytest.raises(InputError, match="cannot load"):
-        Simulator(mjcf_path=bad)
+        odyssey_simulator(mjcf_path=bad)
 
 
 def test_mjcf_file_must_match_params(tmp_path):
     from odyssey_sim.plant.mjcf import DEFAULT_MJCF
     from odyssey_sim.vehicles.params import DEFAULT_PARAMS
 
-    Simulator(mjcf_path=DEFAULT_MJCF)  # the committed file matches the defaults
+    odyssey_simulator(mjcf_path=DEFAULT_MJCF, ideal_wrench=False)  # the committed file matches
     with pytest.raises(InputError, match="mass"):
-        Simulator(DEFAULT_PARAMS.replace(mass=500.0), mjcf_path=DEFAULT_MJCF)
+        odyssey_simulator(
+            DEFAULT_PARAMS.replace(mass=500.0), mjcf_path=DEFAULT_MJCF, ideal_wrench=False
+        )
 
 
 def test_state_roundtrip():
     """reset() writes the paper state and paper_state() reads back the same numbers."""
     x0 = np.array([0.3, -0.2, np.deg2rad(7.0), 0.05, -0.04, 0.1])
-    sim = Simulator()
+    sim = odyssey_simulator()
     sim.reset(x0, assembly_angle=1.0, assembly_rate=0.5)
     np.testing.assert_allclose(sim.paper_state(), x0, atol=1e-12)
     assert sim.assembly_angle == pytest.approx(1.0)
@@ -129,41 +131,41 @@ def test_thrust_lag_is_first_order():
     from odyssey_sim.vehicles.params import DEFAULT_PARAMS
 
     tau = DEFAULT_PARAMS.thrust_time_constant
-    sim = Simulator()
-    sim.apply_command(PlantCommand(vectored_thrust=100.0))
+    sim = odyssey_simulator()
+    sim.apply_command(odyssey_command(vectored_thrust=100.0))
     steps = 50
     sim.step(steps)
     t = steps * sim.dt
-    np.testing.assert_allclose(sim.vectored_thrust(), 50.0 * (1 - np.exp(-t / tau)), rtol=1e-9)
-    no_lag = Simulator(thrust_lag=False)
-    no_lag.apply_command(PlantCommand(vectored_thrust=100.0))
+    np.testing.assert_allclose(vectored_thrust(sim), 50.0 * (1 - np.exp(-t / tau)), rtol=1e-9)
+    no_lag = odyssey_simulator(thrust_lag=False)
+    no_lag.apply_command(odyssey_command(vectored_thrust=100.0))
     no_lag.step(1)
-    np.testing.assert_allclose(no_lag.vectored_thrust(), 50.0)
+    np.testing.assert_allclose(vectored_thrust(no_lag), 50.0)
 
 
 def test_thrust_limit_per_thruster():
     from odyssey_sim.vehicles.params import DEFAULT_PARAMS
 
-    sim = Simulator(thrust_lag=False)
-    sim.apply_command(PlantCommand(vectored_thrust=1e4))
+    sim = odyssey_simulator(thrust_lag=False)
+    sim.apply_command(odyssey_command(vectored_thrust=1e4))
     sim.step(1)
-    np.testing.assert_allclose(sim.vectored_thrust(), DEFAULT_PARAMS.max_thrust_per_thruster)
+    np.testing.assert_allclose(vectored_thrust(sim), DEFAULT_PARAMS.max_thrust_per_thruster)
 
 
 def test_thrust_gain_scales_delivered_thrust():
     from odyssey_sim.vehicles.params import DEFAULT_PARAMS
 
-    sim = Simulator(DEFAULT_PARAMS.replace(thrust_gain=0.8), thrust_lag=False)
-    sim.apply_command(PlantCommand(vectored_thrust=100.0))
+    sim = odyssey_simulator(DEFAULT_PARAMS.replace(thrust_gain=0.8), thrust_lag=False)
+    sim.apply_command(odyssey_command(vectored_thrust=100.0))
     sim.step(1)
-    np.testing.assert_allclose(sim.vectored_thrust(), 0.8 * 50.0)
+    np.testing.assert_allclose(vectored_thrust(sim), 0.8 * 50.0)
 
 
 def test_step_log_drops_rows_after_mujoco_reset():
     """MuJoCo resets the data (time -> 0) on a bad state; rows after that are not the run."""
     from odyssey_sim.plant.simulator import StepLog
 
-    sim = Simulator()
+    sim = odyssey_simulator()
     log = StepLog(sim.model, 10)
     for t in (0.0, 0.002, 0.004, 0.006):
         sim.data.time = t
@@ -179,7 +181,7 @@ def test_step_log_drops_rows_after_mujoco_reset():
 def test_step_log_every_n_steps():
     from odyssey_sim.plant.simulator import StepLog
 
-    sim = Simulator()
+    sim = odyssey_simulator()
     log = StepLog(sim.model, 20, every=3)
     sim.step(4, log)
     sim.step(5, log)  # 9 steps: rows after steps 3, 6, 9

@@ -5,8 +5,8 @@ from __future__ import annotations
 import mujoco
 import numpy as np
 import pytest
+from odyssey_plant import odyssey_command, odyssey_simulator
 
-from controllers.base import PlantCommand
 from odyssey_sim.conventions import FLIP
 from odyssey_sim.plant.simulator import Simulator
 from odyssey_sim.vehicles.params import DEFAULT_PARAMS as P
@@ -21,10 +21,10 @@ def site_x_axis_body(sim: Simulator, name: str) -> np.ndarray:
 
 def test_ten_turns_accumulate_and_thrust_follows():
     """2 pi rad/s for 10 s: alpha = 20 pi +- 1 %, thrust along (cos a, 0, sin a) throughout."""
-    sim = Simulator(thrust_lag=False)
+    sim = odyssey_simulator(thrust_lag=False)
     rate = 2 * np.pi
     thrust = 60.0
-    sim.apply_command(PlantCommand(vectored_thrust=thrust, assembly_rate=rate))
+    sim.apply_command(odyssey_command(vectored_thrust=thrust, assembly_rate=rate))
     angles, worst_site, worst_force = [], 0.0, 0.0
     for _ in range(1000):
         sim.step(5)  # 10 ms
@@ -59,12 +59,12 @@ def test_servo_never_exceeds_slew_limit(sign, mode):
     while the hull rocks in reaction to the spin-up (measured ~3e-4 rad/s, 2.3e-5 relative),
     hence the 1e-4 relative allowance.
     """
-    sim = Simulator()
+    sim = odyssey_simulator()
     limit = P.max_slew_rate
     if mode == "rate":
-        cmd = PlantCommand(assembly_rate=sign * 3 * limit)
+        cmd = odyssey_command(assembly_rate=sign * 3 * limit)
     else:
-        cmd = PlantCommand(assembly_angle=sign * 50.0, assembly_rate=sign * 3 * limit)
+        cmd = odyssey_command(assembly_angle=sign * 50.0, assembly_rate=sign * 3 * limit)
     sim.apply_command(cmd)
     rates = []
     for _ in range(1500):  # 3 s

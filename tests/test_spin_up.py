@@ -8,13 +8,12 @@ import math
 import mujoco
 import numpy as np
 import pytest
+from odyssey_plant import odyssey_command, odyssey_simulator
 
-from controllers.base import PlantCommand
 from controllers.registry import make_controller
 from odyssey_sim.closed_loop.runner import run_closed_loop
 from odyssey_sim.closed_loop.scenarios import get_scenario
 from odyssey_sim.plant.hydrodynamics import HydroSwitches
-from odyssey_sim.plant.simulator import Simulator
 
 
 def test_spin_up_reaction_conserves_angular_momentum():
@@ -22,10 +21,10 @@ def test_spin_up_reaction_conserves_angular_momentum():
     leaves the hull pitching the other way. With the composite mass matrix (rigid + added, in
     body coordinates) M, momentum conservation from rest gives the hull velocities
     xi_6 = -M[:6,:6]^-1 M[:6,6] omega — nose-up for a positive (MuJoCo +y) spin."""
-    sim = Simulator(hydro=HydroSwitches(damping=False, buoyancy=False, fin_lift=False))
+    sim = odyssey_simulator(hydro=HydroSwitches(damping=False, buoyancy=False, fin_lift=False))
     sim.model.opt.gravity[:] = 0.0
     omega = 2 * math.pi
-    sim.apply_command(PlantCommand(assembly_rate=omega))
+    sim.apply_command(odyssey_command(assembly_rate=omega))
     sim.step(100)  # 0.2 s: the 10 ms velocity servo has converged
     m = sim.hydro.m_body + sim.hydro.m_added_full
     expected = -np.linalg.solve(m[:6, :6], m[:6, 6] * sim.assembly_rate)
@@ -37,13 +36,13 @@ def test_spin_up_reaction_conserves_angular_momentum():
 
 def test_runner_starts_split_zoh_in_its_steady_cycle():
     c = make_controller("split-zoh", cycle=1.0)
-    assert c.steady_assembly_rate == pytest.approx(2 * math.pi)
+    assert c.steady_unit_rates == {"assembly": pytest.approx(2 * math.pi)}
     steady = run_closed_loop(c, "default", duration=0.5)
     assert steady.trajectory.assembly_rate[0] == pytest.approx(2 * math.pi)
     c2 = make_controller("split-zoh", cycle=1.0)
     rest = run_closed_loop(c2, "default", duration=0.5, spin_up=True)
     assert rest.trajectory.assembly_rate[0] == 0.0
-    assert make_controller("nonlinear-thruster").steady_assembly_rate == 0.0
+    assert make_controller("nonlinear-thruster").steady_unit_rates == {}
 
 
 def test_spin_up_transient_spoils_the_discrete_prediction():
@@ -68,7 +67,7 @@ def test_spin_up_transient_spoils_the_discrete_prediction():
 def test_mass_matrix_used_is_mujocos():
     """The hydrodynamics' body-coordinate mass matrix is MuJoCo's at an arbitrary attitude
     after the rotation S (a check on the cached factorisation)."""
-    sim = Simulator()
+    sim = odyssey_simulator()
     d = sim.data
     d.qpos[3:7] = [0.9, 0.1, -0.3, 0.2]
     d.qpos[3:7] /= np.linalg.norm(d.qpos[3:7])

@@ -61,7 +61,7 @@ from dataclasses import dataclass
 
 import numpy as np
 
-from odyssey_sim.closed_loop.trajectory import Trajectory
+from odyssey_sim.closed_loop.trajectory import POSE_NAMES, Trajectory
 from odyssey_sim.errors import InputError
 
 __all__ = [
@@ -95,9 +95,10 @@ METRIC_KEYS: tuple[str, ...] = (
     "final_error",
     "diverged",
 )
-#: The scored pose states, with their column in the paper state.
+#: The pose states scored by default (the paper's vertical-plane vehicle).
 POSE_STATES: tuple[str, ...] = ("X", "Z", "theta")
-_POSE_COLUMNS = {"X": 0, "Z": 1, "theta": 2}
+#: Every DOF a vehicle can hold, with its column in ``Trajectory.pose``.
+_POSE_COLUMNS = {name: k for k, name in enumerate(POSE_NAMES)}
 
 
 def _check_nonneg(value: float, name: str, *, positive: bool = False) -> float:
@@ -119,10 +120,10 @@ class SettlingBand:
     ----------
     rel : float
         Fraction of the initial offset ``|x_i(t_0)|`` (default 0.02, i.e. 2 %).
-    floor_X, floor_Z : float
-        Absolute floors for ``X`` and ``Z`` (m, default 0.01 = 1 cm).
-    floor_theta : float
-        Absolute floor for ``theta`` (rad, default 0.1 deg).
+    floor_X, floor_Y, floor_Z : float
+        Absolute floors for the positions (m, default 0.01 = 1 cm).
+    floor_phi, floor_theta, floor_psi : float
+        Absolute floors for the Euler angles (rad, default 0.1 deg).
 
     The floors also decide when an overshoot is defined: only for ``|x_i(0)| >= floor_i``.
     """
@@ -131,16 +132,20 @@ class SettlingBand:
     floor_X: float = 0.01
     floor_Z: float = 0.01
     floor_theta: float = math.radians(0.1)
+    floor_Y: float = 0.01
+    floor_phi: float = math.radians(0.1)
+    floor_psi: float = math.radians(0.1)
 
     def __post_init__(self) -> None:
         _check_nonneg(self.rel, "rel")
-        for name in ("floor_X", "floor_Z", "floor_theta"):
-            _check_nonneg(getattr(self, name), name, positive=True)
+        for name in POSE_NAMES:
+            _check_nonneg(getattr(self, f"floor_{name}"), f"floor_{name}", positive=True)
 
     def floor(self, state: str) -> float:
-        """Absolute floor of ``state`` (``"X"``, ``"Z"`` or ``"theta"``; m or rad)."""
+        """Absolute floor of a DOF (``"X"``, ``"Y"``, ``"Z"``, ``"phi"``, ``"theta"``,
+        ``"psi"``; m or rad)."""
         if state not in _POSE_COLUMNS:
-            raise InputError(f"settling band state must be one of {POSE_STATES}, got {state!r}")
+            raise InputError(f"settling band state must be one of {POSE_NAMES}, got {state!r}")
         return float(getattr(self, f"floor_{state}"))
 
     def width(self, state: str, initial: float) -> float:
@@ -212,7 +217,7 @@ def overshoot(x: np.ndarray, floor: float) -> float | None:
 
 
 def thrust_effort(t: np.ndarray, force: np.ndarray) -> float:
-    """``int |F| dt`` (trapezoid) of an (N, 2) force history (N s)."""
+    """``int |F| dt`` (trapezoid) of an (N, 2) or (N, 3) force history (N s)."""
     mag = np.linalg.norm(np.asarray(force, dtype=float), axis=1)
     t = np.asarray(t, dtype=float)
     if mag.size < 2:
@@ -221,9 +226,10 @@ def thrust_effort(t: np.ndarray, force: np.ndarray) -> float:
 
 
 def azimuth_travel(azimuth: np.ndarray) -> float:
-    """Total variation ``sum |diff(azimuth)|`` of an unwrapped angle series (rad)."""
+    """Total variation ``sum |diff(azimuth)|`` of an unwrapped angle series (rad), summed over
+    the columns of an (N, k) series (one per azimuth unit)."""
     a = np.asarray(azimuth, dtype=float)
-    return float(np.sum(np.abs(np.diff(a)))) if a.size > 1 else 0.0
+    return float(np.sum(np.abs(np.diff(a, axis=0)))) if a.shape[0] > 1 else 0.0
 
 
 def sign_changes(level: np.ndarray, deadband: float) -> int:
@@ -258,13 +264,15 @@ def compute_metrics(
     diverged: bool = False,
     band: SettlingBand = DEFAULT_BAND,
     deadband: ReversalDeadband = DEFAULT_DEADBAND,
+    held: Sequence[str] = POSE_STATES,
 ) -> dict[str, object]:
     """Score one run. See the module docstring for every definition.
 
     Parameters
     ----------
     traj : Trajectory
-        The run; uses ``t``, ``state``, ``applied_force``, ``thrust_actual`` and ``azimuth``.
+        The run; uses ``t``, ``pose``, ``applied_force``, ``thrust_actual`` (with
+        ``unit_thrusters``) and ``azimuth``.
     controller : str
         Controller name (reported as given).
     cycle_s : float or None
@@ -275,6 +283,7 @@ def compute_metrics(
         Settling band (default :data:`DEFAULT_BAND`).
     deadband : ReversalDeadband
         Thrust-reversal deadband (default :data:`DEFAULT_DEADBAND`).
+    held : the DOFs scored (the vehicle's ``held_dofs``; default ``X``, ``Z``, ``theta``).
 
     Returns
     -------
@@ -302,24 +311,41 @@ def compute_metrics(
     if not _finite(t) or np.any(np.diff(t) <= 0):
         raise InputError("trajectory time must be finite and strictly increasing")
     n = t.size
-    state = _column(traj, "state", (6,), n)
-    force = _column(traj, "applied_force", (2,), n)
-    thrust = _column(traj, "thrust_actual", (2,), n)
-    azimuth = _column(traj, "azimuth", (), n)
+    unknown = [s for s in held if s not in _POSE_COLUMNS]
+    if unknown or not held:
+        raise InputError(f"held DOFs must be among {POSE_NAMES}, got {tuple(held)!r}")
+    pose = _column(traj, "pose", (6,), n)
+    force = np.asarray(traj.applied_force, dtype=float)
+    if force.ndim != 2 or force.shape[0] != n or force.shape[1] not in (2, 3):
+        raise InputError(
+            f"trajectory field 'applied_force' must have shape ({n}, 3), got {force.shape}"
+        )
+    thrust = np.asarray(traj.thrust_actual, dtype=float)
+    if thrust.ndim != 2 or thrust.shape[0] != n:
+        raise InputError(f"trajectory field 'thrust_actual' must have {n} rows, got {thrust.shape}")
+    azimuth = np.asarray(traj.azimuth, dtype=float)
+    if azimuth.shape[0] != n:
+        raise InputError(f"trajectory field 'azimuth' must have {n} rows, got {azimuth.shape}")
 
     force_ok, thrust_ok, azimuth_ok = _finite(force), _finite(thrust), _finite(azimuth)
-    div = bool(diverged) or not (_finite(state[:, :6]) and force_ok and thrust_ok and azimuth_ok)
+    state_ok = _finite(pose[:, [_POSE_COLUMNS[s] for s in held]]) and _finite(traj.state)
+    div = bool(diverged) or not (state_ok and force_ok and thrust_ok and azimuth_ok)
 
     settling: dict[str, float | None] = {}
     over: dict[str, float | None] = {}
     final: dict[str, float | None] = {}
-    for name in POSE_STATES:
-        x = state[:, _POSE_COLUMNS[name]]
+    for name in held:
+        x = pose[:, _POSE_COLUMNS[name]]
         settling[name] = None if div else settling_time(t, x, band.width(name, x[0]))
         over[name] = overshoot(x, band.floor(name))
         final[name] = float(abs(x[-1])) if math.isfinite(x[-1]) else None
 
-    level = thrust.sum(axis=1)
+    # thrust reversals: sign changes of each unit's total thrust level, summed over the units
+    groups = getattr(traj, "unit_thrusters", None) or (tuple(range(thrust.shape[1])),)
+    reversals = 0
+    for cols in groups:
+        level = thrust[:, list(cols)].sum(axis=1)
+        reversals += sign_changes(level, deadband.width(level))
     return {
         "controller": controller,
         "cycle_s": cycle_s,
@@ -329,7 +355,7 @@ def compute_metrics(
         "peak_thrust_N": float(np.max(np.linalg.norm(force, axis=1))) if force_ok else None,
         "thrust_effort_Ns": thrust_effort(t, force) if force_ok else None,
         "azimuth_travel_rad": azimuth_travel(azimuth) if azimuth_ok else None,
-        "thrust_reversals": sign_changes(level, deadband.width(level)) if thrust_ok else None,
+        "thrust_reversals": reversals if thrust_ok else None,
         "final_error": final,
         "diverged": div,
     }
@@ -337,22 +363,22 @@ def compute_metrics(
 
 def _pose_dict(metrics: Mapping[str, object], key: str) -> Mapping[str, object]:
     value = metrics.get(key)
-    if not isinstance(value, Mapping) or any(s not in value for s in POSE_STATES):
-        raise InputError(f"metrics {key!r} must be a mapping with keys {POSE_STATES}")
+    if not isinstance(value, Mapping) or not value or any(s not in POSE_NAMES for s in value):
+        raise InputError(f"metrics {key!r} must be a mapping with keys among {POSE_NAMES}")
     return value
 
 
 def acceptable(metrics: Mapping[str, object], *, max_settling_s: float | None = None) -> bool:
     """Whether a run counts as "acceptable" (the cycle-time sweep's pass/fail rule).
 
-    ``True`` iff the run did not diverge and each of ``X``, ``Z``, ``theta`` settled within the
-    run (``settling_time_s[i]`` is not ``None``), and — when ``max_settling_s`` is given — each
-    settling time is ``<= max_settling_s``.
+    ``True`` iff the run did not diverge and every held DOF (each key of ``settling_time_s``:
+    ``X``, ``Z``, ``theta`` for the paper's vehicle) settled within the run (not ``None``),
+    and — when ``max_settling_s`` is given — each settling time is ``<= max_settling_s``.
     """
     if metrics["diverged"]:
         return False
     times = _pose_dict(metrics, "settling_time_s")
-    for name in POSE_STATES:
+    for name in times:
         ts = times[name]
         if ts is None:
             return False

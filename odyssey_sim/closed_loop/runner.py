@@ -1,7 +1,9 @@
 """Closed-loop runs: one controller against the MuJoCo plant on one scenario, scored.
 
 :func:`run_closed_loop` takes *any* :class:`controllers.base.Controller` (it never imports a
-concrete controller) and returns a :class:`RunResult` (trajectory, metrics, divergence flag).
+concrete controller) on *any* vehicle description, and returns a :class:`RunResult`
+(trajectory, metrics, divergence flag). Nothing here is specific to one vehicle: units,
+thrusters and the held DOFs come from the :class:`~odyssey_sim.vehicles.spec.VehicleSpec`.
 
 Timing
 ------
@@ -22,18 +24,23 @@ has sensor noise, one :meth:`~odyssey_sim.closed_loop.scenarios.MeasurementNoise
 (seeded with ``seed``: the same seed gives a bitwise-identical run). The command is held until the
 next call.
 
-Logging (every ``log_every`` steps, plus ``t_0`` and the final step)
--------------------------------------------------------------------
+Logging and metrics
+-------------------
+Every physics step is logged, and the metrics are computed on that full-rate trajectory;
+``log_every`` only thins the trajectory returned (and so the recording): every ``log_every``-th
+row plus the last. Metrics never depend on how much is logged.
+
 Row 0 is the initial state at ``t_0`` with the first command. Row ``j`` (``j >= 1``) is the
 state at the end of a physics step together with the forces MuJoCo *delivered during* that
 step (``actuator_force`` of its ``mj_fwdActuation``: lagged and clipped). Raw MuJoCo arrays are
-copied per row and converted to paper coordinates in one vectorised pass at the end (the same
-formulas as :meth:`odyssey_sim.plant.simulator.Simulator.paper_state` / ``body_velocity``,
-checked in ``tests/test_runner.py``). Trajectory fields:
+copied per row and converted to paper coordinates in one vectorised pass at the end
+(:mod:`odyssey_sim.plant.state`, the same formulas the controllers' measurements use).
+Trajectory fields:
 
-* ``applied_force = sum(thrust_actual) · (cos α, sin α) + ideal_force_actual`` (N, body x, z);
-* ``azimuth``: the assembly angle α for runs that command the physical vectored thrusters; for
-  an ideal-force run (no vectored-thrust command at all, some ideal-force command) the unwrapped
+* ``applied_force = sum_j thrust_actual_j · d_j(α) + ideal force`` (N, body x, y, z), with
+  ``d_j(α)`` thruster ``j``'s direction turned by its unit's angle;
+* ``azimuth``: the unit angles for runs that command physical thrusters; for an ideal-force
+  run (no thrust command at all, some ideal-force command) the unwrapped
   ``atan2(u_V, u_U)`` of the *commanded* ideal force, evaluated only where
   ``|u| > max(0.5 N, 0.01 · max|u|)`` and held at the last such value elsewhere (before the first
   one: the first one), so the undefined direction of a vanishing force adds no travel.
@@ -56,18 +63,23 @@ import mujoco
 import numpy as np
 
 from controllers.base import Controller, Measurement, PlantCommand
+from controllers.registry import make_controller
 from odyssey_sim.closed_loop.metrics import compute_metrics
 from odyssey_sim.closed_loop.scenarios import Scenario, get_scenario
 from odyssey_sim.closed_loop.trajectory import Trajectory
-from odyssey_sim.conventions import FLIP
 from odyssey_sim.errors import DivergenceError, InputError
+from odyssey_sim.plant.mjcf import IDEAL_ACTUATORS
 from odyssey_sim.plant.simulator import DEFAULT_TIMESTEP, Simulator, StepLog
-from odyssey_sim.vehicles.params import DEFAULT_PARAMS, VehicleParams
+from odyssey_sim.plant.state import body_velocities, paper_states, poses
+from odyssey_sim.validation import integer, real_number
+from odyssey_sim.vehicles.catalog import get_vehicle, rebuild
+from odyssey_sim.vehicles.spec import VehicleSpec
 
 __all__ = ["RunResult", "run_closed_loop", "sweep_cycle_times", "AZIMUTH_FORCE_FLOOR_N"]
 
-#: Most physics steps in one run (the log is preallocated, ~37 floats a row: 1e7 rows = 3 GB).
-MAX_STEPS = 10_000_000
+#: Most physics steps in one run: every step is logged for the metrics (~30 floats a row,
+#: 2e6 rows = 0.5 GB), e.g. 4000 s at the 2 ms step.
+MAX_STEPS = 2_000_000
 #: Absolute floor (N) of the force magnitude below which an ideal-force azimuth is held.
 AZIMUTH_FORCE_FLOOR_N = 0.5
 #: Relative part of that threshold (fraction of the run's peak commanded ideal force).
@@ -76,66 +88,14 @@ AZIMUTH_FORCE_REL = 0.01
 
 @dataclass
 class RunResult:
-    """One closed-loop run: its trajectory, its metrics dict (DESIGN.md keys), divergence, and
-    the compiled MuJoCo model the plant used (for recordings)."""
+    """One closed-loop run: its trajectory, its metrics dict (docs/design.md keys), divergence,
+    and the compiled MuJoCo model and vehicle the plant used (for recordings)."""
 
     trajectory: Trajectory
     metrics: dict[str, Any]
     diverged: bool
     model: mujoco.MjModel | None = None
-
-
-def _duration(value: float | None, scenario: Scenario) -> float:
-    if value is None:
-        return scenario.duration_s
-    if isinstance(value, bool):
-        raise InputError(f"duration must be a number of seconds, got {value!r}")
-    try:
-        d = float(value)
-    except (TypeError, ValueError):
-        raise InputError(f"duration must be a number of seconds, got {value!r}") from None
-    if not math.isfinite(d) or d <= 0:
-        raise InputError(f"duration must be a finite number of seconds > 0, got {value!r}")
-    return d
-
-
-def _ids(model: mujoco.MjModel) -> dict[str, int]:
-    def act(name: str) -> int:
-        return mujoco.mj_name2id(model, mujoco.mjtObj.mjOBJ_ACTUATOR, name)
-
-    joint = mujoco.mj_name2id(model, mujoco.mjtObj.mjOBJ_JOINT, "assembly")
-    return {
-        "hull": mujoco.mj_name2id(model, mujoco.mjtObj.mjOBJ_BODY, "hull"),
-        "hinge_qpos": int(model.jnt_qposadr[joint]),
-        "hinge_dof": int(model.jnt_dofadr[joint]),
-        "port": act("thruster_port"),
-        "stbd": act("thruster_starboard"),
-        "ideal_u": act("ideal_u"),
-        "ideal_v": act("ideal_v"),
-    }
-
-
-def paper_coordinates(
-    qpos: np.ndarray, qvel: np.ndarray, xmat: np.ndarray
-) -> tuple[np.ndarray, np.ndarray]:
-    """Vectorised paper state (N, 6) and Fossen body velocity (N, 6) from raw MuJoCo rows.
-
-    ``qpos[:, 0:3]``, ``qvel[:, 0:6]`` are the hull free joint's; ``xmat`` (N, 9) the hull's
-    world rotation. Same formulas as :meth:`Simulator.paper_state` and
-    :meth:`Simulator.body_velocity` (see :mod:`odyssey_sim.conventions`): with
-    ``R_n = FLIP R FLIP``, ``theta = -asin(R_n[2, 0])``, ``phi = atan2(R_n[2, 1], R_n[2, 2])``,
-    ``thetadot = q cos(phi) - r sin(phi)``.
-    """
-    rot = xmat.reshape(-1, 3, 3)
-    rot_n = FLIP @ rot @ FLIP
-    theta = -np.arcsin(np.clip(rot_n[:, 2, 0], -1.0, 1.0))
-    phi = np.arctan2(rot_n[:, 2, 1], rot_n[:, 2, 2])
-    q_f, r_f = -qvel[:, 4], -qvel[:, 5]
-    thetadot = q_f * np.cos(phi) - r_f * np.sin(phi)
-    state = np.column_stack((qpos[:, 0], -qpos[:, 2], theta, qvel[:, 0], -qvel[:, 2], thetadot))
-    v_body = np.einsum("nji,nj->ni", rot, qvel[:, 0:3]) @ FLIP  # FLIP (R^T v), FLIP symmetric
-    w_body = qvel[:, 3:6] @ FLIP
-    return state, np.column_stack((v_body, w_body))
+    vehicle: VehicleSpec | None = None
 
 
 def ideal_force_azimuth(force_cmd: np.ndarray) -> np.ndarray:
@@ -157,11 +117,22 @@ def ideal_force_azimuth(force_cmd: np.ndarray) -> np.ndarray:
     return ang[np.maximum(pos, 0)]
 
 
+def _plant_vehicle(
+    controller: Controller, vehicle: VehicleSpec | str | None, params: object
+) -> VehicleSpec:
+    if vehicle is not None and params is not None:
+        raise InputError("give the plant as vehicle or as params, not both")
+    if params is not None:
+        return rebuild(controller.vehicle, params)
+    return controller.vehicle if vehicle is None else get_vehicle(vehicle)
+
+
 def run_closed_loop(
     controller: Controller,
     scenario: Scenario | str,
     *,
-    params: VehicleParams = DEFAULT_PARAMS,
+    vehicle: VehicleSpec | str | None = None,
+    params: object = None,
     duration: float | None = None,
     seed: int = 0,
     timestep: float = DEFAULT_TIMESTEP,
@@ -175,26 +146,31 @@ def run_closed_loop(
     ----------
     controller : any :class:`~controllers.base.Controller`.
     scenario : a :class:`~odyssey_sim.closed_loop.scenarios.Scenario` or a registered name.
-    params : plant parameters (the controller carries its own design parameters).
+    vehicle : the plant (default: the vehicle the controller was designed for). A different
+        description of the same actuator layout is a perturbed plant.
+    params : instead of ``vehicle``: the controller's registered vehicle rebuilt from these
+        parameters (e.g. a perturbed :class:`~odyssey_sim.vehicles.params.VehicleParams`).
     duration : run length (s, > 0), default the scenario's.
     seed : noise seed (non-negative int), used only if the scenario has noise.
     timestep : physics step (s). thrust_lag : the plant's first-order thrust lag on/off.
-    log_every : log one row every this many physics steps (integer >= 1).
-    spin_up : start the assembly at rest instead of at the controller's
-        ``steady_assembly_rate`` (the default is the steady cycle the paper's design assumes;
-        spinning up from rest adds the drive's reaction torque on the hull).
+    log_every : keep one row every this many physics steps in the returned trajectory
+        (integer >= 1; the metrics always use every step).
+    spin_up : start the units at rest instead of at the controller's ``steady_unit_rates``
+        (the default is the steady cycle the paper's design assumes; spinning up from rest
+        adds the drive's reaction torque on the hull).
 
     Returns
     -------
     RunResult
         ``metrics`` from :func:`odyssey_sim.closed_loop.metrics.compute_metrics` with the
-        controller's name and its ``describe()["cycle_s"]`` (``None`` for continuous controllers).
+        controller's name and its ``cycle_s``, scored on the vehicle's held DOFs.
 
     Raises
     ------
     InputError
-        Bad scenario, duration, seed, timestep, ``log_every``, or a controller update period
-        that is not a positive number >= ``timestep``.
+        Bad scenario, duration, seed, timestep, ``log_every``, too many steps, a controller
+        update period that is not a positive number >= ``timestep``, or a controller whose
+        commands do not fit the vehicle.
     """
     if isinstance(scenario, str):
         scenario = get_scenario(scenario)
@@ -202,35 +178,47 @@ def run_closed_loop(
         raise InputError(f"scenario must be a Scenario or a scenario name, got {scenario!r}")
     if not isinstance(controller, Controller):
         raise InputError(f"controller must be a controllers.base.Controller, got {controller!r}")
-    if isinstance(log_every, bool) or not isinstance(log_every, int) or log_every < 1:
-        raise InputError(f"log_every must be an integer >= 1, got {log_every!r}")
-    if isinstance(seed, bool) or not isinstance(seed, (int, np.integer)) or seed < 0:
-        raise InputError(f"seed must be a non-negative integer, got {seed!r}")
-    total = _duration(duration, scenario)
+    log_every = integer(log_every, "log_every", low=1)
+    seed = integer(seed, "seed", low=0)
+    total = (
+        scenario.duration_s
+        if duration is None
+        else real_number(duration, "duration", low=0.0, low_open=True, high=1e9)
+    )
+    plant = _plant_vehicle(controller, vehicle, params)
     noise = scenario.noise_generator(seed) if scenario.has_noise else None
 
-    sim = Simulator(params, timestep=timestep, thrust_lag=thrust_lag, current=scenario.current)
+    sim = Simulator(
+        plant,
+        timestep=timestep,
+        thrust_lag=thrust_lag,
+        current=scenario.current,
+        ideal_wrench=controller.uses_ideal_wrench,
+    )
     dt = sim.dt
     n_steps = max(1, int(round(total / dt)))
     if n_steps > MAX_STEPS:
         raise InputError(
-            f"a {total:g} s run at a {dt:g} s physics step is {n_steps:.3g} steps; the limit is "
-            f"{MAX_STEPS:.0e} (choose a larger --timestep or a shorter --duration)"
+            f"duration: a {total:g} s run at a {dt:g} s physics step is {n_steps:.3g} steps; "
+            f"the limit is {MAX_STEPS:.0e} (choose a larger timestep or a shorter duration)",
+            "duration",
         )
     period = controller.update_period
-    if period is not None:
-        if isinstance(period, bool) or not (math.isfinite(period) and period > 0):
-            raise InputError(f"controller update period must be > 0 s, got {period!r}")
-        if period < dt * (1.0 - 1e-9):
+    if isinstance(period, bool) or not (
+        isinstance(period, (int, float)) and math.isfinite(period) and period > 0
+    ):
+        raise InputError(f"controller update period must be > 0 s, got {period!r}")
+    if period < dt * (1.0 - 1e-9):
+        if not controller.continuous_time:
             raise InputError(
                 f"controller update period {period!r} s is shorter than the physics step {dt} s"
             )
-    rate0 = 0.0 if spin_up else float(getattr(controller, "steady_assembly_rate", 0.0))
-    sim.reset(scenario.x0, scenario.initial_assembly_angle, rate0)
-    ids = _ids(sim.model)
+        period = dt  # a continuous-time law sampled as often as the plant allows
+    rates0 = {} if spin_up else dict(controller.steady_unit_rates)
+    sim.reset(scenario.x0, scenario.initial_assembly_angle, rates0)
     data = sim.data
 
-    log = StepLog(sim.model, n_steps // log_every + 2, log_every)
+    log = StepLog(sim.model, n_steps + 2, 1)
     # (first log row, command, time applied): rows from first_row on ran under that command
     commands: list[tuple[int, PlantCommand, float]] = []
 
@@ -260,130 +248,149 @@ def run_closed_loop(
                 if i == 0:
                     log.record(data)
                 k_update += 1
-                next_update = i + 1 if period is None else int(round(k_update * period / dt))
+                next_update = int(round(k_update * period / dt))
             stop = min(next_update, n_steps)
             sim.step(stop - i, log)
             i = stop
-        if log.pending:
-            log.record(data)
     except DivergenceError:
         diverged = True
     if log.rows == 0:  # diverged before the first row (non-finite first command)
         log.record(data)
     if not commands:
         commands.append((0, PlantCommand(), 0.0))
-    row = log.rows
-    cmd_log, ref_log, sub_log = _command_columns(commands, log.t[:row])
-    xmat_log = _hull_rotations(log.qpos[:row])
-
-    traj = _trajectory(
-        ids,
-        log.t[:row],
-        log.qpos[:row],
-        log.qvel[:row],
-        xmat_log,
-        log.force[:row],
-        cmd_log,
-        ref_log,
-        sub_log,
-    )
+    traj = _trajectory(sim, log, commands)
     info = controller.describe()
-    cycle_s = info.get("cycle_s") if isinstance(info, Mapping) else None
     traj.meta = {
         "controller": controller.name,
         "controller_params": info,
+        "vehicle": plant.name,
         "scenario": scenario.describe(),
         "seed": int(seed),
         "timestep_s": dt,
         "thrust_lag": bool(thrust_lag),
         "log_every": log_every,
         "duration_s": total,
+        "update_period_s": period,
         "diverged": diverged,
     }
-    metrics = compute_metrics(traj, controller.name, cycle_s, diverged=diverged)
+    metrics = compute_metrics(
+        traj, controller.name, controller.cycle_s, diverged=diverged, held=plant.held_dofs
+    )
+    if log_every > 1:
+        keep = np.arange(0, len(traj), log_every)
+        if keep[-1] != len(traj) - 1:
+            keep = np.append(keep, len(traj) - 1)
+        traj = traj.rows(keep)
     return RunResult(
-        trajectory=traj, metrics=metrics, diverged=bool(metrics["diverged"]), model=sim.model
+        trajectory=traj,
+        metrics=metrics,
+        diverged=bool(metrics["diverged"]),
+        model=sim.model,
+        vehicle=plant,
     )
 
 
-def _command_columns(
-    commands: list[tuple[int, PlantCommand, float]], t: np.ndarray
-) -> tuple[np.ndarray, np.ndarray, np.ndarray]:
-    """Per log row: ``[vectored thrust, u_U, u_V]`` commanded, the drive's angle reference
-    (``angle + rate (t - t_cmd)``, NaN when rate-commanded) and the sub-interval (-1 if none),
-    from the list of ``(first row, command, time applied)``."""
+def _command_table(
+    sim: Simulator, commands: list[tuple[int, PlantCommand, float]], t: np.ndarray
+) -> dict[str, np.ndarray]:
+    """Per log row, the commands in force: thrust per thruster, each unit's angle reference
+    (``angle + rate (t - t_cmd)``, NaN when rate-commanded), ideal wrench, sub-interval."""
+    vehicle = sim.vehicle
     n = t.shape[0]
     starts = np.array([c[0] for c in commands])
-    which = np.searchsorted(starts, np.arange(n), side="right") - 1
-    which = np.maximum(which, 0)
-    table = np.array([(c.vectored_thrust, *c.ideal_force) for _, c, _ in commands], dtype=float)
-    angle = np.array(
-        [np.nan if c.assembly_angle is None else c.assembly_angle for _, c, _ in commands]
-    )
-    rate = np.array([c.assembly_rate for _, c, _ in commands])
+    which = np.maximum(np.searchsorted(starts, np.arange(n), side="right") - 1, 0)
+    zero_unit = None
+    thrust_rows, angle_rows, rate_rows, wrench_rows, subs = [], [], [], [], []
+    for _, cmd, _ in commands:
+        thrusts, angles, rates = [], [], []
+        for unit in vehicle.azimuth_units:
+            uc = cmd.units.get(unit.name, zero_unit)
+            thrusts += list(uc.thrust) if uc is not None else [0.0] * len(unit.thrusters)
+            angles.append(np.nan if uc is None or uc.angle is None else uc.angle)
+            rates.append(0.0 if uc is None else uc.rate)
+        thrusts += [cmd.fixed.get(f.name, 0.0) for f in vehicle.fixed_thrusters]
+        thrust_rows.append(thrusts)
+        angle_rows.append(angles)
+        rate_rows.append(rates)
+        wrench_rows.append((0.0,) * 6 if cmd.ideal_wrench is None else cmd.ideal_wrench)
+        subs.append(-1 if cmd.subinterval is None else cmd.subinterval)
+    k = len(vehicle.azimuth_units)
     t_cmd = np.array([tc for _, _, tc in commands])
-    sub = np.array([-1 if c.subinterval is None else c.subinterval for _, c, _ in commands])
-    ref = angle[which] + rate[which] * (t - t_cmd[which])
-    return table[which], ref, sub[which].astype(np.int64)
+    angle = np.array(angle_rows, dtype=float).reshape(len(commands), k)
+    rate = np.array(rate_rows, dtype=float).reshape(len(commands), k)
+    ref = angle[which] + rate[which] * (t - t_cmd[which])[:, None]
+    m = len(vehicle.all_thrusters)
+    return {
+        "thrust": np.array(thrust_rows, dtype=float).reshape(len(commands), m)[which],
+        "angle_ref": ref,
+        "wrench": np.array(wrench_rows, dtype=float)[which],
+        "subinterval": np.array(subs, dtype=np.int64)[which],
+    }
 
 
-def _hull_rotations(qpos: np.ndarray) -> np.ndarray:
-    """(N, 9) row-major world rotation of the hull from its free-joint quaternion (wxyz)."""
-    w, x, y, z = (qpos[:, 3 + k] for k in range(4))
-    norm = np.sqrt(w * w + x * x + y * y + z * z)
-    w, x, y, z = w / norm, x / norm, y / norm, z / norm
-    return np.column_stack(
-        (
-            1 - 2 * (y * y + z * z),
-            2 * (x * y - w * z),
-            2 * (x * z + w * y),
-            2 * (x * y + w * z),
-            1 - 2 * (x * x + z * z),
-            2 * (y * z - w * x),
-            2 * (x * z - w * y),
-            2 * (y * z + w * x),
-            1 - 2 * (x * x + y * y),
-        )
-    )
+def _thrust_directions(vehicle: VehicleSpec, unit_angle: np.ndarray) -> np.ndarray:
+    """(N, m, 3) body-frame direction of every thruster, unit thrusters turned by their unit."""
+    n = unit_angle.shape[0]
+    out = []
+    for k, unit in enumerate(vehicle.azimuth_units):
+        axis = np.asarray(unit.axis)
+        c, s = np.cos(unit_angle[:, k])[:, None], np.sin(unit_angle[:, k])[:, None]
+        for thr in unit.thrusters:
+            d0 = np.asarray(thr.direction)
+            # Rodrigues, vectorised over the samples (rotate_about for one angle)
+            out.append(d0 * c + np.cross(axis, d0) * s + axis * (axis @ d0) * (1.0 - c))
+    for thr in vehicle.fixed_thrusters:
+        out.append(np.tile(thr.direction, (n, 1)))
+    return np.stack(out, axis=1) if out else np.zeros((n, 0, 3))
 
 
 def _trajectory(
-    ids: dict[str, int],
-    t: np.ndarray,
-    qpos: np.ndarray,
-    qvel: np.ndarray,
-    xmat: np.ndarray,
-    force: np.ndarray,
-    cmd: np.ndarray,
-    ref: np.ndarray,
-    sub: np.ndarray,
+    sim: Simulator, log: StepLog, commands: list[tuple[int, PlantCommand, float]]
 ) -> Trajectory:
-    state, nu = paper_coordinates(qpos, qvel, xmat)
-    alpha = qpos[:, ids["hinge_qpos"]].copy()
-    thrust_actual = force[:, [ids["port"], ids["stbd"]]]
-    ideal_actual = force[:, [ids["ideal_u"], ids["ideal_v"]]]
-    ideal_cmd = cmd[:, 1:3].copy()
-    thrust_cmd = np.column_stack((0.5 * cmd[:, 0], 0.5 * cmd[:, 0]))
-    level = thrust_actual.sum(axis=1)
-    applied = np.column_stack((level * np.cos(alpha), level * np.sin(alpha))) + ideal_actual
-    ideal_run = not np.any(cmd[:, 0] != 0.0) and np.any(ideal_cmd != 0.0)
-    azimuth = ideal_force_azimuth(ideal_cmd) if ideal_run else alpha.copy()
+    vehicle, model = sim.vehicle, sim.model
+    rows = log.rows
+    t, qpos, qvel, force = log.t[:rows], log.qpos[:rows], log.qvel[:rows], log.force[:rows]
+    cmd = _command_table(sim, commands, t)
+    unit_angle = qpos[:, [u.qpos for u in sim.units]]
+    unit_rate = qvel[:, [u.dof for u in sim.units]]
+    names = tuple(thr.name for thr in vehicle.all_thrusters)
+    thrust_actual = force[:, [model.actuator(name).id for name in names]]
+    if sim.has_ideal_wrench:
+        wrench_actual = force[:, [model.actuator(name).id for name in IDEAL_ACTUATORS]]
+    else:
+        wrench_actual = np.zeros((rows, 6))
+    directions = _thrust_directions(vehicle, unit_angle)
+    applied = np.einsum("nm,nmk->nk", thrust_actual, directions) + wrench_actual[:, :3]
+    ideal_cmd = cmd["wrench"]
+    ideal_run = not np.any(cmd["thrust"] != 0.0) and np.any(ideal_cmd != 0.0)
+    if ideal_run:
+        azimuth = ideal_force_azimuth(ideal_cmd[:, [0, 2]])[:, None]
+    else:
+        azimuth = unit_angle.copy()
+    groups, col = [], 0
+    for unit in vehicle.azimuth_units:
+        groups.append(tuple(range(col, col + len(unit.thrusters))))
+        col += len(unit.thrusters)
     return Trajectory(
         t=t.copy(),
-        state=state,
-        nu=nu,
+        state=paper_states(qpos, qvel),
+        pose=poses(qpos),
+        nu=body_velocities(qpos, qvel),
         pos_mj=qpos[:, 0:3].copy(),
         quat_mj=qpos[:, 3:7].copy(),
-        assembly_angle=alpha,
-        assembly_angle_ref=ref.copy(),
-        assembly_rate=qvel[:, ids["hinge_dof"]].copy(),
-        thrust_cmd=thrust_cmd,
+        unit_names=tuple(u.name for u in vehicle.azimuth_units),
+        unit_angle=unit_angle,
+        unit_angle_ref=cmd["angle_ref"],
+        unit_rate=unit_rate,
+        thruster_names=names,
+        unit_thrusters=tuple(groups),
+        thrust_cmd=cmd["thrust"],
         thrust_actual=thrust_actual,
-        ideal_force_cmd=ideal_cmd,
-        ideal_force_actual=ideal_actual,
+        ideal_wrench_cmd=ideal_cmd,
+        ideal_wrench_actual=wrench_actual,
         applied_force=applied,
         azimuth=azimuth,
-        subinterval=sub.copy(),
+        subinterval=cmd["subinterval"],
     )
 
 
@@ -397,14 +404,11 @@ def sweep_cycle_times(
 ) -> list[dict[str, Any]]:
     """Metrics of one run per cycle time (s), in the order given.
 
-    ``controller`` is a registered name (looked up lazily in :mod:`controllers.registry`,
-    with ``cycle=Δt`` and ``options`` as keyword options) or a factory ``Δt -> Controller``.
-    ``run_kwargs`` go to :func:`run_closed_loop` (``duration``, ``seed``, ``timestep``, ...).
-    Sequential; the CLI may parallelise over cycle times.
+    ``controller`` is a controller name (built with ``cycle=Δt`` and ``options``) or a factory
+    ``Δt -> Controller``. ``run_kwargs`` go to :func:`run_closed_loop`. Sequential; the studies
+    parallelise over cycle times (:mod:`odyssey_sim.studies.sweep`).
     """
     if isinstance(controller, str):
-        from controllers.registry import make_controller
-
         name, opts = controller, dict(options or {})
 
         def factory(cycle: float) -> Controller:
@@ -416,8 +420,4 @@ def sweep_cycle_times(
         factory = controller
     else:
         raise InputError(f"controller must be a name or a factory, got {controller!r}")
-    out = []
-    for cycle in cycles:
-        ctrl = factory(float(cycle))
-        out.append(run_closed_loop(ctrl, scenario, **run_kwargs).metrics)
-    return out
+    return [run_closed_loop(factory(float(c)), scenario, **run_kwargs).metrics for c in cycles]

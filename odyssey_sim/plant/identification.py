@@ -20,18 +20,23 @@ import numpy as np
 
 from odyssey_sim.linear.model import LinearModel
 from odyssey_sim.plant.simulator import Simulator
-from odyssey_sim.vehicles.params import DEFAULT_PARAMS, VehicleParams
+from odyssey_sim.vehicles.catalog import DEFAULT_VEHICLE
+from odyssey_sim.vehicles.spec import VehicleSpec
 
 
 def linearize_mujoco(
-    params: VehicleParams = DEFAULT_PARAMS,
+    vehicle: VehicleSpec | str = DEFAULT_VEHICLE,
     *,
     state_step: float = 1e-5,
     input_step: float = 1e-2,
     simulator: Simulator | None = None,
 ) -> LinearModel:
-    """Identify ``(A, B)`` about hover from the MuJoCo plant by central differences."""
-    sim = simulator or Simulator(params)
+    """Identify ``(A, B)`` about hover from the MuJoCo plant by central differences.
+
+    The inputs are the ideal force ``(u_U, u_V)`` at the vehicle's ideal-wrench point (the
+    analytic model's inputs), so the plant is built with the ideal-wrench actuators.
+    """
+    sim = simulator or Simulator(vehicle, ideal_wrench=True)
     x0 = np.zeros(6)
     u0 = np.zeros(2)
     a = np.zeros((6, 6))

@@ -1,52 +1,57 @@
-"""Generate the Odyssey IV MJCF from :class:`~odyssey_sim.vehicles.params.VehicleParams`.
+"""Generate a vehicle's MJCF from its :class:`~odyssey_sim.vehicles.spec.VehicleSpec`.
 
-The parameters module is the single source of the numbers; this module turns them into a
-MuJoCo model in Menagerie style (``default`` classes, visual group 2, named elements, a
-``hover`` keyframe). ``mjcf/odyssey4.xml`` is this generator's output for the default
-parameters (``python -m odyssey_sim.plant.mjcf`` rewrites it; a test keeps them identical).
+The description is the single source of the numbers; this module turns it into a MuJoCo model
+in Menagerie style (``default`` classes, visual group 2, named elements, a ``hover`` keyframe).
+``mjcf/odyssey4.xml`` is this generator's output for the default Odyssey IV
+(``python -m odyssey_sim.plant.mjcf`` rewrites the committed files; a test keeps them
+identical).
 
 What MuJoCo computes and what it does not
 -----------------------------------------
-MuJoCo supplies rigid-body dynamics, gravity, the assembly servo and the thruster actuators
-(force lag as ``dyntype="filterexact"``). Its fluid model is **off** (``density = viscosity =
-0``): added mass, damping, fin lift and buoyancy come from :mod:`odyssey_sim.plant.hydrodynamics`,
-applied by :class:`odyssey_sim.plant.simulator.Simulator` every step. Opening this file in
-MuJoCo's own viewer (``python -m mujoco.viewer --mjcf mjcf/scene.xml``) therefore shows a vehicle
-*in vacuum*: it falls under gravity and thrust acts on rigid-body inertia only.
+MuJoCo supplies rigid-body dynamics, gravity, the azimuth drives (velocity servos) and the
+thruster actuators (force lag as ``dyntype="filterexact"``). Its fluid model is **off**
+(``density = viscosity = 0``): added mass, damping, fin lift and buoyancy come from
+:mod:`odyssey_sim.plant.hydrodynamics`, applied by :class:`odyssey_sim.plant.simulator.Simulator`
+every step. MuJoCo's own viewer on the bare file therefore shows a vehicle *in vacuum*; the
+``odyssey-sim`` commands apply the hydrodynamics.
+
+Names (what the simulator, runner and recording look up)
+--------------------------------------------------------
+Body ``hull`` on the free joint ``root``; per azimuth unit a body and hinge joint named as the
+unit and a drive actuator ``<unit>_drive``; per thruster a site and an actuator named as the
+thruster (actuator order: each unit's thrusters then its drive, then the fixed thrusters, then
+the ideal-wrench actuators ``ideal_X ... ideal_N`` when asked for).
 
 Mass distribution
 -----------------
-The total mass, CG and inertia are those of the parameters. The assembly (mass
-``assembly_mass``, its centre on the shaft, inertia symmetric about the shaft) is a child body;
-the hull body's mass centre is offset by ``-m_a/m_h * p_a`` and its full inertia tensor is
+Each unit (mass ``m_u``, centre on its axis at ``p_u``, inertia symmetric about the axis) is a
+child body; the hull body's mass centre is ``-sum m_u p_u / m_h`` and its full inertia tensor is
 chosen so that the composite CG is the hull frame origin and the composite inertia about it is
-``diag(I_xx, I_yy, I_zz)`` at every assembly angle.
+``diag(I_xx, I_yy, I_zz)`` at every unit angle.
 """
 
 from __future__ import annotations
 
-import argparse
 from pathlib import Path
 
 import numpy as np
 
 from odyssey_sim.conventions import FLIP
+from odyssey_sim.errors import InputError
 from odyssey_sim.resources import mjcf_path
-from odyssey_sim.vehicles.params import DEFAULT_PARAMS, VehicleParams
+from odyssey_sim.vehicles.catalog import get_vehicle
+from odyssey_sim.vehicles.spec import AzimuthUnit, Thruster, VehicleSpec
 
 MJCF_DIR = mjcf_path("")
 DEFAULT_MJCF = mjcf_path("odyssey4.xml")
+#: Ideal-wrench actuator names, Fossen body axes ``[X, Y, Z, K, M, N]``.
+IDEAL_AXES: tuple[str, ...] = ("X", "Y", "Z", "K", "M", "N")
+IDEAL_ACTUATORS: tuple[str, ...] = tuple(f"ideal_{a}" for a in IDEAL_AXES)
 
-#: Actuator names, in the model's actuator order.
-ACTUATORS = (
-    "thruster_port",
-    "thruster_starboard",
-    "assembly_servo",
-    "cross_bow",
-    "cross_stern",
-    "ideal_u",
-    "ideal_v",
-)
+
+def drive_name(unit: AzimuthUnit) -> str:
+    """Actuator name of a unit's drive."""
+    return f"{unit.name}_drive"
 
 
 def _fmt(x: float) -> str:
@@ -55,109 +60,228 @@ def _fmt(x: float) -> str:
 
 
 def _vec(v: np.ndarray | tuple[float, ...]) -> str:
-    return " ".join(_fmt(x) for x in v)
+    return " ".join(_fmt(x + 0.0) for x in v)  # + 0.0: no "-0"
 
 
-def hull_inertial(params: VehicleParams) -> tuple[float, np.ndarray, np.ndarray]:
+def _mj(v: tuple[float, ...] | np.ndarray) -> np.ndarray:
+    """Fossen body-frame vector -> MuJoCo body frame."""
+    return FLIP @ np.asarray(v, dtype=float)
+
+
+def _unit_inertia_mj(unit: AzimuthUnit) -> np.ndarray:
+    """A unit's inertia about its own centre, MuJoCo body frame (symmetric about the axis)."""
+    k = _mj(unit.axis)
+    return unit.inertia_transverse * np.eye(3) + (
+        unit.inertia_axial - unit.inertia_transverse
+    ) * np.outer(k, k)
+
+
+def hull_inertial(vehicle: VehicleSpec) -> tuple[float, np.ndarray, np.ndarray]:
     """Hull body's mass, mass-centre position and inertia tensor (MuJoCo body frame).
 
-    Returns ``(m_h, c_h, I_h)`` with ``I_h`` about ``c_h`` such that hull + assembly have their
+    Returns ``(m_h, c_h, I_h)`` with ``I_h`` about ``c_h`` such that hull + units have their
     composite CG at the origin and composite inertia ``diag(I_xx, I_yy, I_zz)``
     (parallel-axis theorem: ``I_O = I_c + m (|c|^2 1 - c c^T)``).
     """
-    m_a = params.assembly_mass
-    m_h = params.mass - m_a
-    p_a = FLIP @ params.assembly_position
-    c_h = -m_a / m_h * p_a
-    i_total = np.diag([params.ixx, params.iyy, params.izz])  # diagonal: FLIP-invariant
-    i_a = np.diag(
-        [
-            params.assembly_inertia_transverse,
-            params.assembly_inertia_axial,
-            params.assembly_inertia_transverse,
-        ]
-    )
+    hull = vehicle.hull
 
     def shift(m: float, r: np.ndarray) -> np.ndarray:
         return m * (r @ r * np.eye(3) - np.outer(r, r))
 
-    i_h = i_total - i_a - shift(m_a, p_a) - shift(m_h, c_h)
+    m_units = sum(u.mass for u in vehicle.azimuth_units)
+    m_h = hull.mass - m_units
+    moment = sum((u.mass * _mj(u.axis_point) for u in vehicle.azimuth_units), np.zeros(3))
+    c_h = -moment / m_h
+    i_h = np.diag(hull.inertia).astype(float)  # diagonal: FLIP-invariant
+    for u in vehicle.azimuth_units:
+        i_h = i_h - _unit_inertia_mj(u) - shift(u.mass, _mj(u.axis_point))
+    i_h = i_h - shift(m_h, c_h)
     eig = np.linalg.eigvalsh(i_h)
     if eig.min() <= 0 or 2 * eig.max() > eig.sum():
-        raise ValueError(
-            "hull inertia implied by 'ixx', 'iyy', 'izz' and the assembly's mass/inertia is not "
-            "physical (negative or violates the triangle inequality)"
+        raise InputError(
+            f"vehicle {vehicle.name!r}: the hull inertia implied by the composite inertia and "
+            "the units' mass and inertia is not physical (negative or violates the triangle "
+            "inequality)"
         )
     return m_h, c_h, i_h
 
 
-def build_odyssey_mjcf(
-    params: VehicleParams = DEFAULT_PARAMS,
+def _lag(t_const: float, thrust_lag: bool) -> str:
+    if thrust_lag and t_const > 0:
+        return f' dyntype="filterexact" dynprm="{_fmt(t_const)}" actearly="true"'
+    return ""
+
+
+def _thruster_actuator(t: Thruster, thrust_lag: bool) -> str:
+    gear = _vec(np.concatenate((_mj(t.direction), np.zeros(3))))
+    limit = _fmt(t.max_thrust)
+    gain = f' gainprm="{_fmt(t.gain)}"' if t.gain != 1.0 else ""
+    return (
+        f'    <general name="{t.name}" class="thruster" site="{t.name}" gear="{gear}"\n'
+        f'             ctrlrange="-{limit} {limit}"{gain}{_lag(t.time_constant, thrust_lag)}/>'
+    )
+
+
+def _pod(t: Thruster, indent: str) -> str:
+    """A thruster's visual pod (a cylinder along its thrust direction) and its site."""
+    pos = _vec(_mj(t.position))
+    zaxis = _vec(_mj(t.direction))
+    return (
+        f'{indent}<geom name="pod_{t.name}" class="visual" type="cylinder" pos="{pos}"\n'
+        f'{indent}      size="0.06 0.15" zaxis="{zaxis}" material="pod_black"/>\n'
+        f'{indent}<site name="{t.name}" pos="{pos}" size="0.03"/>'
+    )
+
+
+def _unit_body(unit: AzimuthUnit) -> str:
+    axis = _vec(_mj(unit.axis))
+    i_u = _unit_inertia_mj(unit)
+    inertia = _vec([i_u[0, 0], i_u[1, 1], i_u[2, 2], i_u[0, 1], i_u[0, 2], i_u[1, 2]])
+    if unit.angle_range is None:
+        joint_limit = "<!-- slip ring: no range, the angle accumulates past 2 pi -->"
+        rng = ""
+    else:
+        joint_limit = "<!-- hard angle limit -->"
+        rng = f' range="{_vec(unit.angle_range)}" limited="true"'
+    offsets = [np.asarray(_mj(t.position)) for t in unit.thrusters]
+    half_len = max(0.05, max(abs(float(o @ _mj(unit.axis))) for o in offsets))
+    pods = "\n".join(_pod(t, "        ") for t in unit.thrusters)
+    return f"""      <body name="{unit.name}" pos="{_vec(_mj(unit.axis_point))}">
+        {joint_limit}
+        <joint name="{unit.name}" type="hinge" axis="{axis}"{rng}/>
+        <inertial pos="0 0 0" mass="{_fmt(unit.mass)}" fullinertia="{inertia}"/>
+        <geom name="shaft_{unit.name}" class="visual" type="cylinder"
+              size="0.025 {_fmt(half_len)}" zaxis="{axis}" material="shaft_steel"/>
+{pods}
+      </body>"""
+
+
+def _fins(vehicle: VehicleSpec) -> str:
+    hull = vehicle.hull
+    a, b = hull.length / 2, hull.diameter / 2
+    out = []
+    for k, fin in enumerate(vehicle.hull.fins):
+        # each fin spans half of span = sqrt(AR * S), root at the hull surface
+        span = float(np.sqrt(fin.aspect_ratio * fin.area))
+        chord = fin.area / span if span > 0 else 0.0
+        root = b * np.sqrt(max(0.0, 1 - (fin.x / a) ** 2))
+        fin_y = root + span / 4
+        tag = "" if k == 0 else f"_{k}"
+        size = f"{_fmt(chord / 2)} {_fmt(span / 4)} 0.01"
+        for side, y in (("port", fin_y), ("starboard", -fin_y)):
+            out.append(
+                f'      <geom name="fin_{side}{tag}" class="visual" type="box" '
+                f'pos="{_fmt(fin.x)} {_fmt(y)} 0"\n            size="{size}" material="fin_grey"/>'
+            )
+    return "\n".join(out)
+
+
+def build_mjcf(
+    vehicle: VehicleSpec,
     *,
     timestep: float = 0.002,
     thrust_lag: bool = True,
+    ideal_wrench: bool = False,
 ) -> str:
-    """MJCF text of Odyssey IV for ``params``.
+    """MJCF text of ``vehicle``.
 
     Parameters
     ----------
-    params : vehicle parameters (the single source of every number).
-    timestep : physics step (s), see :mod:`odyssey_sim.plant.simulator` for the convergence
-        argument.
-    thrust_lag : model the thrusters' first-order force lag (time constant
-        ``thrust_time_constant``); ``False`` makes thrust follow the command instantly.
+    vehicle : the description (the single source of every number).
+    timestep : physics step (s), see :mod:`odyssey_sim.plant.simulator`.
+    thrust_lag : model the thrusters' first-order force lag; ``False`` makes thrust follow the
+        command instantly.
+    ideal_wrench : add the ideal body-wrench actuators (direct LQR); the vehicle must have an
+        :class:`~odyssey_sim.vehicles.spec.IdealWrench`.
     """
-    p = params
-    m_h, c_h, i_h = hull_inertial(p)
+    hull = vehicle.hull
+    m_h, c_h, i_h = hull_inertial(vehicle)
     full_inertia = [i_h[0, 0], i_h[1, 1], i_h[2, 2], i_h[0, 1], i_h[0, 2], i_h[1, 2]]
-    a = p.length / 2
-    b = p.diameter / 2
-    p_a = FLIP @ p.assembly_position
-    # Fin pair: each fin spans half of span = sqrt(AR * S), root at the hull surface.
-    span = float(np.sqrt(p.fin_aspect_ratio * p.fin_area))
-    chord = p.fin_area / span if span > 0 else 0.0
-    root = b * np.sqrt(max(0.0, 1 - (p.fin_x / a) ** 2))
-    fin_y = root + span / 4
-    cb = FLIP @ p.center_of_buoyancy
-    lag = (
-        f'dyntype="filterexact" dynprm="{_fmt(p.thrust_time_constant)}" actearly="true"'
-        if thrust_lag and p.thrust_time_constant > 0
-        else ""
+    a, b = hull.length / 2, hull.diameter / 2
+    cb = _mj(hull.center_of_buoyancy)
+    fixed_sites = "\n".join(
+        f'      <site name="{t.name}" pos="{_vec(_mj(t.position))}" size="0.03"/>'
+        for t in vehicle.fixed_thrusters
     )
-    t_max = _fmt(p.max_thrust_per_thruster)
-    c_max = _fmt(p.max_cross_thrust)
-    f_max = _fmt(p.ideal_force_limit)
-    slew = _fmt(p.max_slew_rate)
-    pod_y = p.thruster_half_spacing
-    i_ax = _fmt(p.assembly_inertia_axial)
-    i_tr = _fmt(p.assembly_inertia_transverse)
-    return f"""<!-- Odyssey IV (MIT Sea Grant) hovering AUV.
-     GENERATED by odyssey_sim/plant/mjcf.py from odyssey_sim/vehicles/params.py:
-     edit the parameters, not this file.
-     Frames: MuJoCo x forward, y port, z up; see odyssey_sim/conventions.py.
+    units = "\n".join(_unit_body(u) for u in vehicle.azimuth_units)
+    actuators: list[str] = []
+    for u in vehicle.azimuth_units:
+        actuators += [_thruster_actuator(t, thrust_lag) for t in u.thrusters]
+        slew = _fmt(u.rate_limit)
+        actuators.append(
+            f'    <velocity name="{drive_name(u)}" class="vehicle" joint="{u.name}" '
+            f'kv="{_fmt(u.servo_kv)}"\n              ctrlrange="-{slew} {slew}"/>'
+        )
+    actuators += [_thruster_actuator(t, thrust_lag) for t in vehicle.fixed_thrusters]
+    ideal_site = ""
+    if ideal_wrench:
+        iw = vehicle.ideal_wrench
+        if iw is None:
+            raise InputError(f"vehicle {vehicle.name!r} has no ideal body wrench")
+        ideal_site = (
+            "      <!-- IDEAL body wrench (direct LQR only; not a real thruster) -->\n"
+            f'      <site name="ideal_wrench" pos="{_vec(_mj(iw.point))}" size="0.02" '
+            'rgba="1 0 1 1"/>'
+        )
+        gain = f' gainprm="{_fmt(iw.gain)}"' if iw.gain != 1.0 else ""
+        lag = _lag(iw.time_constant, thrust_lag)
+        for k, name in enumerate(IDEAL_ACTUATORS):
+            gear = np.zeros(6)
+            gear[k] = 1.0
+            gear = np.concatenate((_mj(gear[:3]), _mj(gear[3:])))
+            lim = _fmt(iw.force_limit if k < 3 else iw.moment_limit)
+            actuators.append(
+                f'    <general name="{name}" class="thruster" site="ideal_wrench" '
+                f'gear="{_vec(gear)}"\n             ctrlrange="-{lim} {lim}"{gain}{lag}/>'
+            )
+    sensors = [
+        '    <framepos name="hull_pos" objtype="site" objname="cg"/>',
+        '    <framequat name="hull_quat" objtype="site" objname="cg"/>',
+        '    <velocimeter name="hull_vel" site="imu"/>',
+        '    <gyro name="hull_gyro" site="imu"/>',
+    ]
+    for u in vehicle.azimuth_units:
+        sensors += [
+            f'    <jointpos name="{u.name}_angle" joint="{u.name}"/>',
+            f'    <jointvel name="{u.name}_rate" joint="{u.name}"/>',
+        ]
+    sensors += [
+        f'    <actuatorfrc name="{t.name}_force" actuator="{t.name}"/>'
+        for t in vehicle.all_thrusters
+    ]
+    nq_units = len(vehicle.azimuth_units)
+    hover_qpos = "0 0 0 1 0 0 0" + " 0" * nq_units
+    hover_qvel = "0 0 0 0 0 0" + " 0" * nq_units
+    body_parts = [
+        _fins(vehicle),
+        '      <site name="cg" pos="0 0 0" size="0.02"/>',
+        f'      <site name="cb" pos="{_vec(cb)}" size="0.02" rgba="0 0.4 1 1"/>',
+        '      <site name="imu" pos="0 0 0" size="0.02"/>',
+        ideal_site,
+        fixed_sites,
+        units,
+    ]
+    body = "\n".join(part for part in body_parts if part)
+    return f"""<!-- {vehicle.name}: {vehicle.description}
+     GENERATED by odyssey_sim/plant/mjcf.py from the vehicle description: edit the
+     description, not this file. Frames: MuJoCo x forward, y port, z up (conventions.py).
      Hydrodynamics (added mass, damping, fin lift, buoyancy) are NOT in this file: they are
-     applied by odyssey_sim.plant.simulator.Simulator. In MuJoCo's viewer the vehicle is in
-     vacuum. -->
-<mujoco model="odyssey4">
+     applied by odyssey_sim.plant.simulator.Simulator. In MuJoCo's bare viewer the vehicle is
+     in vacuum; `odyssey-sim view` shows it with the hydrodynamics. -->
+<mujoco model="{vehicle.name}">
   <compiler angle="radian" autolimits="true"/>
-  <option timestep="{_fmt(timestep)}" integrator="Euler" gravity="0 0 {_fmt(-p.gravity)}"
+  <option timestep="{_fmt(timestep)}" integrator="Euler" gravity="0 0 {_fmt(-hull.gravity)}"
           density="0" viscosity="0"/>
 
   <default>
-    <default class="odyssey4">
+    <default class="vehicle">
       <geom contype="0" conaffinity="0" group="2"/>
       <site group="3"/>
       <default class="visual">
         <geom contype="0" conaffinity="0" group="2" density="0"/>
       </default>
       <default class="thruster">
-        <general ctrlrange="-{t_max} {t_max}" gainprm="{_fmt(p.thrust_gain)}" {lag}/>
-      </default>
-      <default class="cross_thruster">
-        <general ctrlrange="-{c_max} {c_max}" {lag}/>
-      </default>
-      <default class="ideal">
-        <general ctrlrange="-{f_max} {f_max}" gainprm="{_fmt(p.thrust_gain)}" {lag}/>
+        <general/>
       </default>
     </default>
   </default>
@@ -170,87 +294,45 @@ def build_odyssey_mjcf(
   </asset>
 
   <worldbody>
-    <body name="hull" childclass="odyssey4">
+    <body name="hull" childclass="vehicle">
       <freejoint name="root"/>
-      <!-- hull {_fmt(m_h)} kg; with the assembly {_fmt(p.mass)} kg, CG at the origin -->
+      <!-- hull {_fmt(m_h)} kg; with the units {_fmt(hull.mass)} kg, CG at the origin -->
       <inertial pos="{_vec(c_h)}" mass="{_fmt(m_h)}" fullinertia="{_vec(full_inertia)}"/>
       <geom name="hull" class="visual" type="ellipsoid" size="{_fmt(a)} {_fmt(b)} {_fmt(b)}"
             material="hull_yellow"/>
-      <geom name="fin_port" class="visual" type="box" pos="{_fmt(p.fin_x)} {_fmt(fin_y)} 0"
-            size="{_fmt(chord / 2)} {_fmt(span / 4)} 0.01" material="fin_grey"/>
-      <geom name="fin_starboard" class="visual" type="box" pos="{_fmt(p.fin_x)} {_fmt(-fin_y)} 0"
-            size="{_fmt(chord / 2)} {_fmt(span / 4)} 0.01" material="fin_grey"/>
-      <site name="cg" pos="0 0 0" size="0.02"/>
-      <site name="cb" pos="{_vec(cb)}" size="0.02" rgba="0 0.4 1 1"/>
-      <site name="imu" pos="0 0 0" size="0.02"/>
-      <!-- IDEAL body-force pair at the assembly axis (direct LQR only; not a real thruster) -->
-      <site name="ideal_force" pos="{_vec(p_a)}" size="0.02" rgba="1 0 1 1"/>
-      <site name="cross_bow" pos="{_fmt(p.cross_thruster_x)} 0 0" size="0.03"/>
-      <site name="cross_stern" pos="{_fmt(-p.cross_thruster_x)} 0 0" size="0.03"/>
-      <body name="assembly" pos="{_vec(p_a)}">
-        <!-- slip ring: no range, the angle accumulates past 2 pi -->
-        <joint name="assembly" type="hinge" axis="0 1 0"/>
-        <inertial pos="0 0 0" mass="{_fmt(p.assembly_mass)}"
-                  diaginertia="{i_tr} {i_ax} {i_tr}"/>
-        <geom name="shaft" class="visual" type="cylinder" size="0.025 {_fmt(pod_y)}"
-              zaxis="0 1 0" material="shaft_steel"/>
-        <geom name="pod_port" class="visual" type="cylinder" pos="0 {_fmt(pod_y)} 0"
-              size="0.06 0.15" zaxis="1 0 0" material="pod_black"/>
-        <geom name="pod_starboard" class="visual" type="cylinder" pos="0 {_fmt(-pod_y)} 0"
-              size="0.06 0.15" zaxis="1 0 0" material="pod_black"/>
-        <site name="thruster_port" pos="0 {_fmt(pod_y)} 0" size="0.03"/>
-        <site name="thruster_starboard" pos="0 {_fmt(-pod_y)} 0" size="0.03"/>
-      </body>
+{body}
     </body>
   </worldbody>
 
   <actuator>
-    <!-- vectored pair: thrust along the assembly's x axis, rotating with it -->
-    <general name="thruster_port" class="thruster" site="thruster_port" gear="1 0 0 0 0 0"/>
-    <general name="thruster_starboard" class="thruster" site="thruster_starboard"
-             gear="1 0 0 0 0 0"/>
-    <!-- assembly drive: velocity servo; |rate command| <= max slew rate -->
-    <velocity name="assembly_servo" class="odyssey4" joint="assembly" kv="{_fmt(p.servo_kv)}"
-              ctrlrange="-{slew} {slew}"/>
-    <!-- cross-body thrusters, positive to starboard (MuJoCo -y) -->
-    <general name="cross_bow" class="cross_thruster" site="cross_bow" gear="0 -1 0 0 0 0"/>
-    <general name="cross_stern" class="cross_thruster" site="cross_stern" gear="0 -1 0 0 0 0"/>
-    <!-- IDEAL body forces (u_U forward, u_V down) at the assembly axis: no azimuth dynamics,
-         but the thrusters' force lag and thrust gain, like every actuator -->
-    <general name="ideal_u" class="ideal" site="ideal_force" gear="1 0 0 0 0 0"/>
-    <general name="ideal_v" class="ideal" site="ideal_force" gear="0 0 -1 0 0 0"/>
+{chr(10).join(actuators)}
   </actuator>
 
   <sensor>
-    <framepos name="hull_pos" objtype="site" objname="cg"/>
-    <framequat name="hull_quat" objtype="site" objname="cg"/>
-    <velocimeter name="hull_vel" site="imu"/>
-    <gyro name="hull_gyro" site="imu"/>
-    <jointpos name="assembly_angle" joint="assembly"/>
-    <jointvel name="assembly_rate" joint="assembly"/>
-    <actuatorfrc name="thrust_port" actuator="thruster_port"/>
-    <actuatorfrc name="thrust_starboard" actuator="thruster_starboard"/>
+{chr(10).join(sensors)}
   </sensor>
 
   <keyframe>
-    <key name="hover" qpos="0 0 0 1 0 0 0 0" qvel="0 0 0 0 0 0 0"/>
+    <key name="hover" qpos="{hover_qpos}" qvel="{hover_qvel}"/>
   </keyframe>
 </mujoco>
 """
 
 
-def write_default_mjcf(path: Path = DEFAULT_MJCF) -> Path:
-    """Regenerate ``mjcf/odyssey4.xml`` from the default parameters."""
-    path.write_text(build_odyssey_mjcf(DEFAULT_PARAMS))
-    return path
+def committed_models() -> dict[str, Path]:
+    """The generated MJCF files kept in ``mjcf/``: vehicle name -> path."""
+    return {"odyssey4": DEFAULT_MJCF, "odyssey4-twin": mjcf_path("odyssey4-twin.xml")}
 
 
-def main() -> None:
-    parser = argparse.ArgumentParser(description="Regenerate mjcf/odyssey4.xml from params.py")
-    parser.add_argument("--out", type=Path, default=DEFAULT_MJCF)
-    args = parser.parse_args()
-    print(write_default_mjcf(args.out))
+def write_committed_models() -> list[Path]:
+    """Regenerate every file of :func:`committed_models` from the registered descriptions."""
+    written = []
+    for name, path in committed_models().items():
+        path.write_text(build_mjcf(get_vehicle(name)))
+        written.append(path)
+    return written
 
 
 if __name__ == "__main__":
-    main()
+    for written_path in write_committed_models():
+        print(written_path)

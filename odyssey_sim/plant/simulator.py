@@ -1,8 +1,10 @@
-"""The Odyssey IV plant: MuJoCo rigid-body dynamics + our hydrodynamics, one step at a time.
+"""A vehicle's plant: MuJoCo rigid-body dynamics + our hydrodynamics, one step at a time.
 
-Step (DESIGN.md, exact added-mass route)::
+The simulator knows a vehicle only through its description
+(:class:`~odyssey_sim.vehicles.spec.VehicleSpec`): the model is generated from it and every
+actuator is found by name. Step (docs/design.md, exact added-mass route)::
 
-    servo rate command  ->  mj_step1  ->  mj_fwdActuation  ->  Hydrodynamics.apply  ->  mj_step2
+    drive rate commands -> mj_step1 -> mj_fwdActuation -> Hydrodynamics.apply -> mj_step2
 
 MuJoCo's semi-implicit Euler integrator is used: the split step supports it and it uses the
 ``qfrc_applied`` written in the same step (RK4 cannot be split this way). It is first order:
@@ -27,17 +29,22 @@ from __future__ import annotations
 
 import logging
 import math
+from collections.abc import Mapping
 from pathlib import Path
 
 import mujoco
 import numpy as np
 
-from controllers.base import Measurement, PlantCommand
 from odyssey_sim.conventions import FLIP, pitch_quat_mj, quat_to_rotation
 from odyssey_sim.errors import DivergenceError, InputError
+from odyssey_sim.interfaces import Measurement, PlantCommand
+from odyssey_sim.plant.drive import Drive
 from odyssey_sim.plant.hydrodynamics import Hydrodynamics, HydroSwitches
-from odyssey_sim.plant.mjcf import ACTUATORS, build_odyssey_mjcf
-from odyssey_sim.vehicles.params import DEFAULT_PARAMS, VehicleParams
+from odyssey_sim.plant.mjcf import IDEAL_ACTUATORS, build_mjcf, drive_name
+from odyssey_sim.plant.state import paper_state
+from odyssey_sim.validation import real_number
+from odyssey_sim.vehicles.catalog import DEFAULT_VEHICLE, get_vehicle
+from odyssey_sim.vehicles.spec import VehicleSpec
 
 DEFAULT_TIMESTEP = 0.002  # s, see module docstring
 
@@ -61,56 +68,54 @@ _BAD_WARNINGS = (
 
 
 def load_model(
-    params: VehicleParams = DEFAULT_PARAMS,
+    vehicle: VehicleSpec | str = DEFAULT_VEHICLE,
     *,
     timestep: float = DEFAULT_TIMESTEP,
     thrust_lag: bool = True,
+    ideal_wrench: bool = False,
     mjcf_path: str | Path | None = None,
 ) -> mujoco.MjModel:
-    """Compile the Odyssey IV model: generated from ``params``, or read from ``mjcf_path``.
+    """Compile ``vehicle``'s model: generated from its description, or read from ``mjcf_path``.
 
-    A model read from a file must have the same mass and inertia as ``params`` (the
-    hydrodynamics use ``params``): a mismatch raises :class:`InputError`.
+    A model read from a file must have the description's actuators and mass (the
+    hydrodynamics use the description): a mismatch raises :class:`InputError`.
     """
-    if not isinstance(params, VehicleParams):
-        raise InputError(f"params must be a VehicleParams, got {type(params).__name__}")
-    try:
-        timestep = float(timestep)
-    except (TypeError, ValueError):
-        raise InputError(
-            f"physics timestep must be a number of seconds, got {timestep!r}"
-        ) from None
-    if not (math.isfinite(timestep) and timestep > 0):
-        raise InputError(f"physics timestep must be a positive number of seconds, got {timestep}")
+    spec = get_vehicle(vehicle)
+    timestep = real_number(timestep, "timestep", low=1e-6, high=1.0)
     if mjcf_path is None:
-        model = mujoco.MjModel.from_xml_string(
-            build_odyssey_mjcf(params, timestep=timestep, thrust_lag=thrust_lag)
-        )
-    else:
-        path = Path(mjcf_path)
-        if not path.is_file():
-            raise InputError(f"MJCF file not found or not a file: {path}")
-        try:
-            model = mujoco.MjModel.from_xml_path(str(path))
-        except Exception as exc:  # MuJoCo raises ValueError with its parser message
-            raise InputError(f"cannot load MJCF {path}: {exc}") from exc
-        model.opt.timestep = timestep
-        _check_model_matches(model, params, path)
+        xml = build_mjcf(spec, timestep=timestep, thrust_lag=thrust_lag, ideal_wrench=ideal_wrench)
+        return mujoco.MjModel.from_xml_string(xml)
+    path = Path(mjcf_path)
+    if not path.is_file():
+        raise InputError(f"MJCF file not found or not a file: {path}")
+    try:
+        model = mujoco.MjModel.from_xml_path(str(path))
+    except Exception as exc:  # MuJoCo raises ValueError with its parser message
+        raise InputError(f"cannot load MJCF {path}: {exc}") from exc
+    model.opt.timestep = timestep
+    _check_model_matches(model, spec, path, ideal_wrench)
     return model
 
 
-def _check_model_matches(model: mujoco.MjModel, params: VehicleParams, path: Path) -> None:
-    for name in ("hull", "assembly"):
-        if mujoco.mj_name2id(model, mujoco.mjtObj.mjOBJ_BODY, name) < 0:
-            raise InputError(f"MJCF {path} has no body named {name!r}")
-    for name in ACTUATORS:
-        if mujoco.mj_name2id(model, mujoco.mjtObj.mjOBJ_ACTUATOR, name) < 0:
-            raise InputError(f"MJCF {path} has no actuator named {name!r}")
-    hull = mujoco.mj_name2id(model, mujoco.mjtObj.mjOBJ_BODY, "hull")
-    mass = model.body_subtreemass[hull]
-    if abs(mass - params.mass) > 1e-6 * params.mass:
+def _check_model_matches(
+    model: mujoco.MjModel, spec: VehicleSpec, path: Path, ideal_wrench: bool
+) -> None:
+    names = [t.name for t in spec.all_thrusters] + [drive_name(u) for u in spec.azimuth_units]
+    if ideal_wrench:
+        names += list(IDEAL_ACTUATORS)
+    for kind, objs in (
+        ("body", ["hull", *(u.name for u in spec.azimuth_units)]),
+        ("actuator", names),
+    ):
+        for name in objs:
+            try:
+                getattr(model, kind)(name)
+            except KeyError:
+                raise InputError(f"MJCF {path} has no {kind} named {name!r}") from None
+    mass = model.body_subtreemass[model.body("hull").id]
+    if abs(mass - spec.hull.mass) > 1e-6 * spec.hull.mass:
         raise InputError(
-            f"MJCF {path} has vehicle mass {mass:g} kg but the parameters say {params.mass:g} kg"
+            f"MJCF {path} has vehicle mass {mass:g} kg but {spec.name!r} has {spec.hull.mass:g} kg"
         )
 
 
@@ -151,79 +156,111 @@ class StepLog:
             self.rows = start + int(back[0]) + 1
 
 
+class _Unit:
+    """Indices and drive of one azimuth unit in the compiled model."""
+
+    __slots__ = ("name", "qpos", "dof", "drive_id", "thruster_ids", "drive")
+
+    def __init__(self, model: mujoco.MjModel, unit) -> None:
+        joint = model.joint(unit.name)
+        self.name = unit.name
+        self.qpos = int(joint.qposadr[0])
+        self.dof = int(joint.dofadr[0])
+        self.drive_id = model.actuator(drive_name(unit)).id
+        self.thruster_ids = tuple(model.actuator(t.name).id for t in unit.thrusters)
+        self.drive = Drive(unit.servo_kp, unit.rate_limit)
+
+
 class Simulator:
-    """Odyssey IV plant stepped in MuJoCo with hydrodynamics applied every step.
+    """A vehicle stepped in MuJoCo with hydrodynamics applied every step.
 
     Parameters
     ----------
-    params : vehicle parameters.
+    vehicle : a :class:`~odyssey_sim.vehicles.spec.VehicleSpec` or a registered name.
     timestep : physics step (s).
     thrust_lag : first-order thruster force lag on/off.
     current : steady current in the paper's inertial frame, ``(X, Z)`` or ``(X, Y, Z)`` (m/s).
     hydro : which hydrodynamic terms are on (all by default).
+    ideal_wrench : add the ideal body-wrench actuators (for the direct-LQR idealisation).
     mjcf_path : optional MJCF file instead of the generated model.
     """
 
     def __init__(
         self,
-        params: VehicleParams = DEFAULT_PARAMS,
+        vehicle: VehicleSpec | str = DEFAULT_VEHICLE,
         *,
         timestep: float = DEFAULT_TIMESTEP,
         thrust_lag: bool = True,
         current: tuple[float, ...] = (0.0, 0.0),
         hydro: HydroSwitches | None = None,
+        ideal_wrench: bool = False,
         mjcf_path: str | Path | None = None,
     ) -> None:
-        self.params = params
+        self.vehicle = get_vehicle(vehicle)
         self.model = load_model(
-            params, timestep=timestep, thrust_lag=thrust_lag, mjcf_path=mjcf_path
+            self.vehicle,
+            timestep=timestep,
+            thrust_lag=thrust_lag,
+            ideal_wrench=ideal_wrench,
+            mjcf_path=mjcf_path,
         )
         self.data = mujoco.MjData(self.model)
         self._warning_stats = [self.data.warning[w] for w in _BAD_WARNINGS]
         current3 = _current3(current)
-        self.hydro = Hydrodynamics(self.model, params, current3, hydro or HydroSwitches())
+        self.hydro = Hydrodynamics(
+            self.model, self.vehicle.hull, current3, hydro or HydroSwitches()
+        )
         self.dt = float(self.model.opt.timestep)
-        ids = {n: mujoco.mj_name2id(self.model, mujoco.mjtObj.mjOBJ_ACTUATOR, n) for n in ACTUATORS}
-        self._act = ids
-        self._hull = self.hydro.hull_id
-        self._hinge_qpos = self.model.jnt_qposadr[
-            mujoco.mj_name2id(self.model, mujoco.mjtObj.mjOBJ_JOINT, "assembly")
-        ]
-        self._hinge_dof = self.model.jnt_dofadr[
-            mujoco.mj_name2id(self.model, mujoco.mjtObj.mjOBJ_JOINT, "assembly")
-        ]
-        self._angle_ref: float | None = None
-        self._angle_ref_rate = 0.0
-        self._rate_cmd = 0.0
+        self.units = tuple(_Unit(self.model, u) for u in self.vehicle.azimuth_units)
+        self._unit_by_name = {u.name: u for u in self.units}
+        self._fixed = {t.name: self.model.actuator(t.name).id for t in self.vehicle.fixed_thrusters}
+        self.has_ideal_wrench = bool(ideal_wrench)
+        self._ideal = (
+            tuple(self.model.actuator(n).id for n in IDEAL_ACTUATORS) if ideal_wrench else ()
+        )
         self.reset()
 
     # ---- state ----------------------------------------------------------------------------
     def reset(
         self,
         state: np.ndarray | None = None,
-        assembly_angle: float = 0.0,
-        assembly_rate: float = 0.0,
+        assembly_angle: float | Mapping[str, float] = 0.0,
+        assembly_rate: float | Mapping[str, float] = 0.0,
     ) -> None:
-        """Put the vehicle at paper state ``state`` (pure surge/heave/pitch; zeros = hover)."""
+        """Put the vehicle at paper state ``state`` (pure surge/heave/pitch; zeros = hover).
+
+        ``assembly_angle`` / ``assembly_rate``: every unit's angle (rad) and rate (rad/s), one
+        number for all units or a mapping by unit name (units left out start at 0).
+        """
         x = np.zeros(6) if state is None else np.asarray(state, dtype=float)
         if x.shape != (6,) or not np.all(np.isfinite(x)):
             raise InputError(f"initial state must be 6 finite numbers, got {state!r}")
-        if not (np.isfinite(assembly_angle) and np.isfinite(assembly_rate)):
-            raise InputError("initial assembly angle and rate must be finite")
+        angles = self._per_unit(assembly_angle, "initial assembly angle")
+        rates = self._per_unit(assembly_rate, "initial assembly rate")
         m, d = self.model, self.data
         mujoco.mj_resetData(m, d)
         d.qpos[0:3] = [x[0], 0.0, -x[1]]
         d.qpos[3:7] = pitch_quat_mj(x[2])
-        d.qpos[self._hinge_qpos] = assembly_angle
         d.qvel[0:3] = [x[3], 0.0, -x[4]]
         d.qvel[3:6] = [0.0, -x[5], 0.0]
-        d.qvel[self._hinge_dof] = assembly_rate
-        self._angle_ref = None
-        self._angle_ref_rate = 0.0
-        self._rate_cmd = 0.0
-        self._command_time = 0.0
+        for unit in self.units:
+            d.qpos[unit.qpos] = angles[unit.name]
+            d.qvel[unit.dof] = rates[unit.name]
+            unit.drive.reset()
         self.hydro.external_wrench[:] = 0.0
         mujoco.mj_forward(m, d)
+
+    def _per_unit(self, value: float | Mapping[str, float], what: str) -> dict[str, float]:
+        if isinstance(value, Mapping):
+            unknown = sorted(set(value) - set(self._unit_by_name))
+            if unknown:
+                raise InputError(f"{what}: no azimuth unit named {unknown[0]!r}")
+            out = {u.name: float(value.get(u.name, 0.0)) for u in self.units}
+        else:
+            out = {u.name: real_number(value, what) for u in self.units}
+        if not all(map(math.isfinite, out.values())):
+            raise InputError(f"{what} must be finite, got {value!r}")
+        return out
 
     @property
     def time(self) -> float:
@@ -238,28 +275,8 @@ class Simulator:
         return quat_to_rotation(self.data.qpos[3:7])
 
     def paper_state(self) -> np.ndarray:
-        """``[X, Z, theta, Xdot, Zdot, thetadot]`` (see :mod:`odyssey_sim.conventions`).
-
-        With ``R_n = FLIP R_mj FLIP`` (Fossen rotation, ZYX Euler angles):
-        ``theta = -asin(R_n[2,0])``, roll ``phi = atan2(R_n[2,1], R_n[2,2])`` and
-        ``thetadot = q cos(phi) - r sin(phi)`` (Fossen 2021, eq. 2.29). Scalar code: it runs at
-        every controller update.
-        """
-        d = self.data
-        # Third row of R_mj from the qpos quaternion (data.xmat lags qpos by one step after
-        # mj_step). FLIP R FLIP negates the entries with exactly one index in {1, 2}:
-        # R_n[2,0] = -R[2,0], R_n[2,1] = R[2,1], R_n[2,2] = R[2,2].
-        w, x, y, z = d.qpos[3:7].tolist()
-        n2 = w * w + x * x + y * y + z * z
-        r20 = 2 * (x * z - w * y) / n2
-        r21 = 2 * (y * z + w * x) / n2
-        r22 = 1 - 2 * (x * x + y * y) / n2
-        theta = -math.asin(min(1.0, max(-1.0, -r20)))
-        phi = math.atan2(r21, r22)
-        qv = d.qvel
-        q_f, r_f = -qv[4], -qv[5]  # Fossen body rates q, r
-        thetadot = q_f * math.cos(phi) - r_f * math.sin(phi)
-        return np.array([d.qpos[0], -d.qpos[2], theta, qv[0], -qv[2], thetadot])
+        """``[X, Z, theta, Xdot, Zdot, thetadot]`` (:func:`odyssey_sim.plant.state.paper_state`)."""
+        return paper_state(self.data.qpos, self.data.qvel)
 
     def body_velocity(self) -> np.ndarray:
         """Fossen body velocities ``[u, v, w, p, q, r]``."""
@@ -269,53 +286,94 @@ class Simulator:
         w = FLIP @ d.qvel[3:6]
         return np.concatenate((v, w))
 
+    def unit_angles(self) -> dict[str, float]:
+        """Accumulated angle of every azimuth unit (rad)."""
+        qpos = self.data.qpos
+        return {u.name: float(qpos[u.qpos]) for u in self.units}
+
+    def unit_rates(self) -> dict[str, float]:
+        """Every unit's rate relative to the hull (rad/s)."""
+        qvel = self.data.qvel
+        return {u.name: float(qvel[u.dof]) for u in self.units}
+
     @property
     def assembly_angle(self) -> float:
-        return float(self.data.qpos[self._hinge_qpos])
+        """The first azimuth unit's angle (rad) — *the* assembly of a one-unit vehicle."""
+        return float(self.data.qpos[self.units[0].qpos])
 
     @property
     def assembly_rate(self) -> float:
-        return float(self.data.qvel[self._hinge_dof])
+        """The first azimuth unit's rate (rad/s)."""
+        return float(self.data.qvel[self.units[0].dof])
 
     def measurement(self) -> Measurement:
         """Noise-free measurement of the true state."""
         return Measurement(
             t=self.time,
             state=self.paper_state(),
-            assembly_angle=self.assembly_angle,
-            assembly_rate=self.assembly_rate,
+            unit_angles=self.unit_angles(),
+            unit_rates=self.unit_rates(),
         )
 
-    def vectored_thrust(self) -> np.ndarray:
-        """Delivered thrust of (port, starboard) vectored thrusters (N)."""
+    def thruster_forces(self) -> dict[str, float]:
+        """Delivered (lagged, clipped) thrust of every thruster by name (N)."""
         f = self.data.actuator_force
-        return np.array([f[self._act["thruster_port"]], f[self._act["thruster_starboard"]]])
-
-    def ideal_force(self) -> np.ndarray:
-        """Delivered ideal body force ``(u_U, u_V)`` (N)."""
-        f = self.data.actuator_force
-        return np.array([f[self._act["ideal_u"]], f[self._act["ideal_v"]]])
+        return {
+            t.name: float(f[self.model.actuator(t.name).id]) for t in self.vehicle.all_thrusters
+        }
 
     # ---- commands ---------------------------------------------------------------------------
     def apply_command(self, cmd: PlantCommand) -> None:
-        """Hold ``cmd`` from now until the next command."""
-        values = (cmd.vectored_thrust, cmd.assembly_rate, *cmd.ideal_force, *cmd.cross_thrust)
-        if not all(map(math.isfinite, values)) or (
-            cmd.assembly_angle is not None and not math.isfinite(cmd.assembly_angle)
-        ):
-            raise DivergenceError(f"non-finite actuator command {cmd!r}", self.time)
+        """Hold ``cmd`` from now until the next command.
+
+        Raises :class:`InputError` for a command naming an actuator the vehicle lacks (or an
+        ideal wrench on a plant built without it) and :class:`DivergenceError` for a
+        non-finite value (a controller that blew up).
+        """
         ctrl = self.data.ctrl
-        half = 0.5 * cmd.vectored_thrust
-        ctrl[self._act["thruster_port"]] = half
-        ctrl[self._act["thruster_starboard"]] = half
-        ctrl[self._act["cross_bow"]] = cmd.cross_thrust[0]
-        ctrl[self._act["cross_stern"]] = cmd.cross_thrust[1]
-        ctrl[self._act["ideal_u"]] = cmd.ideal_force[0]
-        ctrl[self._act["ideal_v"]] = cmd.ideal_force[1]
-        self._angle_ref = cmd.assembly_angle
-        self._angle_ref_rate = cmd.assembly_rate
-        self._rate_cmd = cmd.assembly_rate
-        self._command_time = self.time
+        t = self.time
+        units = cmd.units
+        for unit in self.units:
+            uc = units.get(unit.name)
+            if uc is None:
+                for i in unit.thruster_ids:
+                    ctrl[i] = 0.0
+                unit.drive.command(0.0, None, t)
+                continue
+            if len(uc.thrust) != len(unit.thruster_ids):
+                raise InputError(
+                    f"command for unit {unit.name!r} has {len(uc.thrust)} thrust values; the "
+                    f"unit has {len(unit.thruster_ids)} thrusters"
+                )
+            if not (
+                all(map(math.isfinite, uc.thrust))
+                and math.isfinite(uc.rate)
+                and (uc.angle is None or math.isfinite(uc.angle))
+            ):
+                raise DivergenceError(f"non-finite actuator command {cmd!r}", t)
+            for i, f in zip(unit.thruster_ids, uc.thrust, strict=True):
+                ctrl[i] = f
+            unit.drive.command(uc.rate, uc.angle, t)
+        if len(units) > len(self.units) or any(n not in self._unit_by_name for n in units):
+            raise InputError(f"command names unknown azimuth units {sorted(units)}")
+        for name, act in self._fixed.items():
+            f = cmd.fixed.get(name, 0.0)
+            if not math.isfinite(f):
+                raise DivergenceError(f"non-finite actuator command {cmd!r}", t)
+            ctrl[act] = f
+        if any(n not in self._fixed for n in cmd.fixed):
+            raise InputError(f"command names unknown fixed thrusters {sorted(cmd.fixed)}")
+        wrench = cmd.ideal_wrench
+        if wrench is not None:
+            if not self.has_ideal_wrench:
+                raise InputError("ideal_wrench command on a plant built without ideal actuators")
+            if len(wrench) != 6 or not all(map(math.isfinite, wrench)):
+                raise DivergenceError(f"non-finite or malformed ideal wrench {wrench!r}", t)
+            for i, f in zip(self._ideal, wrench, strict=True):
+                ctrl[i] = f
+        elif self._ideal:
+            for i in self._ideal:
+                ctrl[i] = 0.0
 
     def set_body_wrench(
         self, force: tuple[float, float, float], moment: tuple[float, float, float] = (0, 0, 0)
@@ -330,24 +388,20 @@ class Simulator:
             raise InputError(f"body wrench must be finite, got {force!r}, {moment!r}")
         self.hydro.external_wrench[:] = wrench
 
-    def assembly_reference(self) -> float:
-        """The drive's current angle reference (rad), NaN when rate-commanded."""
-        if self._angle_ref is None:
-            return float("nan")
-        return self._angle_ref + self._angle_ref_rate * (self.time - self._command_time)
-
-    def _servo_rate(self) -> float:
-        """Drive rate command: feed-forward + position loop, clipped at the slew limit."""
-        p = self.params
-        if self._angle_ref is None:
-            rate = self._rate_cmd
-        else:
-            ref = self._angle_ref + self._angle_ref_rate * (self.data.time - self._command_time)
-            rate = self._angle_ref_rate + p.servo_kp * (ref - self.data.qpos[self._hinge_qpos])
-        limit = p.max_slew_rate
-        return limit if rate > limit else (-limit if rate < -limit else rate)
+    def assembly_reference(self, unit: str | None = None) -> float:
+        """A unit's current angle reference (rad; the first unit's by default), NaN when
+        rate-commanded."""
+        u = self.units[0] if unit is None else self._unit_by_name[unit]
+        return u.drive.reference(self.time)
 
     # ---- stepping -----------------------------------------------------------------------------
+    def _drive_rates(self) -> None:
+        """Write every unit's clipped rate command into ``ctrl``."""
+        d = self.data
+        t, qpos, ctrl = d.time, d.qpos, d.ctrl
+        for u in self.units:
+            ctrl[u.drive_id] = u.drive.rate(t, qpos[u.qpos])
+
     def step(self, nsteps: int = 1, log: StepLog | None = None) -> None:
         """Advance ``nsteps`` physics steps; raises :class:`DivergenceError` on blow-up.
 
@@ -358,13 +412,12 @@ class Simulator:
         if isinstance(nsteps, bool) or not isinstance(nsteps, (int, np.integer)) or nsteps < 0:
             raise InputError(f"nsteps must be an integer >= 0, got {nsteps!r}")
         m, d = self.model, self.data
-        servo = self._act["assembly_servo"]
-        ctrl = d.ctrl
+        drive_rates = self._drive_rates
         apply_hydro = self.hydro.apply
         step1, fwd_actuation, step2 = mujoco.mj_step1, mujoco.mj_fwdActuation, mujoco.mj_step2
         if log is None:
             for _ in range(nsteps):
-                ctrl[servo] = self._servo_rate()
+                drive_rates()
                 step1(m, d)
                 fwd_actuation(m, d)
                 apply_hydro(d)
@@ -374,7 +427,7 @@ class Simulator:
         first_row = log.rows
         record, every = log.record, log.every
         for _ in range(nsteps):
-            ctrl[servo] = self._servo_rate()
+            drive_rates()
             step1(m, d)
             fwd_actuation(m, d)
             apply_hydro(d)
@@ -411,21 +464,24 @@ class Simulator:
     def derivative(self, state: np.ndarray, inputs: np.ndarray) -> np.ndarray:
         """``d/dt [X, Z, theta, Xdot, Zdot, thetadot]`` at ``state`` with ideal force ``inputs``.
 
-        Runs MuJoCo's forward dynamics and this module's hydrodynamic acceleration solve (the
-        same code path as :meth:`step`), without integrating. Thrust lag is bypassed (the
-        actuator activation is set to the command). The assembly is locked to the hull (zero
-        relative rate and acceleration), as its stiff velocity servo holds it at low frequency.
+        ``inputs = (u_U, u_V)``: the ideal body force at the ideal-wrench point (the plant must
+        be built with ``ideal_wrench=True``). Runs MuJoCo's forward dynamics and this module's
+        hydrodynamic acceleration solve (the same code path as :meth:`step`), without
+        integrating. Thrust lag is bypassed (the activation is set to the command). The units
+        are locked to the hull (zero relative rate and acceleration), as their stiff velocity
+        servos hold them at low frequency.
         """
+        if not self.has_ideal_wrench:
+            raise InputError("derivative() needs a plant built with ideal_wrench=True")
         m, d = self.model, self.data
         self.reset(state)
         d.ctrl[:] = 0.0
-        d.ctrl[self._act["ideal_u"]] = inputs[0]
-        d.ctrl[self._act["ideal_v"]] = inputs[1]
-        if m.na:
-            for name in ("ideal_u", "ideal_v"):
-                adr = m.actuator_actadr[self._act[name]]
-                if adr >= 0:
-                    d.act[adr] = d.ctrl[self._act[name]]
+        ids = (self._ideal[0], self._ideal[2])  # X (surge) and Z (heave) force axes
+        for i, value in zip(ids, inputs, strict=True):
+            d.ctrl[i] = value
+            adr = m.actuator_actadr[i]
+            if adr >= 0:
+                d.act[adr] = value
         mujoco.mj_forward(m, d)
         qacc, _ = self.hydro.solve(d, lock_assembly=True)
         # Paper-state derivative for pure longitudinal motion: position rates from qvel, and

@@ -57,7 +57,9 @@ from odyssey_sim.studies.uncertainty import (
     ParameterSample,
     UncertaintyModel,
 )
+from odyssey_sim.vehicles.catalog import DEFAULT_VEHICLE, get_vehicle, rebuild
 from odyssey_sim.vehicles.params import DEFAULT_PARAMS, VehicleParams
+from odyssey_sim.vehicles.spec import VehicleSpec
 
 __all__ = [
     "DEFAULT_SCALE",
@@ -155,24 +157,14 @@ class SplitZOHPrediction:
         return self.spectral_radius < 1.0
 
 
-def redesign_split_zoh(ctrl: SplitZOH, params: VehicleParams) -> SplitZOH:
-    """The split-ZOH design with ``ctrl``'s options on the plant ``params``.
+def vehicle_of(params: VehicleParams) -> VehicleSpec:
+    """The study's vehicle (Odyssey IV, the paper's) built from ``params``."""
+    return rebuild(get_vehicle(DEFAULT_VEHICLE), params)
 
-    The only place the Monte Carlo rebuilds a controller on a perturbed plant; once the
-    controllers have config dataclasses this becomes ``dataclasses.replace(config, params=p)``.
-    """
-    return SplitZOH(
-        cycle=ctrl.cycle,
-        n=ctrl.n,
-        Q=ctrl.Q,
-        a=ctrl.a,
-        b=ctrl.b,
-        design=ctrl.design_model,
-        phase=ctrl.phase,
-        sweep_amplitude=ctrl.sweep_amplitude,
-        params=params,
-        force_limit=ctrl.force_limit,
-    )
+
+def redesign_split_zoh(ctrl: SplitZOH, params: VehicleParams) -> SplitZOH:
+    """The split-ZOH design with ``ctrl``'s options (its config) on the plant ``params``."""
+    return ctrl.redesigned(rebuild(ctrl.vehicle, params))
 
 
 def perturbed_split_zoh_loop(ctrl: SplitZOH, params: VehicleParams) -> np.ndarray:
@@ -195,7 +187,7 @@ def split_zoh_prediction(
     """Stability radius (raw and scaled) of the nominal split-ZOH loop and, per sample, the
     size of ``ΔG = G_p - G`` and whether ``G_p`` is Schur stable (``options`` go to the
     controller, default: the registry's default design)."""
-    ctrl = make_controller("split-zoh", params=nominal, **options)
+    ctrl = make_controller("split-zoh", vehicle=vehicle_of(nominal), **options)
     G = _nominal_loop(ctrl)
     sc = tuple(float(s) for s in scale)
     if len(sc) != G.shape[0] or not all(math.isfinite(s) and s > 0 for s in sc):
@@ -238,7 +230,7 @@ def split_zoh_sensitivity(
     """
     unc = UncertaintyModel() if uncertainty is None else uncertainty
     nominal = unc.nominal
-    ctrl = make_controller("split-zoh", params=nominal, **options)
+    ctrl = make_controller("split-zoh", vehicle=vehicle_of(nominal), **options)
     G = _nominal_loop(ctrl)
     ends: dict[str, tuple[float, float]] = {n: unc.factor_range(n) for n in FACTOR_NAMES}
     ends["thrust_gain"] = unc.thrust_gain_range
@@ -280,12 +272,12 @@ def direct_lqr_prediction(
     samples: Sequence[ParameterSample], *, nominal: VehicleParams = DEFAULT_PARAMS
 ) -> DirectLQRPrediction:
     """Loop margins of ``(A, B, K)`` at the plant input and Hurwitz test of each sample."""
-    ctrl = make_controller("direct-lqr", params=nominal)
-    model = hover_linear_model(nominal)
+    ctrl = make_controller("direct-lqr", vehicle=vehicle_of(nominal))
+    model = hover_linear_model(ctrl.vehicle)
     K = ctrl.K
     out = []
     for smp in samples:
-        mp = hover_linear_model(smp.params(nominal))
+        mp = hover_linear_model(vehicle_of(smp.params(nominal)))
         # the delivered-force gain scales the ideal actuator as it does the thrusters
         out.append(float(np.max(np.linalg.eigvals(mp.A - smp.thrust_gain * mp.B @ K).real)))
     return DirectLQRPrediction(
