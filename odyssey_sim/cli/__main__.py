@@ -2,6 +2,6 @@
 
 import sys
 
-from odyssey_sim.cli.app import main
+from odyssey_sim.cli import main
 
 sys.exit(main())
