@@ -83,10 +83,10 @@ class Controller(ABC):
     Class attributes: ``name`` (registry name), ``Config`` (its config dataclass),
     ``uses_ideal_wrench`` (it commands the ideal body wrench, so the plant needs those
     actuators). Instance attributes set by the subclass: ``update_period`` (s between
-    :meth:`update` calls), ``continuous_time`` (see below), ``cycle_s`` (its cycle time Δt, ``None`` for a continuous
-    controller) and ``steady_unit_rates`` (each unit's rate relative to the hull in the
-    controller's steady cycle, rad/s: the runner starts the units there unless asked to spin up
-    from rest, whose reaction torque pitches the vehicle).
+    :meth:`update` calls), ``continuous_time`` (see below), ``cycle_s`` (its cycle time Δt,
+    ``None`` for a continuous controller) and ``steady_unit_rates`` (each unit's rate relative
+    to the hull in the controller's steady cycle, rad/s: the runner starts the units there
+    unless asked to spin up from rest, whose reaction torque pitches the vehicle).
     """
 
     name: ClassVar[str] = "controller"
