@@ -18,6 +18,8 @@ from __future__ import annotations
 import dataclasses
 import importlib
 import math
+import os
+import sys
 import types
 import typing
 from dataclasses import dataclass
@@ -74,6 +76,10 @@ def controller_class(name: str) -> type[Controller]:
             "controller",
         )
     module_name, _, class_name = name.partition(":")
+    # like uvicorn's --app-dir ".": a module in the working folder is found from a console
+    # script too (whose sys.path starts at its bin folder, not at the working folder)
+    if os.getcwd() not in sys.path:
+        sys.path.append(os.getcwd())
     try:
         module = importlib.import_module(module_name)
     except ImportError as exc:
