@@ -22,12 +22,46 @@ def model():
 
 @pytest.fixture(scope="module")
 def study_identity(model):
-    return osc.run_fig3_study(Q=Q_I, duration=40.0, model=model)
+    return osc.run_fig3_study(Q=Q_I, duration=40.0, model=model, row2="held")
 
 
 @pytest.fixture(scope="module")
 def study_default(model):
     return osc.run_fig3_study(duration=40.0, model=model)
+
+
+def test_default_row2_reading_is_first_half_on():
+    """The figure's default reads row 2 as the Δt/2 gain on in the first half only."""
+    assert osc.ROWS == ("full_zoh", "half_step_first_half", "split_half")
+    assert osc.rows_for("held")[1] == "half_step_design"
+    with pytest.raises(ValueError, match="row2 must be one of"):
+        osc.rows_for("whole")
+
+
+def test_row2_first_half_reading_matches_paper_text():
+    """First-half reading: stable at 1.5 and 2.0 s, unstable at 2.5 s (π/Δt = 1.26 ω_n nears
+    the mode) — the paper's "acceptable for smaller Δt, degrading"; the held reading is
+    unstable at all three. Spectral radii computed two ways: the row design, and by hand
+    from the Δt/2 ZOH gain and the first-half hold."""
+    A, B = osc.oscillator_matrices()
+    expected = {1.5: 0.5769, 2.0: 0.4897, 2.5: 1.0517}
+    for dt, rho in expected.items():
+        rd = osc.design_row("half_step_first_half", dt)
+        Phi_h, Gam_h = discretize.zoh(A, B, dt / 2)
+        K = osc.design.dlqr(Phi_h, Gam_h, np.asarray(osc.DEFAULT_Q), np.eye(1)).K
+        # first half on: x(Δt) = e^{AΔt/2} (Φ_h x + Γ_h u)
+        by_hand = Phi_h @ (Phi_h - Gam_h @ K)
+        np.testing.assert_allclose(rd.closed_loop, by_hand, atol=1e-12)
+        assert rd.spectral_radius == pytest.approx(rho, abs=1e-4)
+        assert osc.design_row("half_step_design", dt).spectral_radius > 1.0
+
+
+def test_default_study_row2_settles_then_fails(study_default):
+    runs = study_default.runs
+    assert study_default.rows == osc.ROWS
+    assert runs[1.5]["half_step_first_half"].settling_time is not None
+    assert runs[2.0]["half_step_first_half"].settling_time is not None
+    assert runs[2.5]["half_step_first_half"].settling_time is None
 
 
 def test_mjcf_is_the_unit_oscillator(model):

@@ -25,11 +25,12 @@ import numpy as np  # noqa: E402
 
 from odyssey_sim.closed_loop.trajectory import Trajectory  # noqa: E402
 from odyssey_sim.io.outputs import temp_path_beside  # noqa: E402
-from odyssey_sim.studies.oscillator import ROWS, Fig3Study  # noqa: E402
+from odyssey_sim.studies.oscillator import Fig3Study  # noqa: E402
 
 ROW_TITLES = {
     "full_zoh": "full-width ZOH",
-    "half_step_design": "design at Δt/2, run every Δt",
+    "half_step_design": "design at Δt/2, held every Δt",
+    "half_step_first_half": "design at Δt/2, on 1st half",
     "split_half": "half-width split ZOH (on 1st half)",
 }
 
@@ -50,17 +51,21 @@ def save_figure(fig: matplotlib.figure.Figure, path: str | Path, dpi: int = 120)
 
 
 def figure3(study: Fig3Study) -> matplotlib.figure.Figure:
-    """Paper Fig. 3 layout: position (m) vs time (s) per row and cycle time, control below."""
+    """Paper Fig. 3 layout: position (m) vs time (s) per row and cycle time, control below.
+
+    The rows are ``study.rows``: by default row 2 is the Δt/2 gain on during the first half
+    (the reading that matches the paper's text, :mod:`odyssey_sim.studies.oscillator`)."""
     dts = study.dts
+    rows = study.rows
     fig, axes = plt.subplots(
-        2 * len(ROWS),
+        2 * len(rows),
         len(dts),
-        figsize=(4.2 * len(dts), 2.0 * 2 * len(ROWS)),
+        figsize=(4.2 * len(dts), 2.0 * 2 * len(rows)),
         sharex="col",
-        gridspec_kw={"height_ratios": [2, 1] * len(ROWS)},
+        gridspec_kw={"height_ratios": [2, 1] * len(rows)},
     )
     for j, dt in enumerate(dts):
-        for i, row in enumerate(ROWS):
+        for i, row in enumerate(rows):
             run = study.runs[dt][row]
             ax, axu = axes[2 * i, j], axes[2 * i + 1, j]
             ax.plot(run.t, run.x[:, 0], "-", lw=1.2, label="MuJoCo")

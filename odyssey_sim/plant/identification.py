@@ -5,13 +5,19 @@ pull in MuJoCo. The derivative is :meth:`odyssey_sim.plant.simulator.Simulator.d
 forward dynamics plus the hydrodynamic acceleration solve used by every step, so added mass,
 damping, buoyancy and the assembly's inertia are all in it. Central differences::
 
-    A[:, j] = (f(x0 + h e_j, u0) - f(x0 - h e_j, u0)) / (2 h)
-    B[:, j] = (f(x0, u0 + h e_j) - f(x0, u0 - h e_j)) / (2 h)
+    D_h[:, j] = (f(x0 + h e_j, u0) - f(x0 - h e_j, u0)) / (2 h)
 
-The plant is smooth near hover except for the ``|nu| nu`` drag, whose derivative at 0 is 0 and
-whose central difference is exactly 0 too, so central differences are exact up to
-``O(h^2)`` terms of the smooth part. The assembly is locked to the hull (its servo is stiff:
-10 ms velocity-loop time constant), as in the analytic model's composite inertia.
+The plant is smooth near hover except for the ``|nu| nu`` drag. Its derivative at 0 is 0,
+but its central difference is **not**: ``(d h|h| - d(-h)|-h|) / (2h) = d h``, a bias exactly
+linear in ``h`` (with ``h = 1e-5`` and the Odyssey drag it is the whole 5e-4 relative A
+difference the plain difference shows). So ``A`` is the Richardson combination
+
+    A = 2 D_{h/2} - D_h
+
+which cancels the ``d h`` term exactly (``2 d h/2 - d h = 0``) and leaves the smooth part's
+``O(h^2)`` error (``-c h^2 / 2``). ``B`` is a plain central difference (the thrust enters
+linearly). The assembly is locked to the hull (its servo is stiff: 10 ms velocity-loop time
+constant), as in the analytic model's composite inertia.
 """
 
 from __future__ import annotations
@@ -27,11 +33,12 @@ from odyssey_sim.vehicles.spec import VehicleSpec
 def linearize_mujoco(
     vehicle: VehicleSpec | str = DEFAULT_VEHICLE,
     *,
-    state_step: float = 1e-5,
+    state_step: float = 1e-4,
     input_step: float = 1e-2,
     simulator: Simulator | None = None,
 ) -> LinearModel:
-    """Identify ``(A, B)`` about hover from the MuJoCo plant by central differences.
+    """Identify ``(A, B)`` about hover from the MuJoCo plant by central differences
+    (``A`` with the Richardson step of the module docstring; ``state_step`` is its ``h``).
 
     The inputs are the ideal force ``(u_U, u_V)`` at the vehicle's ideal-wrench point (the
     analytic model's inputs), so the plant is built with the ideal-wrench actuators.
@@ -41,10 +48,15 @@ def linearize_mujoco(
     u0 = np.zeros(2)
     a = np.zeros((6, 6))
     b = np.zeros((6, 2))
-    for j in range(6):
+
+    def central(j: int, h: float) -> np.ndarray:
         dx = np.zeros(6)
-        dx[j] = state_step
-        a[:, j] = (sim.derivative(x0 + dx, u0) - sim.derivative(x0 - dx, u0)) / (2 * state_step)
+        dx[j] = h
+        return (sim.derivative(x0 + dx, u0) - sim.derivative(x0 - dx, u0)) / (2 * h)
+
+    for j in range(6):
+        # Richardson: cancels the |nu| nu drag's bias d h exactly (module docstring)
+        a[:, j] = 2.0 * central(j, state_step / 2.0) - central(j, state_step)
     for j in range(2):
         du = np.zeros(2)
         du[j] = input_step

@@ -10,9 +10,18 @@ Three controllers, each updated once per cycle ``Δt`` from the sampled state, `
 (the three rows of Fig. 3):
 
 1. ``"full_zoh"`` — discrete LQR on the ZOH model at ``Δt``; ``u_k`` held for the whole ``Δt``.
-2. ``"half_step_design"`` — discrete LQR designed on the ZOH model at ``Δt/2``, but executed
-   once per ``Δt`` and held for the whole ``Δt`` (the mismatch the paper illustrates). The loop
-   actually run is ``Φ(Δt) - Γ(Δt) K_{Δt/2}``.
+2. Row 2, the gain ``K_{Δt/2}`` designed on the ZOH model at ``Δt/2`` but updated once per
+   ``Δt``. The paper's text admits two readings, both supported (:data:`ROW2_READINGS`):
+
+   * ``"half_step_first_half"`` (reading ``"first_half"``, **the figure's default**): ``u_k``
+     is applied during the first half of the cycle and the control is off in the second, so
+     the loop run is ``Φ(Δt) - Γ_{1/2} K_{Δt/2}`` with ``Γ_{1/2} = e^{A Δt/2} ∫_0^{Δt/2}
+     e^{As} ds B`` (row 3's plant, with a gain that does not know the thrust is off). This
+     matches the text: acceptable at the smaller ``Δt`` and degrading as ``π/Δt`` nears the
+     mode (spectral radius 0.577 / 0.490 / 1.052 at Δt = 1.5 / 2.0 / 2.5 s, fitted Q).
+   * ``"half_step_design"`` (reading ``"held"``): ``u_k`` held for the whole ``Δt``, loop
+     ``Φ(Δt) - Γ(Δt) K_{Δt/2}``; unstable at every one of the paper's three ``Δt`` with the
+     fitted Q (so it cannot be what the paper drew as "acceptable for smaller Δt").
 3. ``"split_half"`` — the split-ZOH design of eq. 5 with ``n = 2``: the control is **on during
    the first half** of each ``Δt`` and off during the second half
    (``split_zoh(A, [B, 0·B], [Δt/2, Δt/2])``), and the design knows it.
@@ -47,7 +56,23 @@ OMEGA_N = 1.0  # rad/s
 #: The paper's three cycle times (s) and its stability radii of the split design.
 DT_VALUES: tuple[float, ...] = (1.5, 2.0, 2.5)
 PAPER_RADII: tuple[float, ...] = (0.42, 0.45, 0.30)
-ROWS: tuple[str, ...] = ("full_zoh", "half_step_design", "split_half")
+#: Every row design :func:`design_row` knows.
+ALL_ROWS: tuple[str, ...] = ("full_zoh", "half_step_design", "half_step_first_half", "split_half")
+#: The two readings of the paper's row 2 -> the row design that implements each.
+ROW2_READINGS: dict[str, str] = {"first_half": "half_step_first_half", "held": "half_step_design"}
+#: The figure's reading of row 2: the one that matches the paper's text (module docstring).
+DEFAULT_ROW2_READING = "first_half"
+
+
+def rows_for(row2: str = DEFAULT_ROW2_READING) -> tuple[str, str, str]:
+    """The three Fig. 3 rows with row 2 read as ``row2`` (a key of :data:`ROW2_READINGS`)."""
+    if row2 not in ROW2_READINGS:
+        raise InputError(f"row2 must be one of {tuple(ROW2_READINGS)}, got {row2!r}", "row2")
+    return ("full_zoh", ROW2_READINGS[row2], "split_half")
+
+
+#: The figure's default rows.
+ROWS: tuple[str, ...] = rows_for()
 X0: tuple[float, float] = (1.0, 0.0)
 #: Settling: ``‖x(t)‖₂ ≤ SETTLING_BAND · ‖x0‖₂`` for all later t (for the undamped unit
 #: oscillator ``‖x‖₂`` is the free-oscillation amplitude, so this is a 2 % envelope).
@@ -99,8 +124,8 @@ class RowDesign:
 
 def design_row(row: str, dt: float, Q: ArrayLike | None = None, R: float = DEFAULT_R) -> RowDesign:
     """Design Fig. 3 row ``row`` at cycle ``dt`` (s) with weights ``Q`` (2×2), ``R``."""
-    if row not in ROWS:
-        raise InputError(f"row must be one of {ROWS}, got {row!r}")
+    if row not in ALL_ROWS:
+        raise InputError(f"row must be one of {ALL_ROWS}, got {row!r}")
     if not (isinstance(dt, (int, float)) and math.isfinite(dt) and dt > 0):
         raise InputError(f"dt must be a finite number > 0, got {dt!r}")
     Q_ = np.asarray(DEFAULT_Q if Q is None else Q, dtype=float)
@@ -110,10 +135,15 @@ def design_row(row: str, dt: float, Q: ArrayLike | None = None, R: float = DEFAU
     if row == "full_zoh":
         K = design.dlqr(Phi, Gam, Q_, R_).K
         on = 1.0
-    elif row == "half_step_design":
+    elif row in ("half_step_design", "half_step_first_half"):
         Phi_h, Gam_h = discretize.zoh(A, B, dt / 2.0)
         K = design.dlqr(Phi_h, Gam_h, Q_, R_).K
         on = 1.0
+        if row == "half_step_first_half":
+            # the same gain, its control on for the first half only (row 3's cycle map)
+            Phi, Gam = discretize.split_zoh(A, [B, 0.0 * B], [dt / 2.0, dt / 2.0])
+            Gam = Gam[:, :1]
+            on = 0.5
     else:
         Phi, Gam = discretize.split_zoh(A, [B, 0.0 * B], [dt / 2.0, dt / 2.0])
         Gam = Gam[:, :1]  # the "off" channel has a zero column: drop it
@@ -256,13 +286,16 @@ def run_row(
 
 @dataclass
 class Fig3Study:
-    """All rows at all cycle times: ``runs[dt][row]`` is a :class:`RowRun`."""
+    """All rows at all cycle times: ``runs[dt][row]`` is a :class:`RowRun`; ``rows`` the three
+    rows in figure order (row 2 per ``row2``, a key of :data:`ROW2_READINGS`)."""
 
     dts: tuple[float, ...]
     Q: FloatArray
     R: float
     x0: FloatArray
     runs: dict[float, dict[str, RowRun]] = field(default_factory=dict)
+    rows: tuple[str, ...] = ROWS
+    row2: str = DEFAULT_ROW2_READING
 
     def table(self) -> list[dict[str, float | str | None]]:
         """One dict per (dt, row): settling time (s), peak control (N), stability radius."""
@@ -287,16 +320,25 @@ def run_fig3_study(
     x0: ArrayLike = X0,
     duration: float = 40.0,
     model: mujoco.MjModel | None = None,
+    row2: str = DEFAULT_ROW2_READING,
 ) -> Fig3Study:
-    """The Fig. 3 study: every row of :data:`ROWS` at every cycle time in ``dts`` (s),
-    designed with ``Q`` (default :data:`DEFAULT_Q`), ``R``, run in MuJoCo from ``x0`` for
-    ``duration`` s (rounded up to whole cycles)."""
+    """The Fig. 3 study: the three rows (row 2 read as ``row2``, see :func:`rows_for`) at every
+    cycle time in ``dts`` (s), designed with ``Q`` (default :data:`DEFAULT_Q`), ``R``, run in
+    MuJoCo from ``x0`` for ``duration`` s (rounded up to whole cycles)."""
+    rows = rows_for(row2)
     model = load_model() if model is None else model
     Q_ = np.asarray(DEFAULT_Q if Q is None else Q, dtype=float)
-    study = Fig3Study(tuple(float(d) for d in dts), Q_, float(R), np.asarray(x0, dtype=float))
+    study = Fig3Study(
+        tuple(float(d) for d in dts),
+        Q_,
+        float(R),
+        np.asarray(x0, dtype=float),
+        rows=rows,
+        row2=row2,
+    )
     for dt in study.dts:
         study.runs[dt] = {
-            row: run_row(model, design_row(row, dt, Q_, R), x0, duration) for row in ROWS
+            row: run_row(model, design_row(row, dt, Q_, R), x0, duration) for row in rows
         }
     return study
 
