@@ -85,6 +85,12 @@
     <actuatorfrc name="thruster_starboard_force" actuator="thruster_starboard"/>
     <actuatorfrc name="cross_bow_force" actuator="cross_bow"/>
     <actuatorfrc name="cross_stern_force" actuator="cross_stern"/>
+    <!-- navigation suite: depth, IMU (attitude, rate), DVL, USBL; all at the CG -->
+    <framepos name="nav_depth" objtype="site" objname="cg"/>
+    <framequat name="nav_attitude" objtype="site" objname="cg"/>
+    <gyro name="nav_gyro" site="cg"/>
+    <velocimeter name="nav_dvl" site="cg"/>
+    <framepos name="nav_usbl" objtype="site" objname="cg"/>
   </sensor>
 
   <keyframe>

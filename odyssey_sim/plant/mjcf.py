@@ -249,6 +249,16 @@ def build_mjcf(
         f'    <actuatorfrc name="{t.name}_force" actuator="{t.name}"/>'
         for t in vehicle.all_thrusters
     ]
+    # ---- navigation suite (odyssey_sim.closed_loop.sensors reads these; noise added there) --
+    sensors += [
+        "    <!-- navigation suite: depth, IMU (attitude, rate), DVL, USBL; all at the CG -->",
+        '    <framepos name="nav_depth" objtype="site" objname="cg"/>',
+        '    <framequat name="nav_attitude" objtype="site" objname="cg"/>',
+        '    <gyro name="nav_gyro" site="cg"/>',
+        '    <velocimeter name="nav_dvl" site="cg"/>',
+        '    <framepos name="nav_usbl" objtype="site" objname="cg"/>',
+    ]
+    # ---- end navigation suite ---------------------------------------------------------------
     nq_units = len(vehicle.azimuth_units)
     hover_qpos = "0 0 0 1 0 0 0" + " 0" * nq_units
     hover_qvel = "0 0 0 0 0 0" + " 0" * nq_units

@@ -1,0 +1,104 @@
+"""The lifted cycle model with the thrust lag (odyssey_sim.linear.lag) and the lag-aware design."""
+
+from __future__ import annotations
+
+import math
+
+import numpy as np
+import pytest
+from scipy.integrate import solve_ivp
+
+from odyssey_sim.linear.discretize import (
+    even_widths,
+    fixed_direction_inputs,
+    rotating_zoh_constant_rate,
+)
+from odyssey_sim.linear.lag import lag_state_update, lagged_rotating_zoh, lagged_split_zoh
+from odyssey_sim.linear.model import hover_linear_model
+from odyssey_sim.vehicles.odyssey4 import odyssey4
+
+TAU = odyssey4().azimuth_units[0].thrusters[0].time_constant
+
+
+def _model():
+    unit = odyssey4().azimuth_units[0]
+    m = hover_linear_model(point=unit.axis_point)
+    return m.A, m.B[:, :1], m.B[:, 1:]
+
+
+def _ode_cycle(A, Bc, Bs, z0, levels, widths, tau, alpha):
+    """Integrate the continuous lagged system over one cycle with solve_ivp (rtol 1e-12)."""
+    p = A.shape[0]
+    z = np.asarray(z0, dtype=float)
+    t0 = 0.0
+    for u, w in zip(levels, widths, strict=True):
+
+        def rhs(t, s, u=u):
+            a = alpha(t)
+            b = Bc[:, 0] * math.cos(a) + Bs[:, 0] * math.sin(a)
+            return np.concatenate((A @ s[:p] + b * s[p], [(u - s[p]) / tau]))
+
+        sol = solve_ivp(rhs, (t0, t0 + w), z, method="DOP853", rtol=1e-12, atol=1e-14)
+        z = sol.y[:, -1]
+        t0 += w
+    return z
+
+
+@pytest.mark.parametrize("n,alpha0", [(4, -math.pi / 4), (3, 0.3), (1, 0.0)])
+def test_lagged_rotating_model_matches_ode(n, alpha0):
+    A, Bc, Bs = _model()
+    cycle = 1.0
+    widths = even_widths(cycle, n)
+    omega = 2 * math.pi / cycle
+    Phi, Gam = lagged_rotating_zoh(A, Bc, Bs, widths, TAU, alpha0=alpha0, rate=omega)
+    rng = np.random.default_rng(3)
+    for _ in range(3):
+        z0 = np.concatenate((rng.normal(size=6) * [0.3, 0.3, 0.1, 0.1, 0.1, 0.05], [40.0]))
+        u = rng.normal(size=n) * 80.0
+        ref = _ode_cycle(A, Bc, Bs, z0, u, widths, TAU, lambda t: alpha0 + omega * t)
+        got = Phi @ z0 + Gam @ u
+        assert np.max(np.abs(got - ref)) < 1e-9 * max(1.0, np.abs(ref).max())
+
+
+def test_lagged_quarter_model_matches_ode():
+    A, Bc, Bs = _model()
+    widths = even_widths(1.0, 4)
+    dirs = fixed_direction_inputs(Bc, Bs, widths)
+    Phi, Gam = lagged_split_zoh(A, dirs, widths, TAU)
+    z0 = np.array([0.3, 0.2, 0.05, 0.0, 0.01, 0.0, -20.0])
+    u = np.array([50.0, -30.0, 10.0, 70.0])
+    angles = [0.0, math.pi / 2, math.pi, 3 * math.pi / 2]
+    ref = _ode_cycle(A, Bc, Bs, z0, u, widths, TAU, lambda t: angles[min(int(t / 0.25), 3)])
+    assert np.max(np.abs(Phi @ z0 + Gam @ u - ref)) < 1e-9 * np.abs(ref).max()
+
+
+def test_lag_row_is_the_first_order_filter():
+    """f[k+1] = e^{-Δt/τ} f[k] + Σ_i (e^{-(Δt - t_i)/τ} - e^{-(Δt - t_{i-1})/τ}) u_i, and no
+    dependence on x (a sign/structure check independent of the Van Loan blocks)."""
+    A, Bc, Bs = _model()
+    widths = even_widths(1.0, 4)
+    Phi, Gam = lagged_rotating_zoh(A, Bc, Bs, widths, TAU, alpha0=-math.pi / 4)
+    a, g = lag_state_update(Phi, Gam)
+    assert np.abs(Phi[-1, :6]).max() < 1e-15
+    assert a == pytest.approx(math.exp(-1.0 / TAU), rel=1e-12)
+    ends = np.cumsum(widths)
+    expected = np.exp(-(1.0 - ends) / TAU) - np.exp(-(1.0 - (ends - widths)) / TAU)
+    np.testing.assert_allclose(g, expected, rtol=1e-10, atol=1e-15)
+
+
+def test_vanishing_lag_recovers_the_unlagged_model():
+    """τ -> 0: the lagged Γ_z converges to the rotating-ZOH Γ (error O(τ))."""
+    A, Bc, Bs = _model()
+    widths = even_widths(1.0, 4)
+    _, G0 = rotating_zoh_constant_rate(A, Bc, Bs, widths, alpha0=-math.pi / 4)
+    errs = []
+    for tau in (1e-3, 1e-4):
+        _, Gz = lagged_rotating_zoh(A, Bc, Bs, widths, tau, alpha0=-math.pi / 4)
+        errs.append(np.abs(Gz[:6] - G0).max() / np.abs(G0).max())
+    assert errs[1] < errs[0] / 5 and errs[1] < 1e-3
+
+
+def test_bad_tau():
+    A, Bc, Bs = _model()
+    with pytest.raises(ValueError, match="tau"):
+        lagged_rotating_zoh(A, Bc, Bs, even_widths(1.0, 4), 0.0)
