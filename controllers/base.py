@@ -112,6 +112,9 @@ class Controller(ABC):
         self.config = config
         self.vehicle = config.spec()
         self.steady_unit_rates: Mapping[str, float] = {}
+        #: The DOFs this design holds (the runner scores these): the vehicle's by default; a
+        #: design that holds others (e.g. all six of odyssey4) sets its own.
+        self.held_dofs: tuple[str, ...] = tuple(self.vehicle.held_dofs)
 
     @classmethod
     def make_config(cls, **options: Any) -> ControllerConfig:

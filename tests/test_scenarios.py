@@ -40,6 +40,7 @@ def test_registry_names_exact() -> None:
         "noisy",
         "surge-only",
         "pitch-only",
+        "station-keeping",
     ]
     assert list(SCENARIOS) == list_scenarios()
     for name, sc in SCENARIOS.items():

@@ -28,6 +28,14 @@ Registered scenarios (:data:`SCENARIOS`, look-up with :func:`get_scenario`)
     ``X0 = 0.3 m`` only.
 ``pitch-only``
     ``theta0 = 5 deg`` nose-up only.
+``station-keeping``
+    A 6-DOF start for a vehicle held in every DOF (``odyssey4`` with its cross-body
+    thrusters): pose ``eta0 = [0.3 m, 0.2 m, 0.3 m, 5 deg, 5 deg, 10 deg]`` (``X, Y, Z, phi,
+    theta, psi``; roll included, which only the hydrostatics restore), at rest, in a 3-D
+    current ``(0.05, 0.03, 0.01) m/s`` (``X, Y, Z``), no noise, 60 s. The paper-state
+    ``initial_state`` is the same start's ``(X, Z, theta)`` part. Scenarios with an
+    ``initial_pose`` start the plant with :meth:`Simulator.reset(pose=..., velocity=...)
+    <odyssey_sim.plant.simulator.Simulator.reset>`.
 
 Measurement noise
 -----------------
@@ -165,12 +173,18 @@ class Scenario:
         ``x(0) = [X, Z, theta, Xdot, Zdot, thetadot]`` (m, m, rad, m/s, m/s, rad/s), paper frame.
     initial_assembly_angle : float
         ``alpha(0)`` (rad): thrust along ``(cos alpha, sin alpha)`` in body ``(x, z)``.
-    current : sequence of 2 float
-        Steady inertial water current, paper-frame ``(X, Z)`` components (m/s; ``Z`` down).
+    current : sequence of 2 or 3 float
+        Steady inertial water current, paper-frame ``(X, Z)`` or ``(X, Y, Z)`` components (m/s;
+        ``Z`` down).
     noise_std : sequence of 6 float
         Measurement-noise standard deviations per paper state (``>= 0``; zeros = no noise).
     duration_s : float
         Default run length (s, ``> 0``).
+    initial_pose : sequence of 6 float or None
+        A 6-DOF start ``eta0 = [X, Y, Z, phi, theta, psi]`` (m, rad); ``None``: the paper
+        state ``initial_state`` (pure surge/heave/pitch) is the start.
+    initial_velocity : sequence of 6 float or None
+        With ``initial_pose``: the body velocity ``nu0 = [u, v, w, p, q, r]`` (``None``: rest).
 
     Every field is validated on construction (also by :func:`dataclasses.replace`); a bad value
     raises :class:`~odyssey_sim.errors.InputError` naming the field. Vectors are stored as
@@ -184,6 +198,8 @@ class Scenario:
     current: tuple[float, float] = (0.0, 0.0)
     noise_std: tuple[float, ...] = (0.0,) * 6
     duration_s: float = 30.0
+    initial_pose: tuple[float, ...] | None = None
+    initial_velocity: tuple[float, ...] | None = None
 
     def __post_init__(self) -> None:
         if not isinstance(self.name, str) or not self.name.strip():
@@ -199,7 +215,14 @@ class Scenario:
             "initial_assembly_angle",
             _real(self.initial_assembly_angle, "initial_assembly_angle"),
         )
-        set_(self, "current", _vector(self.current, 2, "current"))
+        n_current = len(self.current) if isinstance(self.current, (tuple, list)) else 2
+        set_(self, "current", _vector(self.current, 3 if n_current == 3 else 2, "current"))
+        if self.initial_pose is not None:
+            set_(self, "initial_pose", _vector(self.initial_pose, 6, "initial_pose"))
+        if self.initial_velocity is not None:
+            if self.initial_pose is None:
+                raise InputError("scenario field 'initial_velocity' needs an 'initial_pose'")
+            set_(self, "initial_velocity", _vector(self.initial_velocity, 6, "initial_velocity"))
         noise = _vector(self.noise_std, 6, "noise_std")
         if any(s < 0 for s in noise):
             raise InputError(f"scenario field 'noise_std' must be >= 0, got {list(noise)}")
@@ -216,7 +239,7 @@ class Scenario:
 
     @property
     def current_vector(self) -> np.ndarray:
-        """``current`` as a new float array (2,), paper ``(X, Z)`` (m/s)."""
+        """``current`` as a new float array, paper ``(X, Z)`` (2,) or ``(X, Y, Z)`` (3,) (m/s)."""
         return np.array(self.current, dtype=float)
 
     @property
@@ -239,9 +262,25 @@ class Scenario:
             "description": self.description,
             "initial_state": dict(zip(STATE_NAMES, self.initial_state, strict=True)),
             "initial_assembly_angle": self.initial_assembly_angle,
-            "current": {"X": self.current[0], "Z": self.current[1]},
+            "current": dict(
+                zip(
+                    ("X", "Y", "Z") if len(self.current) == 3 else ("X", "Z"),
+                    self.current,
+                    strict=True,
+                )
+            ),
             "noise_std": dict(zip(STATE_NAMES, self.noise_std, strict=True)),
             "duration_s": self.duration_s,
+            **(
+                {}
+                if self.initial_pose is None
+                else {
+                    "initial_pose": dict(zip(POSE_NAMES, self.initial_pose, strict=True)),
+                    "initial_velocity": dict(
+                        zip(VELOCITY_NAMES, self.initial_velocity or (0.0,) * 6, strict=True)
+                    ),
+                }
+            ),
         }
 
 
@@ -257,6 +296,18 @@ SENSOR_NOISE_STD: tuple[float, ...] = (
     0.005,
     math.radians(0.5),
 )
+
+#: 6-DOF station-keeping start: X, Y, Z (m), phi, theta, psi (rad); see the module docstring.
+STATION_KEEPING_POSE: tuple[float, ...] = (
+    0.3,
+    0.2,
+    0.3,
+    math.radians(5.0),
+    math.radians(5.0),
+    math.radians(10.0),
+)
+POSE_NAMES: tuple[str, ...] = ("X", "Y", "Z", "phi", "theta", "psi")
+VELOCITY_NAMES: tuple[str, ...] = ("u", "v", "w", "p", "q", "r")
 
 _SCENARIO_LIST = (
     Scenario(
@@ -291,6 +342,15 @@ _SCENARIO_LIST = (
         "pitch-only",
         "theta0 = 5 deg nose-up only, at rest",
         (0.0, 0.0, math.radians(5.0), 0.0, 0.0, 0.0),
+    ),
+    Scenario(
+        "station-keeping",
+        "6-DOF offset 0.3/0.2/0.3 m, roll/pitch 5 deg, yaw 10 deg, at rest, 3-D current "
+        "(0.05, 0.03, 0.01) m/s",
+        (STATION_KEEPING_POSE[0], STATION_KEEPING_POSE[2], STATION_KEEPING_POSE[4], 0.0, 0.0, 0.0),
+        current=(0.05, 0.03, 0.01),
+        duration_s=60.0,
+        initial_pose=STATION_KEEPING_POSE,
     ),
 )
 

@@ -1,4 +1,10 @@
-"""Analytic continuous-time 3-DOF (surge, heave, pitch) model of a vehicle about hover.
+"""Analytic continuous-time linear models of a vehicle about its equilibrium.
+
+:func:`hover_linear_model` is the paper's 3-DOF (surge, heave, pitch) model, derived below;
+:func:`six_dof_linear_model` / :func:`dof_linear_model` give any held DOFs (e.g. a surface
+vessel's horizontal ``(X, Y, psi)``, :func:`horizontal_linear_model`) with the generalized
+forces as inputs, and :func:`thruster_input_matrix` maps every thruster's thrust at given unit
+angles to those forces (documented on the function).
 
 State ``x = [X, Z, theta, Xdot, Zdot, thetadot]`` and inputs ``u = [u_U, u_V]`` (body-frame
 force at the assembly axis), as fixed in :mod:`odyssey_sim.conventions`. Linearizing Fossen's
@@ -25,14 +31,16 @@ import it.
 
 from __future__ import annotations
 
+from collections.abc import Mapping, Sequence
 from dataclasses import dataclass
 
 import numpy as np
 import scipy.linalg
 
 from odyssey_sim.conventions import INPUT_NAMES, STATE_NAMES
+from odyssey_sim.errors import InputError
 from odyssey_sim.vehicles.catalog import DEFAULT_VEHICLE, get_vehicle
-from odyssey_sim.vehicles.spec import VehicleSpec
+from odyssey_sim.vehicles.spec import DOF_NAMES, VehicleSpec, rotate_about
 
 _LONGITUDINAL = [0, 2, 4]  # u, w, q in the 6-DOF body velocity
 
@@ -127,3 +135,164 @@ def transmission_zeros(model: LinearModel) -> np.ndarray:
     pencil_e = np.block([[np.eye(n), np.zeros((n, m))], [np.zeros((p, n + m))]])
     eig = scipy.linalg.eigvals(pencil_a, pencil_e)
     return np.sort_complex(eig[np.isfinite(eig)])
+
+
+# ---- any held DOFs, any actuator layout (issue 11: several units, surface vessels) ----------
+#: Generalized force names of the DOFs (:data:`~odyssey_sim.vehicles.spec.DOF_NAMES` order).
+FORCE_NAMES: dict[str, str] = {"X": "X", "Y": "Y", "Z": "Z", "phi": "K", "theta": "M", "psi": "N"}
+
+
+def _dof_indices(dofs: Sequence[str]) -> list[int]:
+    idx = []
+    for d in dofs:
+        if d not in DOF_NAMES:
+            raise InputError(f"dofs must be among {DOF_NAMES}, got {tuple(dofs)!r}", "dofs")
+        idx.append(DOF_NAMES.index(d))
+    if not idx or len(set(idx)) != len(idx):
+        raise InputError(f"dofs must be distinct and non-empty, got {tuple(dofs)!r}", "dofs")
+    return idx
+
+
+def restoring_matrix_6dof(vehicle: VehicleSpec | str = DEFAULT_VEHICLE) -> np.ndarray:
+    """Linear hydrostatic restoring ``G`` (6x6) about the equilibrium, ``g(eta) = G eta``.
+
+    A surface vessel's waterplane matrix (:class:`~odyssey_sim.vehicles.spec.Hull`), plus the
+    submerged buoyancy ``B`` at ``r_b = (x_b, y_b, z_b)`` with ``B = W``: to first order in the
+    Euler angles the body-frame buoyancy is ``B (theta, -phi, -1)`` (z down), whose moment
+    ``r_b x f_b`` gives ``G_44 = G_55 = -z_b B`` (``B BG`` for a CB ``BG`` above the CG),
+    ``G_64 = x_b B`` and ``G_65 = y_b B`` (Fossen 2021, eq. 4.17 with ``r_g = 0``).
+    """
+    hull = get_vehicle(vehicle).hull
+    g = hull.restoring_matrix()
+    x_b, y_b, z_b = hull.center_of_buoyancy
+    b = hull.buoyancy
+    g[3, 3] += -z_b * b
+    g[4, 4] += -z_b * b
+    g[5, 3] += x_b * b
+    g[5, 4] += y_b * b
+    return g
+
+
+def six_dof_linear_model(vehicle: VehicleSpec | str = DEFAULT_VEHICLE) -> LinearModel:
+    """The 12-state linear model about the equilibrium (hover, or floating at the design draft).
+
+    ``x = [eta; eta_dot]`` with ``eta = [X, Y, Z, phi, theta, psi]``, inputs the generalized
+    body forces ``tau = [X, Y, Z, K, M, N]`` at the CG. At rest and upright ``J(eta) = I`` and
+    the quadratic drag, Coriolis/Munk terms and fin lift are second order, so::
+
+        M eta_ddot + D_L eta_dot + G eta = tau,    M = M_RB + M_A (6x6, every coupling kept)
+
+    ``A = [[0, I], [-M^-1 G, -M^-1 D_L]]``, ``B = [[0], [M^-1]]``, ``G`` from
+    :func:`restoring_matrix_6dof`.
+    """
+    hull = get_vehicle(vehicle).hull
+    m_inv = np.linalg.inv(hull.rigid_body_mass_matrix() + hull.added_mass_matrix())
+    a = np.zeros((12, 12))
+    a[:6, 6:] = np.eye(6)
+    a[6:, :6] = -m_inv @ restoring_matrix_6dof(vehicle)
+    a[6:, 6:] = -m_inv @ hull.linear_damping_matrix()
+    b = np.zeros((12, 6))
+    b[6:, :] = m_inv
+    names = DOF_NAMES + tuple(f"{d}dot" for d in DOF_NAMES)
+    return LinearModel(A=a, B=b, state_names=names, input_names=tuple(FORCE_NAMES.values()))
+
+
+def dof_linear_model(
+    vehicle: VehicleSpec | str = DEFAULT_VEHICLE, dofs: Sequence[str] | None = None
+) -> LinearModel:
+    """The linear model of the held DOFs ``dofs`` (default the vehicle's ``held_dofs``).
+
+    The rows and columns of :func:`six_dof_linear_model` for ``x = [q; q_dot]``,
+    ``q = eta[dofs]``, and inputs the generalized forces of those DOFs. It is the exact
+    derivative at the equilibrium with the other DOFs *free and at rest* (``M^-1`` is the
+    full 6x6 inverse, then restricted), which is what a finite-difference identification of
+    the plant measures; it neglects the other DOFs' later motion (for a surface vessel roll
+    is coupled to sway through ``M_A``: a 0.05 % effect for CSAD). For Odyssey IV's
+    ``(X, Z, theta)`` it equals :func:`hover_linear_model`'s state part, since ``M_A`` does
+    not couple the longitudinal DOFs to the lateral ones.
+    """
+    spec = get_vehicle(vehicle)
+    dofs = tuple(spec.held_dofs if dofs is None else dofs)
+    idx = _dof_indices(dofs)
+    full = six_dof_linear_model(spec)
+    states = idx + [6 + i for i in idx]
+    a = full.A[np.ix_(states, states)]
+    b = full.B[np.ix_(states, idx)]
+    names = tuple(dofs) + tuple(f"{d}dot" for d in dofs)
+    return LinearModel(A=a, B=b, state_names=names, input_names=tuple(FORCE_NAMES[d] for d in dofs))
+
+
+def horizontal_linear_model(vehicle: VehicleSpec | str = "csad") -> LinearModel:
+    """The horizontal (surge, sway, yaw) model of a surface vessel: ``dofs = (X, Y, psi)``.
+
+    ``x = [X, Y, psi, Xdot, Ydot, psidot]``, inputs ``[X, Y, N]`` (N, N, N m) at the CG.
+    """
+    return dof_linear_model(vehicle, ("X", "Y", "psi"))
+
+
+def unit_angles_tuple(
+    vehicle: VehicleSpec, angles: Mapping[str, float] | Sequence[float] | float | None
+) -> tuple[float, ...]:
+    """Every azimuth unit's angle (rad) from a mapping by name, a sequence in unit order, one
+    number for all, or ``None`` (all 0)."""
+    k = len(vehicle.azimuth_units)
+    if angles is None:
+        return (0.0,) * k
+    if isinstance(angles, Mapping):
+        unknown = sorted(set(angles) - {u.name for u in vehicle.azimuth_units})
+        if unknown:
+            raise InputError(f"angles: no azimuth unit named {unknown[0]!r}", "angles")
+        return tuple(float(angles.get(u.name, 0.0)) for u in vehicle.azimuth_units)
+    if isinstance(angles, (int, float)) and not isinstance(angles, bool):
+        return (float(angles),) * k
+    out = tuple(float(a) for a in angles)
+    if len(out) != k:
+        raise InputError(f"angles: {len(out)} values for {k} azimuth units", "angles")
+    return out
+
+
+def thruster_geometry(
+    vehicle: VehicleSpec | str, angles: Mapping[str, float] | Sequence[float] | float | None = None
+) -> tuple[np.ndarray, np.ndarray]:
+    """Body-frame position (m, from the CG) and thrust direction of every thruster, ``(m, 3)``
+    each, in :attr:`~odyssey_sim.vehicles.spec.VehicleSpec.all_thrusters` order, with each
+    unit at its angle: a unit's thruster sits at ``p_u + R(alpha) r`` and pushes along
+    ``R(alpha) d`` (``R`` the rotation by the unit angle about its axis, Rodrigues)."""
+    spec = get_vehicle(vehicle)
+    alphas = unit_angles_tuple(spec, angles)
+    pos, dirs = [], []
+    for unit, alpha in zip(spec.azimuth_units, alphas, strict=True):
+        for t in unit.thrusters:
+            pos.append(np.asarray(unit.axis_point) + rotate_about(unit.axis, alpha, t.position))
+            dirs.append(rotate_about(unit.axis, alpha, t.direction))
+    for t in spec.fixed_thrusters:
+        pos.append(np.asarray(t.position, dtype=float))
+        dirs.append(np.asarray(t.direction, dtype=float))
+    return np.array(pos).reshape(-1, 3), np.array(dirs).reshape(-1, 3)
+
+
+def thruster_input_matrix(
+    vehicle: VehicleSpec | str = DEFAULT_VEHICLE,
+    dofs: Sequence[str] | None = None,
+    angles: Mapping[str, float] | Sequence[float] | float | None = None,
+) -> np.ndarray:
+    """``T`` (len(dofs) x m): generalized forces of ``dofs`` per newton of thrust *command* of
+    each thruster (columns in ``all_thrusters`` order), the units at ``angles``.
+
+    Thruster ``j`` at body position ``r_j`` pushing along the unit vector ``d_j`` with gain
+    ``k_j`` (delivered = ``k_j`` x command, in steady state) gives the body wrench
+    ``k_j [d_j; r_j x d_j]`` at the CG; at the equilibrium attitude the body axes are the
+    inertial ones, so that wrench *is* the generalized force of ``eta = [X, Y, Z, phi, theta,
+    psi]`` (force rows X, Y, Z; moment rows K, M, N), and the rows of ``dofs`` are kept::
+
+        tau_dofs = T(alpha) f,      T[:, j] = k_j [d_j; r_j x d_j][dofs]
+
+    With :func:`dof_linear_model` the thrusters' input matrix is ``B @ T``. ``dofs``
+    defaults to the vehicle's held DOFs; ``angles`` as in :func:`unit_angles_tuple`.
+    """
+    spec = get_vehicle(vehicle)
+    idx = _dof_indices(spec.held_dofs if dofs is None else dofs)
+    pos, dirs = thruster_geometry(spec, angles)
+    gains = np.array([t.gain for t in spec.all_thrusters])
+    wrench = np.vstack((dirs.T, np.cross(pos, dirs).T)) * gains  # (6, m)
+    return wrench[idx, :]

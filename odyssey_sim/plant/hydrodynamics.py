@@ -22,6 +22,15 @@ Equations (Fossen 2021, eqs. 6.1, 10.3), body frame at the CG, relative velocity
   hover (no axial flow) and couples heave and pitch in a current.
 * Buoyancy ``B`` acts upward at the centre of buoyancy (``BG`` above the CG): with gravity
   (applied by MuJoCo at the CG) it gives the restoring moment ``W BG sin(theta)``.
+* Waterplane restoring of a surface vessel (a hull with a restoring matrix ``G``, Fossen
+  2021 eq. 4.35): its buoyancy equals its weight and acts at the CG, cancelling MuJoCo's
+  gravity exactly at the floating equilibrium, and every change is the linear
+  ``g_G = -G eta`` (paper frame, body axes) with ``eta = [X, Y, Z, phi, theta, psi]`` from
+  that equilibrium. Only ``Z = -z_mj`` (world), ``phi = atan2(R_21, R_22)`` and
+  ``theta = asin(R_20)`` (``R`` the MuJoCo world-from-body rotation; the formulas of
+  :mod:`odyssey_sim.plant.state`) enter; ``-FLIP6 G eta`` is the MuJoCo body wrench.
+  It is the linear model MCSimPython and Fossen's DP models use: exact for the small heave,
+  roll and pitch of station keeping, not for capsizing.
 
 Why this route (and not MuJoCo built-ins)
 -----------------------------------------
@@ -50,6 +59,7 @@ they are mapped to the MuJoCo body frame (x forward, y port, z up) by the consta
 
 from __future__ import annotations
 
+import math
 from dataclasses import dataclass
 
 import mujoco
@@ -66,7 +76,7 @@ class HydroSwitches:
     added_mass: bool = True
     damping: bool = True
     fin_lift: bool = True
-    buoyancy: bool = True
+    buoyancy: bool = True  # hydrostatics: buoyancy and, for a surface vessel, G
 
 
 class Hydrodynamics:
@@ -110,6 +120,11 @@ class Hydrodynamics:
         )
         self.buoyancy_force = hull.buoyancy
         self.cb_mj = FLIP @ np.array(hull.center_of_buoyancy)
+        #: Columns (Z, phi, theta) of ``FLIP6 G``: MuJoCo body wrench per unit of each; None
+        #: for a submerged hull.
+        self.restoring_mj = (
+            (FLIP6 @ hull.restoring_matrix())[:, 2:5] if hull.is_surface_vessel else None
+        )
 
         m_body = self._body_mass_matrix(model)
         self.m_body = m_body
@@ -133,7 +148,13 @@ class Hydrodynamics:
         return m
 
     # ------------------------------------------------------------------------------------
-    def wrench(self, rot: np.ndarray, v_body: np.ndarray, w_body: np.ndarray) -> np.ndarray:
+    def wrench(
+        self,
+        rot: np.ndarray,
+        v_body: np.ndarray,
+        w_body: np.ndarray,
+        pos: np.ndarray | None = None,
+    ) -> np.ndarray:
         """Hydrodynamic body wrench ``g`` (MuJoCo body frame, [force; moment] at the CG)
         excluding the inertial term ``-M_A S qacc``.
 
@@ -141,6 +162,8 @@ class Hydrodynamics:
         ----------
         rot : world-from-body rotation (3x3).
         v_body, w_body : body-frame linear (m/s) and angular (rad/s) velocity of the hull.
+        pos : world position of the CG (MuJoCo frame, m); only the waterplane restoring of a
+            surface vessel uses it (default: at the equilibrium height).
         """
         sw = self.switches
         v_r = v_body - rot.T @ self.current_world_mj
@@ -165,6 +188,12 @@ class Hydrodynamics:
             f_b = self.buoyancy_force * rot[2, :]  # R^T (0, 0, B)
             g[:3] += f_b
             g[3:] += np.cross(self.cb_mj, f_b)
+        if sw.buoyancy and self.restoring_mj is not None:
+            heave = 0.0 if pos is None else -float(pos[2])
+            eta = np.array(
+                [heave, np.arctan2(rot[2, 1], rot[2, 2]), np.arcsin(np.clip(rot[2, 0], -1, 1))]
+            )
+            g -= self.restoring_mj @ eta
         return g
 
     def solve(
@@ -180,7 +209,7 @@ class Hydrodynamics:
         """
         rot = data.xmat[self.hull_id].reshape(3, 3)
         qvel = data.qvel
-        g = self.wrench(rot, rot.T @ qvel[:3], qvel[3:6]) + self.external_wrench
+        g = self.wrench(rot, rot.T @ qvel[:3], qvel[3:6], data.qpos[:3]) + self.external_wrench
         f_mj = data.qfrc_actuator + data.qfrc_passive - data.qfrc_bias
         rhs = f_mj.copy()
         rhs[:3] = rot.T @ f_mj[:3]
@@ -272,6 +301,14 @@ def _compile_apply(h: Hydrodynamics):
             f"    g4 += ({bz!r}) * fbx - ({bx!r}) * fbz",
             f"    g5 += ({bx!r}) * fby - ({by!r}) * fbx",
         ]
+    if sw.buoyancy and h.restoring_mj is not None:
+        lines += [
+            "    ez = -data.qpos[2]",
+            "    ephi = atan2(r21, r22)",
+            "    eth = asin(min(1.0, max(-1.0, r20)))",
+        ]
+        for i in range(6):
+            lines.append(f"    g{i} -= {_lin(h.restoring_mj, i, ('ez', 'ephi', 'eth'))}")
     nv = h.nv
     lines += [
         "    act = data.qfrc_actuator.tolist()",
@@ -300,6 +337,10 @@ def _compile_apply(h: Hydrodynamics):
         "r00 * q0 + r01 * q1 + r02 * q2, r10 * q0 + r11 * q1 + r12 * q2, "
         f"r20 * q0 + r21 * q1 + r22 * q2, q3, q4, q5{rest})",
     ]
-    namespace: dict[str, object] = {"ext": h.external_wrench}
+    namespace: dict[str, object] = {
+        "ext": h.external_wrench,
+        "atan2": math.atan2,
+        "asin": math.asin,
+    }
     exec("\n".join(lines), namespace)  # noqa: S102 - generated from our own coefficients
     return namespace["apply"]

@@ -122,18 +122,26 @@ def _thruster_actuator(t: Thruster, thrust_lag: bool) -> str:
     )
 
 
-def _pod(t: Thruster, indent: str) -> str:
+def _visual_scale(vehicle: VehicleSpec) -> float:
+    """Size of pods and shafts relative to Odyssey IV's (1 for a submerged hull; a surface
+    vessel's scale with its beam, so a lab model's pods are not drawn as large as a 2 m AUV's)."""
+    beam = vehicle.hull.beam
+    return 1.0 if beam is None else min(1.0, beam / 1.5)
+
+
+def _pod(t: Thruster, indent: str, scale: float = 1.0) -> str:
     """A thruster's visual pod (a cylinder along its thrust direction) and its site."""
     pos = _vec(_mj(t.position))
     zaxis = _vec(_mj(t.direction))
+    size = f"{_fmt(0.06 * scale)} {_fmt(0.15 * scale)}"
     return (
         f'{indent}<geom name="pod_{t.name}" class="visual" type="cylinder" pos="{pos}"\n'
-        f'{indent}      size="0.06 0.15" zaxis="{zaxis}" material="pod_black"/>\n'
+        f'{indent}      size="{size}" zaxis="{zaxis}" material="pod_black"/>\n'
         f'{indent}<site name="{t.name}" pos="{pos}" size="0.03"/>'
     )
 
 
-def _unit_body(unit: AzimuthUnit) -> str:
+def _unit_body(unit: AzimuthUnit, scale: float = 1.0) -> str:
     axis = _vec(_mj(unit.axis))
     i_u = _unit_inertia_mj(unit)
     inertia = _vec([i_u[0, 0], i_u[1, 1], i_u[2, 2], i_u[0, 1], i_u[0, 2], i_u[1, 2]])
@@ -144,14 +152,14 @@ def _unit_body(unit: AzimuthUnit) -> str:
         joint_limit = "<!-- hard angle limit -->"
         rng = f' range="{_vec(unit.angle_range)}" limited="true"'
     offsets = [np.asarray(_mj(t.position)) for t in unit.thrusters]
-    half_len = max(0.05, max(abs(float(o @ _mj(unit.axis))) for o in offsets))
-    pods = "\n".join(_pod(t, "        ") for t in unit.thrusters)
+    half_len = max(0.05 * scale, max(abs(float(o @ _mj(unit.axis))) for o in offsets))
+    pods = "\n".join(_pod(t, "        ", scale) for t in unit.thrusters)
     return f"""      <body name="{unit.name}" pos="{_vec(_mj(unit.axis_point))}">
         {joint_limit}
         <joint name="{unit.name}" type="hinge" axis="{axis}"{rng}/>
         <inertial pos="0 0 0" mass="{_fmt(unit.mass)}" fullinertia="{inertia}"/>
         <geom name="shaft_{unit.name}" class="visual" type="cylinder"
-              size="0.025 {_fmt(half_len)}" zaxis="{axis}" material="shaft_steel"/>
+              size="{_fmt(0.025 * scale)} {_fmt(half_len)}" zaxis="{axis}" material="shaft_steel"/>
 {pods}
       </body>"""
 
@@ -176,6 +184,23 @@ def _fins(vehicle: VehicleSpec) -> str:
     return "\n".join(out)
 
 
+def _hull_geom(vehicle: VehicleSpec) -> str:
+    """The hull's visual: an ellipsoid of length x diameter (submerged), or for a surface
+    vessel a box of length x beam x draft under the waterline (the body origin's height)."""
+    hull = vehicle.hull
+    if hull.beam is not None and hull.draft is not None:
+        size = f"{_fmt(hull.length / 2)} {_fmt(hull.beam / 2)} {_fmt(hull.draft / 2)}"
+        return (
+            f'      <geom name="hull" class="visual" type="box" size="{size}"\n'
+            f'            pos="0 0 {_fmt(-hull.draft / 2)}" material="hull_yellow"/>'
+        )
+    a, b = hull.length / 2, hull.diameter / 2
+    return (
+        f'      <geom name="hull" class="visual" type="ellipsoid" size="{_fmt(a)} {_fmt(b)} '
+        f'{_fmt(b)}"\n            material="hull_yellow"/>'
+    )
+
+
 def build_mjcf(
     vehicle: VehicleSpec,
     *,
@@ -197,13 +222,12 @@ def build_mjcf(
     hull = vehicle.hull
     m_h, c_h, i_h = hull_inertial(vehicle)
     full_inertia = [i_h[0, 0], i_h[1, 1], i_h[2, 2], i_h[0, 1], i_h[0, 2], i_h[1, 2]]
-    a, b = hull.length / 2, hull.diameter / 2
     cb = _mj(hull.center_of_buoyancy)
     fixed_sites = "\n".join(
         f'      <site name="{t.name}" pos="{_vec(_mj(t.position))}" size="0.03"/>'
         for t in vehicle.fixed_thrusters
     )
-    units = "\n".join(_unit_body(u) for u in vehicle.azimuth_units)
+    units = "\n".join(_unit_body(u, _visual_scale(vehicle)) for u in vehicle.azimuth_units)
     actuators: list[str] = []
     for u in vehicle.azimuth_units:
         actuators += [_thruster_actuator(t, thrust_lag) for t in u.thrusters]
@@ -308,8 +332,7 @@ def build_mjcf(
       <freejoint name="root"/>
       <!-- hull {_fmt(m_h)} kg; with the units {_fmt(hull.mass)} kg, CG at the origin -->
       <inertial pos="{_vec(c_h)}" mass="{_fmt(m_h)}" fullinertia="{_vec(full_inertia)}"/>
-      <geom name="hull" class="visual" type="ellipsoid" size="{_fmt(a)} {_fmt(b)} {_fmt(b)}"
-            material="hull_yellow"/>
+{_hull_geom(vehicle)}
 {body}
     </body>
   </worldbody>
@@ -331,7 +354,11 @@ def build_mjcf(
 
 def committed_models() -> dict[str, Path]:
     """The generated MJCF files kept in ``mjcf/``: vehicle name -> path."""
-    return {"odyssey4": DEFAULT_MJCF, "odyssey4-twin": mjcf_path("odyssey4-twin.xml")}
+    return {
+        "odyssey4": DEFAULT_MJCF,
+        "odyssey4-twin": mjcf_path("odyssey4-twin.xml"),
+        "csad": mjcf_path("csad.xml"),
+    }
 
 
 def write_committed_models() -> list[Path]:

@@ -226,23 +226,46 @@ class Simulator:
         state: np.ndarray | None = None,
         assembly_angle: float | Mapping[str, float] = 0.0,
         assembly_rate: float | Mapping[str, float] = 0.0,
+        *,
+        pose: np.ndarray | None = None,
+        velocity: np.ndarray | None = None,
     ) -> None:
         """Put the vehicle at paper state ``state`` (pure surge/heave/pitch; zeros = hover).
 
         ``assembly_angle`` / ``assembly_rate``: every unit's angle (rad) and rate (rad/s), one
         number for all units or a mapping by unit name (units left out start at 0).
+
+        ``pose`` / ``velocity`` (6-DOF, instead of ``state``): the Fossen pose
+        ``eta = [X, Y, Z, phi, theta, psi]`` (m, rad; ZYX Euler angles, Fossen eq. 2.18) and
+        body velocity ``nu = [u, v, w, p, q, r]`` (m/s, rad/s); either may be left out (zero).
         """
-        x = np.zeros(6) if state is None else np.asarray(state, dtype=float)
-        if x.shape != (6,) or not np.all(np.isfinite(x)):
-            raise InputError(f"initial state must be 6 finite numbers, got {state!r}")
+        # ---- 6-DOF pose/velocity (issue 11) ----
+        six_dof = pose is not None or velocity is not None
+        if six_dof:
+            if state is not None:
+                raise InputError("give the initial state as state or as pose/velocity, not both")
+            eta = _six(pose, "initial pose")
+            nu = _six(velocity, "initial velocity")
+        else:
+            x = np.zeros(6) if state is None else np.asarray(state, dtype=float)
+            if x.shape != (6,) or not np.all(np.isfinite(x)):
+                raise InputError(f"initial state must be 6 finite numbers, got {state!r}")
         angles = self._per_unit(assembly_angle, "initial assembly angle")
         rates = self._per_unit(assembly_rate, "initial assembly rate")
         m, d = self.model, self.data
         mujoco.mj_resetData(m, d)
-        d.qpos[0:3] = [x[0], 0.0, -x[1]]
-        d.qpos[3:7] = pitch_quat_mj(x[2])
-        d.qvel[0:3] = [x[3], 0.0, -x[4]]
-        d.qvel[3:6] = [0.0, -x[5], 0.0]
+        if six_dof:
+            quat = euler_quat_mj(eta[3], eta[4], eta[5])
+            d.qpos[0:3] = FLIP @ eta[:3]
+            d.qpos[3:7] = quat
+            d.qvel[0:3] = quat_to_rotation(quat) @ (FLIP @ nu[:3])  # world linear velocity
+            d.qvel[3:6] = FLIP @ nu[3:]  # body angular velocity
+        else:
+            d.qpos[0:3] = [x[0], 0.0, -x[1]]
+            d.qpos[3:7] = pitch_quat_mj(x[2])
+            d.qvel[0:3] = [x[3], 0.0, -x[4]]
+            d.qvel[3:6] = [0.0, -x[5], 0.0]
+        # ---- end 6-DOF ----
         for unit in self.units:
             d.qpos[unit.qpos] = angles[unit.name]
             d.qvel[unit.dof] = rates[unit.name]
@@ -489,6 +512,30 @@ class Simulator:
         x = self.paper_state()
         theta_ddot = -qacc[4]
         return np.array([x[3], x[4], x[5], qacc[0], -qacc[2], theta_ddot])
+
+
+def _six(value: np.ndarray | None, what: str) -> np.ndarray:
+    """A finite 6-vector (zeros for ``None``)."""
+    v = np.zeros(6) if value is None else np.asarray(value, dtype=float)
+    if v.shape != (6,) or not np.all(np.isfinite(v)):
+        raise InputError(f"{what} must be 6 finite numbers, got {value!r}")
+    return v
+
+
+def euler_quat_mj(phi: float, theta: float, psi: float) -> np.ndarray:
+    """MuJoCo quaternion (wxyz, world-from-hull) of Fossen ZYX Euler angles (rad).
+
+    Fossen's NED-from-body quaternion of ``(phi, theta, psi)`` mapped through the frame flip
+    ``diag(1, -1, -1)`` (a rotation by pi about x): its ``y`` and ``z`` components change sign.
+    """
+    cr, sr = math.cos(phi / 2), math.sin(phi / 2)
+    cp, sp = math.cos(theta / 2), math.sin(theta / 2)
+    cy, sy = math.cos(psi / 2), math.sin(psi / 2)
+    w = cr * cp * cy + sr * sp * sy
+    x = sr * cp * cy - cr * sp * sy
+    y = cr * sp * cy + sr * cp * sy
+    z = cr * cp * sy - sr * sp * cy
+    return np.array([w, x, -y, -z])
 
 
 def _current3(current: tuple[float, ...]) -> tuple[float, float, float]:

@@ -12,6 +12,7 @@ from collections.abc import Callable
 from dataclasses import dataclass
 
 from odyssey_sim.errors import InputError
+from odyssey_sim.vehicles.csad import DEFAULT_CSAD_PARAMS, csad
 from odyssey_sim.vehicles.odyssey4 import odyssey4, odyssey4_twin
 from odyssey_sim.vehicles.params import DEFAULT_PARAMS
 from odyssey_sim.vehicles.spec import VehicleSpec
@@ -30,6 +31,7 @@ class Registration:
 _REGISTRY: dict[str, Registration] = {
     "odyssey4": Registration(odyssey4, DEFAULT_PARAMS),  # type: ignore[arg-type]
     "odyssey4-twin": Registration(odyssey4_twin, DEFAULT_PARAMS),  # type: ignore[arg-type]
+    "csad": Registration(csad, DEFAULT_CSAD_PARAMS),  # type: ignore[arg-type]
 }
 _CACHE: dict[str, VehicleSpec] = {}
 

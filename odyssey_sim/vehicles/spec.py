@@ -190,6 +190,25 @@ class Hull:
     ``added_mass`` ``M_A`` and ``linear_damping`` ``D_L`` are 6x6; ``quadratic_damping`` the
     diagonal ``d`` of ``diag(d)|nu|nu``; ``buoyancy`` ``B`` (N) acts up at
     ``center_of_buoyancy``; ``length``/``diameter`` give the visual ellipsoid.
+
+    Surface vessels
+    ---------------
+    A floating hull's buoyancy changes with heave, roll and pitch (its waterplane), which a
+    constant ``B`` at a CB cannot give (a submerged body has no heave stiffness). For it:
+
+    * ``restoring`` — Fossen's linear hydrostatic restoring matrix ``G`` (6x6, 2021 eq. 4.35)
+      about the **floating equilibrium** (design draft, upright): the generalized restoring
+      force is ``g(eta) = G eta`` with ``eta = [X, Y, Z, phi, theta, psi]`` measured from that
+      equilibrium (``Z`` down, the paper frame), i.e. the hydrodynamics add ``-G eta`` to the
+      body wrench. Heave ``G_33 = rho g A_wp``, roll ``G_44 = rho g V GM_T``, pitch
+      ``G_55 = rho g V GM_L``, and the heave-pitch coupling ``G_35 = G_53`` of a waterplane
+      whose centroid is not under the CG. Only the ``Z``, ``phi`` and ``theta`` columns may be
+      non-zero (water does not care where the vessel is or where it points), and the symmetric
+      part must be positive semidefinite (otherwise the water would create energy).
+      ``buoyancy`` must then equal the weight and act at the CG (``center_of_buoyancy`` 0):
+      it cancels gravity exactly at the equilibrium and ``G`` carries every change.
+    * ``beam`` and ``draft`` (m) — the visual box of a ship-like hull (``diameter`` is then
+      unused by the visuals).
     """
 
     mass: float
@@ -204,6 +223,9 @@ class Hull:
     fins: tuple[FinPair, ...] = ()
     rho: float = 1025.0
     gravity: float = 9.81
+    restoring: Matrix6 | None = None
+    beam: float | None = None
+    draft: float | None = None
 
     def __post_init__(self) -> None:
         positive_number(self.mass, "hull.mass")
@@ -234,6 +256,31 @@ class Hull:
         d_lin = self.linear_damping_matrix()
         if np.linalg.eigvalsh(0.5 * (d_lin + d_lin.T)).min() < -1e-12:
             raise InputError("hull: linear damping is not positive semidefinite (creates energy)")
+        for attr in ("beam", "draft"):
+            if getattr(self, attr) is not None:
+                positive_number(getattr(self, attr), f"hull.{attr}")
+        if self.restoring is not None:
+            object.__setattr__(self, "restoring", _matrix6(self.restoring, "hull.restoring"))
+            g = self.restoring_matrix()
+            scale = max(float(np.abs(g).max()), 1e-300)
+            if np.abs(g[:, [0, 1, 5]]).max() > 1e-12 * scale:
+                raise InputError(
+                    "hull.restoring: only the Z, phi and theta columns may be non-zero",
+                    "hull.restoring",
+                )
+            if np.linalg.eigvalsh(0.5 * (g + g.T)).min() < -1e-9 * scale:
+                raise InputError(
+                    "hull.restoring is not positive semidefinite (the water would create energy)",
+                    "hull.restoring",
+                )
+            if abs(self.buoyancy - self.weight) > 1e-12 * self.weight or any(
+                c != 0.0 for c in self.center_of_buoyancy
+            ):
+                raise InputError(
+                    "hull: with a restoring matrix the buoyancy must equal the weight and act "
+                    "at the CG (the equilibrium part; G carries every change)",
+                    "hull.buoyancy",
+                )
 
     def rigid_body_mass_matrix(self) -> np.ndarray:
         """``M_RB = diag(m, m, m, I_xx, I_yy, I_zz)`` about the CG (Fossen eq. 3.44)."""
@@ -246,6 +293,15 @@ class Hull:
     def linear_damping_matrix(self) -> np.ndarray:
         """``D_L`` (6x6)."""
         return np.array(self.linear_damping)
+
+    def restoring_matrix(self) -> np.ndarray:
+        """``G`` (6x6) of a floating hull, zeros for a submerged one (module: Surface vessels)."""
+        return np.zeros((6, 6)) if self.restoring is None else np.array(self.restoring)
+
+    @property
+    def is_surface_vessel(self) -> bool:
+        """Whether the hull floats at the surface (has a waterplane restoring matrix)."""
+        return self.restoring is not None
 
     @property
     def weight(self) -> float:
