@@ -1,9 +1,18 @@
-"""Fig. 3 numbers: the oscillator study at the paper's three cycle times."""
+"""Fig. 3 numbers: the oscillator study at the paper's three cycle times.
+
+Row 2 is printed in both readings: ``held`` (the Δt/2 gain held over the whole Δt, the table of
+docs/findings.md §5) and ``first_half`` (gain on during the first half only, the figure's
+default, the sub-table below it).
+"""
 
 from odyssey_sim.studies import oscillator as osc
 
-for label, Q in (("fitted Q = diag(3.65193, 0)", None), ("Q = I", osc.IDENTITY_Q)):
-    study = osc.run_fig3_study(Q=Q)
+for label, Q, row2 in (
+    ("fitted Q = diag(3.65193, 0), row 2 held", None, "held"),
+    ("fitted Q = diag(3.65193, 0), row 2 first half", None, "first_half"),
+    ("Q = I, row 2 held", osc.IDENTITY_Q, "held"),
+):
+    study = osc.run_fig3_study(Q=Q, row2=row2)
     print(label)
     for r in study.table():
         ts = "never" if r["settling_time_s"] is None else f"{r['settling_time_s']:.1f}"
