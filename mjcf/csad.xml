@@ -152,6 +152,12 @@
     <actuatorfrc name="thruster4_force" actuator="thruster4"/>
     <actuatorfrc name="thruster5_force" actuator="thruster5"/>
     <actuatorfrc name="thruster6_force" actuator="thruster6"/>
+    <!-- navigation suite: depth, IMU (attitude, rate), DVL, USBL; all at the CG -->
+    <framepos name="nav_depth" objtype="site" objname="cg"/>
+    <framequat name="nav_attitude" objtype="site" objname="cg"/>
+    <gyro name="nav_gyro" site="cg"/>
+    <velocimeter name="nav_dvl" site="cg"/>
+    <framepos name="nav_usbl" objtype="site" objname="cg"/>
   </sensor>
 
   <keyframe>
