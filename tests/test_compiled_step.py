@@ -4,8 +4,12 @@ from __future__ import annotations
 
 import numpy as np
 import pytest
+from odyssey_plant import odyssey_command as PlantCommand
 
-from controllers.base import PlantCommand
+from controllers.registry import make_controller
+from odyssey_sim.closed_loop import runner
+from odyssey_sim.interfaces import PlantCommand as KeyedCommand
+from odyssey_sim.interfaces import UnitCommand
 from odyssey_sim.plant import compiled_step
 from odyssey_sim.plant.hydrodynamics import HydroSwitches
 from odyssey_sim.plant.simulator import Simulator, StepLog
@@ -48,7 +52,7 @@ def _drive(sim: Simulator, step, every: int) -> StepLog:
 def test_same_trajectory_bitwise(current, hydro, every) -> None:
     ref = Simulator(current=current, hydro=hydro)
     log_ref = _drive(ref, ref.step, every)
-    sim = Simulator(current=current, hydro=hydro)
+    sim = Simulator(current=current, hydro=hydro)  # the stepper runs the simulator's own loop
     stepper = compiled_step.CompiledStepper(sim)
     log = _drive(sim, stepper.step, every)
     assert log.rows == log_ref.rows > 0
@@ -61,6 +65,39 @@ def test_same_trajectory_bitwise(current, hydro, every) -> None:
     np.testing.assert_array_equal(sim.data.qvel, ref.data.qvel)
     np.testing.assert_array_equal(sim.data.act, ref.data.act)
     assert sim.data.time == ref.data.time
+
+
+def test_two_units_bitwise() -> None:
+    """odyssey4-twin: two drives in the compiled loop, one on a rate, one on an angle ramp."""
+
+    def drive(sim: Simulator) -> np.ndarray:
+        sim.reset(np.array([0.1, -0.2, 0.05, 0.0, 0.0, 0.0]), assembly_angle={"assembly_port": 1.0})
+        sim.apply_command(
+            KeyedCommand(
+                units={
+                    "assembly_port": UnitCommand(thrust=(30.0,), rate=3.0),
+                    "assembly_starboard": UnitCommand(thrust=(-20.0,), rate=1.0, angle=0.5),
+                }
+            )
+        )
+        sim.step(1500)
+        return np.concatenate((sim.data.qpos, sim.data.qvel, sim.data.act))
+
+    np.testing.assert_array_equal(
+        drive(Simulator("odyssey4-twin", compiled=True)), drive(Simulator("odyssey4-twin"))
+    )
+
+
+@pytest.mark.parametrize("name", ["split-zoh", "direct-lqr"])
+def test_closed_loop_metrics_identical(name, monkeypatch) -> None:
+    """The whole closed loop on the compiled plant gives the same metrics, to the bit."""
+    plain = runner.run_closed_loop(make_controller(name), "default", duration=5.0)
+    monkeypatch.setattr(
+        runner, "Simulator", lambda *a, **k: Simulator(*a, **{**k, "compiled": True})
+    )
+    fast = runner.run_closed_loop(make_controller(name), "default", duration=5.0)
+    assert fast.metrics == plain.metrics
+    np.testing.assert_array_equal(fast.trajectory.state, plain.trajectory.state)
 
 
 def test_bad_nsteps_refused() -> None:

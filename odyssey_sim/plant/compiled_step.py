@@ -1,12 +1,13 @@
-"""Prototype: the plant step loop compiled with numba, calling MuJoCo's C API through ctypes.
+"""The plant step loop compiled with numba, calling MuJoCo's C API through ctypes.
 
 One Python call runs ``K`` physics steps of exactly the loop of
 :meth:`odyssey_sim.plant.simulator.Simulator.step`::
 
-    servo rate command (slew clip)  ->  mj_step1  ->  mj_fwdActuation
+    drive rate commands (slew clip)  ->  mj_step1  ->  mj_fwdActuation
         ->  hydrodynamic generalized force into qfrc_applied  ->  mj_step2  [-> log row]
 
-with the same floating-point operations in the same order as ``Simulator._servo_rate`` and the
+with the same floating-point operations in the same order as :meth:`Drive.rate` of every unit
+and the
 generated ``Hydrodynamics.apply`` (coefficients passed in as arrays, entries that the generated
 code drops zeroed the same way), so the trajectory is the same bit for bit
 (``tests/test_compiled_step.py``).
@@ -19,7 +20,7 @@ view the bindings give, so no struct offsets are hard-coded. ``d.time`` has no a
 the loop keeps its own copy advanced by ``+= timestep`` after each ``mj_step2``, the same
 operation MuJoCo's integrator performs (checked against ``d.time`` after every call).
 
-Limits of the prototype: a MuJoCo *error* (not a warning) inside the loop would unwind
+Limits: a MuJoCo *error* (not a warning) inside the loop would unwind
 through compiled frames (none occurs for this model); the numba functions reference ctypes
 function pointers, so they cannot be cached to disk and are compiled once per process
 (~1–3 s). This module imports without numba: :data:`AVAILABLE` is then ``False`` and
@@ -30,6 +31,7 @@ from __future__ import annotations
 
 import ctypes
 import glob
+import importlib.util
 import os
 
 import mujoco
@@ -37,12 +39,9 @@ import numpy as np
 
 from odyssey_sim.errors import InputError
 
-try:  # optional dependency
-    import numba
-except ImportError:  # pragma: no cover - exercised only without numba
-    numba = None
-
-AVAILABLE = numba is not None
+#: numba is an optional dependency (``pip install "odyssey-sim[fast]"``), imported on first use
+#: only: importing it costs ~0.5 s, which a plain run must not pay.
+AVAILABLE = importlib.util.find_spec("numba") is not None
 
 __all__ = ["AVAILABLE", "CompiledStepper", "hydro_coefficients", "mujoco_library_path"]
 
@@ -81,22 +80,13 @@ def hydro_coefficients(hydro) -> dict[str, np.ndarray]:
     """The coefficient arrays of a :class:`~odyssey_sim.plant.hydrodynamics.Hydrodynamics`,
     in the form the compiled loop takes (MuJoCo body frame)."""
     sw = hydro.switches
-    flags = np.array(
-        [
-            sw.added_mass,
-            sw.damping,
-            bool(sw.fin_lift and hydro.fin_gain > 0),
-            sw.buoyancy,
-        ],
-        dtype=np.int64,
-    )
-    scal = np.array(
-        [hydro.fin_gain, hydro.fin_x, hydro.buoyancy_force, *hydro.cb_mj, *hydro.current_world_mj],
-        dtype=float,
-    )
+    fins = np.array(hydro.fins if sw.fin_lift else (), dtype=float).reshape(-1, 2)
+    flags = np.array([sw.added_mass, sw.damping, len(fins) > 0, sw.buoyancy], dtype=np.int64)
+    scal = np.array([hydro.buoyancy_force, *hydro.cb_mj, *hydro.current_world_mj], dtype=float)
     return {
         "flags": flags,
         "scalars": scal,
+        "fins": np.ascontiguousarray(fins),
         "m_added": _dense(hydro.m_added),
         "m_added_c": _dense(hydro.m_added[:, :3]),
         "d_linear": _dense(hydro.d_linear),
@@ -107,6 +97,8 @@ def hydro_coefficients(hydro) -> dict[str, np.ndarray]:
 
 def _build_kernel():
     """Compile the step loop (called once, on first use)."""
+    import numba
+
     lib = ctypes.CDLL(mujoco_library_path())
     fns = []
     for name in ("mj_step1", "mj_fwdActuation", "mj_step2"):
@@ -123,7 +115,7 @@ def _build_kernel():
         nsteps,
         t,
         dt,
-        servo,
+        drives,
         hinge_qpos,
         hull,
         servo_mode,
@@ -142,6 +134,7 @@ def _build_kernel():
         ext,
         flags,
         scal,
+        fins,
         ma,
         ma_c,
         dl,
@@ -160,18 +153,10 @@ def _build_kernel():
         nq = qpos.shape[0]
         nu_ = actuator_force.shape[0]
         added, damping, fin, buoy = flags[0] != 0, flags[1] != 0, flags[2] != 0, flags[3] != 0
-        fin_gain, fin_x, b_force = scal[0], scal[1], scal[2]
-        bx, by, bz = scal[3], scal[4], scal[5]
-        cx, cy, cz = scal[6], scal[7], scal[8]
-        # servo_par: angle_ref, angle_ref_rate, rate_cmd, command_time, kp, limit
-        a_ref, a_rate, r_cmd, t_cmd, kp, limit = (
-            servo_par[0],
-            servo_par[1],
-            servo_par[2],
-            servo_par[3],
-            servo_par[4],
-            servo_par[5],
-        )
+        b_force = scal[0]
+        bx, by, bz = scal[1], scal[2], scal[3]
+        cx, cy, cz = scal[4], scal[5], scal[6]
+        n_units = drives.shape[0]
         warn0 = 0
         for w in bad_warnings:
             warn0 += warn_number[w]
@@ -184,17 +169,23 @@ def _build_kernel():
         pending = log_pending
         done = 0
         for _ in range(nsteps):
-            # ---- Simulator._servo_rate ----
-            if servo_mode == 0:
-                rate = r_cmd
-            else:
-                ref = a_ref + a_rate * (t - t_cmd)
-                rate = a_rate + kp * (ref - qpos[hinge_qpos])
-            if rate > limit:
-                rate = limit
-            elif rate < -limit:
-                rate = -limit
-            ctrl[servo] = rate
+            # ---- Drive.rate of every unit; servo_par rows: angle_ref, rate_ref, t_cmd, kp, limit
+            for k in range(n_units):
+                a_ref = servo_par[k, 0]
+                a_rate = servo_par[k, 1]
+                t_cmd = servo_par[k, 2]
+                kp = servo_par[k, 3]
+                limit = servo_par[k, 4]
+                if servo_mode[k] == 0:
+                    rate = a_rate
+                else:
+                    ref = a_ref + a_rate * (t - t_cmd)
+                    rate = a_rate + kp * (ref - qpos[hinge_qpos[k]])
+                if rate > limit:
+                    rate = limit
+                elif rate < -limit:
+                    rate = -limit
+                ctrl[drives[k]] = rate
             step1(m_ptr, d_ptr)
             fwd_actuation(m_ptr, d_ptr)
             # ---- Hydrodynamics.apply (same operation order as the generated code) ----
@@ -247,9 +238,12 @@ def _build_kernel():
                         s += dl[i, j] * nu_r[j]
                     g[i] -= s + dq[i] * abs(nu_r[i]) * nu_r[i]
             if fin:
-                fz = -fin_gain * abs(ur) * (wr - fin_x * wy)
-                g[2] += fz
-                g[4] -= fin_x * fz
+                for k in range(fins.shape[0]):
+                    fin_gain = fins[k, 0]
+                    fin_x = fins[k, 1]
+                    fz = -fin_gain * abs(ur) * (wr - fin_x * wy)
+                    g[2] += fz
+                    g[4] -= fin_x * fz
             if buoy:
                 fbx = b_force * r20
                 fby = b_force * r21
@@ -320,7 +314,7 @@ _KERNEL = None
 def _kernel():
     global _KERNEL
     if _KERNEL is None:
-        if numba is None:
+        if not AVAILABLE:
             raise ImportError(
                 "odyssey_sim.plant.compiled_step needs numba (pip install 'numba>=0.68')"
             )
@@ -346,23 +340,29 @@ class CompiledStepper:
         self._coef = hydro_coefficients(sim.hydro)
         self._xmat = d.xmat  # (nbody, 9) view
         self._bad = np.array(_BAD_WARNINGS, dtype=np.int64)
+        self._drives = np.array([u.drive_id for u in sim.units], dtype=np.int64)
+        self._hinges = np.array([u.qpos for u in sim.units], dtype=np.int64)
         self._empty2 = np.empty((0, 0))
         self._empty1 = np.empty(0)
 
-    def _servo(self) -> tuple[int, np.ndarray]:
-        s, p = self.sim, self.sim.params
-        has_ref = s._angle_ref is not None
-        return int(has_ref), np.array(
+    def _servo(self) -> tuple[np.ndarray, np.ndarray]:
+        """Per unit: the drive's mode (0 rate, 1 angle ramp) and its parameters."""
+        drives = [u.drive for u in self.sim.units]
+        mode = np.array([int(dr.angle_ref is not None) for dr in drives], dtype=np.int64)
+        par = np.array(
             [
-                s._angle_ref if has_ref else 0.0,
-                s._angle_ref_rate,
-                s._rate_cmd,
-                s._command_time,
-                p.servo_kp,
-                p.max_slew_rate,
+                [
+                    0.0 if dr.angle_ref is None else dr.angle_ref,
+                    dr.rate_ref,
+                    dr.t_cmd,
+                    dr.kp,
+                    dr.limit,
+                ]
+                for dr in drives
             ],
             dtype=float,
-        )
+        ).reshape(len(drives), 5)
+        return mode, par
 
     def step(self, nsteps: int = 1, log=None) -> None:
         """Advance ``nsteps`` physics steps (see :meth:`Simulator.step`)."""
@@ -386,9 +386,9 @@ class CompiledStepper:
             int(nsteps),
             t0,
             sim.dt,
-            sim._act["assembly_servo"],
-            int(sim._hinge_qpos),
-            int(sim._hull),
+            self._drives,
+            self._hinges,
+            int(sim.hydro.hull_id),
             mode,
             par,
             d.ctrl,
@@ -405,6 +405,7 @@ class CompiledStepper:
             sim.hydro.external_wrench,
             c["flags"],
             c["scalars"],
+            c["fins"],
             c["m_added"],
             c["m_added_c"],
             c["d_linear"],

@@ -38,6 +38,7 @@ import numpy as np
 from odyssey_sim.conventions import FLIP, pitch_quat_mj, quat_to_rotation
 from odyssey_sim.errors import DivergenceError, InputError
 from odyssey_sim.interfaces import Measurement, PlantCommand
+from odyssey_sim.plant.compiled_step import CompiledStepper
 from odyssey_sim.plant.drive import Drive
 from odyssey_sim.plant.hydrodynamics import Hydrodynamics, HydroSwitches
 from odyssey_sim.plant.mjcf import IDEAL_ACTUATORS, build_mjcf, drive_name
@@ -183,6 +184,9 @@ class Simulator:
     hydro : which hydrodynamic terms are on (all by default).
     ideal_wrench : add the ideal body-wrench actuators (for the direct-LQR idealisation).
     mjcf_path : optional MJCF file instead of the generated model.
+    compiled : run :meth:`step`'s loop compiled (:mod:`odyssey_sim.plant.compiled_step`, needs
+        the optional numba; the same trajectory bit for bit, ~3x faster, ~2 s to compile once
+        per process).
     """
 
     def __init__(
@@ -195,6 +199,7 @@ class Simulator:
         hydro: HydroSwitches | None = None,
         ideal_wrench: bool = False,
         mjcf_path: str | Path | None = None,
+        compiled: bool = False,
     ) -> None:
         self.vehicle = get_vehicle(vehicle)
         self.model = load_model(
@@ -218,6 +223,7 @@ class Simulator:
         self._ideal = (
             tuple(self.model.actuator(n).id for n in IDEAL_ACTUATORS) if ideal_wrench else ()
         )
+        self._compiled = CompiledStepper(self) if compiled else None
         self.reset()
 
     # ---- state ----------------------------------------------------------------------------
@@ -434,6 +440,9 @@ class Simulator:
         """
         if isinstance(nsteps, bool) or not isinstance(nsteps, (int, np.integer)) or nsteps < 0:
             raise InputError(f"nsteps must be an integer >= 0, got {nsteps!r}")
+        if self._compiled is not None:
+            self._compiled.step(nsteps, log)
+            return
         m, d = self.model, self.data
         drive_rates = self._drive_rates
         apply_hydro = self.hydro.apply
