@@ -287,7 +287,8 @@ def thruster_input_matrix(
 
         tau_dofs = T(alpha) f,      T[:, j] = k_j [d_j; r_j x d_j][dofs]
 
-    With :func:`dof_linear_model` the thrusters' input matrix is ``B @ T``. ``dofs``
+    With :func:`dof_linear_model` the thrusters' input matrix is ``B @ T`` when the thrust has
+    no moment on the other, free DOFs; :func:`dof_thruster_input` is the exact one. ``dofs``
     defaults to the vehicle's held DOFs; ``angles`` as in :func:`unit_angles_tuple`.
     """
     spec = get_vehicle(vehicle)
@@ -296,3 +297,26 @@ def thruster_input_matrix(
     gains = np.array([t.gain for t in spec.all_thrusters])
     wrench = np.vstack((dirs.T, np.cross(pos, dirs).T)) * gains  # (6, m)
     return wrench[idx, :]
+
+
+def dof_thruster_input(
+    vehicle: VehicleSpec | str = DEFAULT_VEHICLE,
+    dofs: Sequence[str] | None = None,
+    angles: Mapping[str, float] | Sequence[float] | float | None = None,
+) -> np.ndarray:
+    """Input matrix (2n x m) of the thrusters for :func:`dof_linear_model`'s state.
+
+    ``[0; (M^-1)[dofs, :] T_6(alpha)]`` with ``T_6`` the full 6-row
+    :func:`thruster_input_matrix`: a thrust's moment on a DOF that is not held still
+    accelerates the held ones through the couplings of ``M`` (CSAD's pods hang 0.133 m below
+    the CG, so sway thrust rolls the hull, and the sway-roll added mass feeds 1.7 % of that
+    back into sway). Exact at the equilibrium, as :func:`dof_linear_model` is.
+    """
+    spec = get_vehicle(vehicle)
+    dofs = tuple(spec.held_dofs if dofs is None else dofs)
+    idx = _dof_indices(dofs)
+    m_inv = six_dof_linear_model(spec).B[6:, :]
+    t6 = thruster_input_matrix(spec, DOF_NAMES, angles)
+    b = np.zeros((2 * len(idx), t6.shape[1]))
+    b[len(idx) :, :] = m_inv[idx, :] @ t6
+    return b

@@ -22,12 +22,17 @@ constant), as in the analytic model's composite inertia.
 
 from __future__ import annotations
 
+from collections.abc import Mapping, Sequence
+
+import mujoco
 import numpy as np
+
+from odyssey_sim.conventions import FLIP
 
 from odyssey_sim.linear.model import LinearModel
 from odyssey_sim.plant.simulator import Simulator
 from odyssey_sim.vehicles.catalog import DEFAULT_VEHICLE
-from odyssey_sim.vehicles.spec import VehicleSpec
+from odyssey_sim.vehicles.spec import DOF_NAMES, VehicleSpec
 
 
 def linearize_mujoco(
@@ -71,3 +76,87 @@ def max_relative_difference(reference: np.ndarray, other: np.ndarray, floor: flo
     scale = float(np.abs(reference).max())
     denom = np.maximum(np.abs(reference), floor * scale)
     return float(np.max(np.abs(other - reference) / denom))
+
+
+# ---- any held DOFs, thrusters as inputs (issue 11) ------------------------------------------
+def dof_derivative(
+    sim: Simulator,
+    dofs: Sequence[str],
+    state: np.ndarray,
+    thrust: np.ndarray,
+    angles: Mapping[str, float] | None = None,
+) -> np.ndarray:
+    """``d/dt [q; q_dot]`` of the DOFs ``dofs`` (``q = eta[dofs]``) with the other DOFs at the
+    equilibrium and at rest, every thruster at ``thrust`` (N, ``all_thrusters`` order; the lag
+    bypassed) and the units locked at ``angles``.
+
+    Position rates are ``nu[dofs]`` and accelerations ``nu_dot[dofs]`` (body frame, from the
+    hydrodynamic solve of every step): near the equilibrium ``eta_dot = J(eta) nu`` and
+    ``eta_ddot = J nu_dot + J_dot nu`` differ from these only at second order, which central
+    differences cancel.
+    """
+    idx = [DOF_NAMES.index(d) for d in dofs]
+    n = len(idx)
+    eta, nu = np.zeros(6), np.zeros(6)
+    eta[idx] = state[:n]
+    nu[idx] = state[n:]
+    m, d = sim.model, sim.data
+    sim.reset(None, angles or 0.0, 0.0, pose=eta, velocity=nu)
+    d.ctrl[:] = 0.0
+    for thruster, value in zip(sim.vehicle.all_thrusters, thrust, strict=True):
+        i = m.actuator(thruster.name).id
+        d.ctrl[i] = value
+        adr = m.actuator_actadr[i]
+        if adr >= 0:
+            d.act[adr] = value
+    mujoco.mj_forward(m, d)
+    qacc, _ = sim.hydro.solve(d, lock_assembly=True)
+    rot = sim.rotation()
+    v_body = rot.T @ d.qvel[:3]
+    lin = FLIP @ (rot.T @ qacc[:3] - np.cross(d.qvel[3:6], v_body))
+    nu_dot = np.concatenate((lin, FLIP @ qacc[3:6]))
+    return np.concatenate((sim.body_velocity()[idx], nu_dot[idx]))
+
+
+def linearize_mujoco_dofs(
+    vehicle: VehicleSpec | str = DEFAULT_VEHICLE,
+    dofs: Sequence[str] | None = None,
+    angles: Mapping[str, float] | None = None,
+    *,
+    state_step: float = 1e-4,
+    input_step: float = 1e-2,
+    simulator: Simulator | None = None,
+) -> LinearModel:
+    """Identify ``(A, B)`` of the DOFs ``dofs`` (default the vehicle's held DOFs) about the
+    equilibrium, with the thrusters (``all_thrusters`` order, units at ``angles``) as inputs.
+
+    ``A`` by the Richardson central difference of the module docstring, ``B`` by a plain one.
+    The analytic counterpart is ``dof_linear_model(v, dofs)`` with inputs
+    ``B @ thruster_input_matrix(v, dofs, angles)`` (:mod:`odyssey_sim.linear.model`).
+    """
+    sim = simulator or Simulator(vehicle)
+    dofs = tuple(sim.vehicle.held_dofs if dofs is None else dofs)
+    n = len(dofs)
+    m_thr = len(sim.vehicle.all_thrusters)
+    u0 = np.zeros(m_thr)
+
+    def f(x: np.ndarray, u: np.ndarray) -> np.ndarray:
+        return dof_derivative(sim, dofs, x, u, angles)
+
+    def central(j: int, h: float) -> np.ndarray:
+        dx = np.zeros(2 * n)
+        dx[j] = h
+        return (f(dx, u0) - f(-dx, u0)) / (2 * h)
+
+    a = np.column_stack(
+        [2.0 * central(j, state_step / 2.0) - central(j, state_step) for j in range(2 * n)]
+    )
+    b = np.zeros((2 * n, m_thr))
+    for j in range(m_thr):
+        du = np.zeros(m_thr)
+        du[j] = input_step
+        b[:, j] = (f(np.zeros(2 * n), du) - f(np.zeros(2 * n), -du)) / (2 * input_step)
+    sim.reset()
+    names = dofs + tuple(f"{d}dot" for d in dofs)
+    thrusters = tuple(t.name for t in sim.vehicle.all_thrusters)
+    return LinearModel(A=a, B=b, state_names=names, input_names=thrusters)
