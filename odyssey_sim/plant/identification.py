@@ -28,7 +28,6 @@ import mujoco
 import numpy as np
 
 from odyssey_sim.conventions import FLIP
-
 from odyssey_sim.linear.model import LinearModel
 from odyssey_sim.plant.simulator import Simulator
 from odyssey_sim.vehicles.catalog import DEFAULT_VEHICLE
