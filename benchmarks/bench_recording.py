@@ -26,38 +26,60 @@ from odyssey_sim.closed_loop.trajectory import Trajectory
 from odyssey_sim.io import recording
 from odyssey_sim.io.recording import save_recording
 from odyssey_sim.plant.simulator import Simulator
+from odyssey_sim.vehicles.spec import VehicleSpec
 
 
-def synthetic_trajectory(n: int, dt: float) -> Trajectory:
-    """A run-like trajectory: decaying offsets, a turning assembly, commands held per cycle."""
+def synthetic_trajectory(n: int, dt: float, vehicle: VehicleSpec) -> Trajectory:
+    """A run-like trajectory of ``vehicle``: decaying offsets, turning units, commands held per
+    0.8 s cycle, every thruster loaded."""
     t = np.arange(n) * dt
     theta = 0.2 * np.exp(-0.05 * t) * np.sin(0.7 * t)
     x = 1.5 * np.exp(-0.05 * t) * np.cos(0.3 * t)
     z = -0.5 * np.exp(-0.08 * t) * np.cos(0.2 * t)
     hold = np.floor(t / 0.8) * 0.8
-    cmd = np.column_stack([10 * np.cos(hold), 10 * np.cos(hold)])
-    alpha = 0.3 * t + 0.2 * np.sin(hold)
+    k = len(vehicle.azimuth_units)
+    m = len(vehicle.all_thrusters)
+    cmd = 10 * np.cos(hold)[:, None] * np.linspace(1.0, 0.5, m)
+    alpha = (0.3 * t + 0.2 * np.sin(hold))[:, None] * np.linspace(1.0, -1.0, k)
+    zero = np.zeros(n)
+    pose = np.column_stack([x, zero, z, zero, theta, zero])
+    rate = np.gradient(alpha, t, axis=0)
+    force = cmd.sum(1)
+    groups, col = [], 0
+    for unit in vehicle.azimuth_units:
+        groups.append(tuple(range(col, col + len(unit.thrusters))))
+        col += len(unit.thrusters)
     return Trajectory(
         t=t,
         state=np.column_stack(
             [x, z, theta, np.gradient(x, t), np.gradient(z, t), np.gradient(theta, t)]
         ),
-        nu=np.column_stack(
-            [np.gradient(x, t), 0 * t, np.gradient(z, t), 0 * t, np.gradient(theta, t), 0 * t]
-        ),
-        pos_mj=np.column_stack([x, 0 * t, -z]),
-        quat_mj=np.column_stack([np.cos(-theta / 2), 0 * t, np.sin(-theta / 2), 0 * t]),
-        assembly_angle=alpha,
-        assembly_angle_ref=alpha + 0.01,
-        assembly_rate=np.gradient(alpha, t),
+        pose=pose,
+        nu=np.gradient(pose, t, axis=0),
+        pos_mj=np.column_stack([x, zero, -z]),
+        quat_mj=np.column_stack([np.cos(-theta / 2), zero, np.sin(-theta / 2), zero]),
+        unit_names=tuple(u.name for u in vehicle.azimuth_units),
+        unit_angle=alpha,
+        unit_angle_ref=alpha + 0.01,
+        unit_rate=rate,
+        thruster_names=tuple(thr.name for thr in vehicle.all_thrusters),
+        unit_thrusters=tuple(groups),
         thrust_cmd=cmd,
         thrust_actual=cmd * (1 - np.exp(-(t - hold) / 0.068))[:, None],
-        ideal_force_cmd=np.zeros((n, 2)),
-        ideal_force_actual=np.zeros((n, 2)),
-        applied_force=np.column_stack([cmd.sum(1) * np.cos(alpha), cmd.sum(1) * np.sin(alpha)]),
+        ideal_wrench_cmd=np.zeros((n, 6)),
+        ideal_wrench_actual=np.zeros((n, 6)),
+        applied_force=np.column_stack(
+            [force * np.cos(alpha[:, 0]), zero, force * np.sin(alpha[:, 0])]
+        ),
         azimuth=alpha,
         subinterval=(np.floor(t / 0.4) % 2).astype(int),
-        meta={"controller": "split-zoh", "scenario": "benchmark", "seed": 0},
+        meta={
+            "controller": "split-zoh",
+            "scenario": "benchmark",
+            "seed": 0,
+            "vehicle": vehicle.name,
+            "held_dofs": list(vehicle.held_dofs),
+        },
     )
 
 
@@ -78,7 +100,7 @@ def main() -> None:
 
     sim = Simulator()
     n = args.samples
-    traj = synthetic_trajectory(n, sim.dt)
+    traj = synthetic_trajectory(n, sim.dt, sim.vehicle)
     props = {"parameters": {"Q": np.eye(6), "R": np.eye(2), "dt": 0.8, "n": 2}}
 
     def simulate() -> None:

@@ -9,8 +9,11 @@ interrupted run leaves neither.
 from __future__ import annotations
 
 import argparse
+import contextlib
 import math
 import sys
+import time
+from collections.abc import Iterator
 from typing import Any
 
 from odyssey_sim.cli import common
@@ -155,6 +158,118 @@ def check_cycle_fits(options: dict[str, Any], duration: float) -> None:
         )
 
 
+# ---- live streaming flags (--connect / --serve) ------------------------------------------------
+#: Rerun's default viewer address (= odyssey_sim.io.recording.live.DEFAULT_CONNECT_URL; a test
+#: keeps them equal; written here so that ``--help`` imports no Rerun).
+LIVE_URL = "rerun+http://127.0.0.1:9876/proxy"
+LIVE_PORT = 9876
+LIVE_FLAGS = {"connect": "--connect", "serve_port": "--serve-port"}
+
+
+def add_live_flags(parser: argparse.ArgumentParser) -> None:
+    """``--connect [URL]``, ``--serve``, ``--serve-port``, ``--serve-seconds``."""
+    g = parser.add_argument_group("live streaming to a Rerun viewer (as the run goes)")
+    g.add_argument(
+        "--connect",
+        nargs="?",
+        const=LIVE_URL,
+        metavar="URL",
+        help=f"stream the run to a running Rerun viewer or server (start one with `rerun`); "
+        f"URL default {LIVE_URL}",
+    )
+    g.add_argument(
+        "--serve",
+        action="store_true",
+        help="serve the run from a gRPC server on 127.0.0.1 (the URL is printed; watch it with "
+        "`rerun URL`); it keeps serving after the run until Ctrl-C or --serve-seconds",
+    )
+    g.add_argument(
+        "--serve-port",
+        type=common.integer("--serve-port", low=1, high=65535),
+        help=f"--serve: port (default {LIVE_PORT})",
+    )
+    g.add_argument(
+        "--serve-seconds",
+        type=common.number("--serve-seconds", low=0.0, high=1e6),
+        help="--serve: keep serving this many seconds after the run, then exit (default: until "
+        "Ctrl-C)",
+    )
+
+
+def check_live(args: argparse.Namespace) -> None:
+    """Flag combinations, the --connect URL (something must answer there) and the port."""
+    connect, serve = getattr(args, "connect", None), getattr(args, "serve", False)
+    if connect is not None and serve:
+        raise InputError(
+            "--connect and --serve exclude each other: stream to a running viewer (--connect) "
+            "or serve the run from here (--serve)",
+            "--connect",
+        )
+    for flag in ("serve_port", "serve_seconds"):
+        if getattr(args, flag, None) is not None and not serve:
+            raise InputError(f"--{flag.replace('_', '-')} needs --serve", f"--{flag}")
+    if connect is None and not serve:
+        return
+    from odyssey_sim.io.recording import live
+
+    try:
+        if connect is not None:
+            live.check_connect_url(connect)
+        else:
+            live.check_serve_port(args.serve_port or LIVE_PORT)
+    except InputError as exc:
+        raise common.reword(exc, LIVE_FLAGS) from None
+
+
+@contextlib.contextmanager
+def open_live(args: argparse.Namespace, controller: Any) -> Iterator[Any]:
+    """A :class:`~odyssey_sim.io.recording.live.LiveStream` for --connect/--serve, else None;
+    closed (the server stopped) on the way out."""
+    if getattr(args, "connect", None) is None and not getattr(args, "serve", False):
+        yield None
+        return
+    from odyssey_sim.io.recording import live
+    from odyssey_sim.vehicles.catalog import get_vehicle
+
+    name = getattr(args, "vehicle", None)
+    try:
+        stream = live.LiveStream(
+            get_vehicle(name) if name else controller.vehicle,
+            ideal_wrench=controller.uses_ideal_wrench,
+            connect=args.connect,
+            serve=args.serve,
+            serve_port=args.serve_port or LIVE_PORT,
+        )
+    except InputError as exc:
+        raise common.reword(exc, LIVE_FLAGS) from None
+    verb = "serving" if args.serve else "streaming to"
+    print(f"live: {verb} {stream.url} (watch with: rerun {stream.url})", flush=True)
+    try:
+        yield stream
+    finally:
+        stream.close()
+
+
+def finish_live(args: argparse.Namespace, stream: Any, result: Any, metrics: Any) -> None:
+    """End of the live stream; with --serve keep serving (--serve-seconds, or until Ctrl-C,
+    which exits 130 as any interrupt does, after the outputs are written)."""
+    stream.finish(result.trajectory, {"metrics": metrics})
+    if not args.serve:
+        return
+    wait = args.serve_seconds
+    print(
+        f"live: serving {stream.url} "
+        + ("until Ctrl-C" if wait is None else f"for {wait:g} s more"),
+        flush=True,
+    )
+    end = math.inf if wait is None else time.monotonic() + wait
+    while time.monotonic() < end:
+        time.sleep(min(0.2, max(0.0, end - time.monotonic())))
+
+
+# ---- end of the live streaming flags -------------------------------------------------------------
+
+
 # ---- the command ---------------------------------------------------------------------------------
 def add_parser(sub: Any) -> None:
     scenarios = ", ".join(common.scenario_names())
@@ -191,6 +306,7 @@ def add_parser(sub: Any) -> None:
         help=f"Rerun recording path (default {DEFAULT_RRD})",
     )
     out.add_argument("--no-rrd", action="store_true", help="do not write a recording")
+    add_live_flags(run)
     add_controller_flags(run)
     run.add_argument(
         "--timestep",
@@ -237,6 +353,7 @@ def preflight(args: argparse.Namespace) -> tuple[Any, float, int]:
     check_cycle_fits(options, duration)
     controller = build_controller(args.controller, options)
     check_period(controller, args.timestep)
+    check_live(args)
     return controller, duration, steps
 
 
@@ -251,10 +368,11 @@ def handle(args: argparse.Namespace) -> int:
         metrics_file = None
         if args.metrics is not None:
             metrics_file = outputs.file(args.metrics, "--metrics")
-        return _run(args, controller, duration, steps, outputs, rrd, metrics_file)
+        with open_live(args, controller) as live:
+            return _run(args, controller, duration, steps, outputs, rrd, metrics_file, live)
 
 
-def _run(args, controller, duration, steps, outputs, rrd, metrics_file) -> int:  # type: ignore[no-untyped-def]
+def _run(args, controller, duration, steps, outputs, rrd, metrics_file, live=None) -> int:  # type: ignore[no-untyped-def]
     from odyssey_sim.closed_loop.metrics import format_metrics_table
     from odyssey_sim.closed_loop.runner import run_closed_loop
     from odyssey_sim.studies.parallel import progress_bar
@@ -272,6 +390,7 @@ def _run(args, controller, duration, steps, outputs, rrd, metrics_file) -> int: 
             thrust_lag=not args.no_lag,
             log_every=args.log_every,
             spin_up=args.spin_up,
+            **({} if live is None else {"observer": live}),  # streamed as it runs
         )
     metrics = dict(result.metrics)
     if metrics_file is not None:
@@ -286,6 +405,8 @@ def _run(args, controller, duration, steps, outputs, rrd, metrics_file) -> int: 
         print(f"metrics written to {metrics_file.target}")
     if rrd is not None:
         print(f"recording written to {rrd.target}; open it with: rerun {rrd.shown}")
+    if live is not None:
+        finish_live(args, live, result, metrics)
     if result.diverged:
         print("odyssey-sim: the closed loop diverged", file=sys.stderr)
         return 1

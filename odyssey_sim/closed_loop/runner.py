@@ -272,6 +272,7 @@ def run_closed_loop(
         "duration_s": total,
         "update_period_s": period,
         "diverged": diverged,
+        "held_dofs": list(plant.held_dofs),
     }
     metrics = compute_metrics(
         traj, controller.name, controller.cycle_s, diverged=diverged, held=plant.held_dofs
