@@ -26,6 +26,13 @@ frame ``b`` at the CG (x forward, y starboard, z down), NED inertial frame, unit
 * ``tau``: a body-frame force ``f_a`` at the assembly point ``r_a`` (the ideal actuator,
   moment ``r_a x f_a``) plus a body wrench at the CG.
 
+* Waterplane restoring of a surface vessel (CSAD): ``g(eta) += G eta`` with ``eta = [n, e, d,
+  phi, theta, psi]`` (ZYX Euler angles of the quaternion), buoyancy = weight at the CG
+  (Fossen eq. 4.35, the linear DP model).
+
+The numbers come from :class:`Numbers` (built from a ``VehicleParams`` or a ``CSADParams`` by
+:func:`numbers_of`: the source parameter sets, not the ``Hull`` the plant is generated from).
+
 The whole vehicle is one rigid body (the MuJoCo assembly, held by its velocity servo at zero
 relative rate, moves with the hull). Options drop individual terms so that tests can show
 they have teeth (``coriolis="none"`` drops ``C_A``; ``coriolis="naive"`` also drops the
@@ -40,6 +47,7 @@ from dataclasses import dataclass, field
 import numpy as np
 from scipy.integrate import solve_ivp
 
+from odyssey_sim.vehicles.csad import CSADParams
 from odyssey_sim.vehicles.params import VehicleParams
 
 RTOL = 1e-10
@@ -83,6 +91,96 @@ def euler_from_rotation(rot: np.ndarray) -> tuple[float, float, float]:
     )
 
 
+@dataclass(frozen=True)
+class Numbers:
+    """The generic numbers the reference needs (SI, Fossen body frame at the CG)."""
+
+    mass: float
+    inertia: tuple[float, float, float]
+    m_a: np.ndarray
+    d_l: np.ndarray
+    d_q: np.ndarray
+    gravity: float
+    buoyancy: float
+    r_b: np.ndarray
+    r_a: np.ndarray
+    fin_gain: float = 0.0
+    fin_x: float = 0.0
+    restoring: np.ndarray | None = None
+
+
+def numbers_of(params: VehicleParams | CSADParams) -> Numbers:
+    """:class:`Numbers` from a source parameter set, written from its scalar fields."""
+    if isinstance(params, CSADParams):
+        c = params
+        m_a = np.diag([c.a11, c.a22, c.a33, c.a44, c.a55, c.a66])
+        for i, j, a, b in (
+            (1, 3, c.a24, c.a42),
+            (1, 5, c.a26, c.a62),
+            (2, 4, c.a35, c.a53),
+            (3, 5, c.a46, c.a64),
+        ):
+            m_a[i, j] = m_a[j, i] = (a + b) / 2
+        g = np.zeros((6, 6))
+        g[2, 2], g[3, 3], g[4, 4] = c.g33, c.g44, c.g55
+        g[2, 4] = g[4, 2] = c.g35
+        # damping: 1/2 rho C_D A, describing-function floor 8/(3 pi) d a, 2 zeta sqrt(G M)
+        d_q = np.array(
+            [
+                0.5 * c.rho * c.cd_surge * c.beam * c.draft,
+                0.5 * c.rho * c.cd_sway * c.length * c.draft,
+                0.0,
+                0.0,
+                0.0,
+                0.5 * c.rho * c.cd_sway * c.draft * c.length**4 / 32,
+            ]
+        )
+        mt = np.array([c.mass] * 3 + [c.ixx, c.iyy, c.izz]) + np.diag(m_a)
+        f = 8 / (3 * np.pi)
+        d_l = np.diag(
+            [
+                f * d_q[0] * c.amplitude_speed,
+                f * d_q[1] * c.amplitude_speed,
+                2 * c.zeta_heave * np.sqrt(c.g33 * mt[2]),
+                2 * c.zeta_roll * np.sqrt(c.g44 * mt[3]),
+                2 * c.zeta_pitch * np.sqrt(c.g55 * mt[4]),
+                f * d_q[5] * c.amplitude_yaw_rate,
+            ]
+        )
+        return Numbers(
+            mass=c.mass,
+            inertia=(c.ixx, c.iyy, c.izz),
+            m_a=m_a,
+            d_l=d_l,
+            d_q=d_q,
+            gravity=c.gravity,
+            buoyancy=c.mass * c.gravity,
+            r_b=np.zeros(3),
+            r_a=np.zeros(3),
+            restoring=g,
+        )
+    p = params
+    m_a = -np.diag([p.x_udot, p.y_vdot, p.z_wdot, p.k_pdot, p.m_qdot, p.n_rdot])
+    m_a[2, 4] = -p.z_qdot
+    m_a[4, 2] = -p.m_wdot
+    d_l = -np.diag([p.x_u, p.y_v, p.z_w, p.k_p, p.m_q, p.n_r])
+    d_l[2, 4] = -p.z_q
+    d_l[4, 2] = -p.m_w
+    return Numbers(
+        mass=p.mass,
+        inertia=(p.ixx, p.iyy, p.izz),
+        m_a=m_a,
+        d_l=d_l,
+        d_q=-np.array([p.x_uu, p.y_vv, p.z_ww, p.k_pp, p.m_qq, p.n_rr]),
+        gravity=p.gravity,
+        buoyancy=p.mass * p.gravity + p.net_buoyancy,
+        r_b=np.array([0.0, 0.0, -p.bg]),
+        r_a=np.array([p.assembly_x, 0.0, p.assembly_z]),
+        fin_gain=0.5 * p.rho * p.fin_area * p.fin_lift_slope,
+        fin_x=p.fin_x,
+    )
+
+
 @dataclass
 class FossenReference:
     """Reference 6-DOF ODE of the vehicle.
@@ -95,7 +193,7 @@ class FossenReference:
     coriolis : ``"full"`` (correct), ``"none"`` (no ``C_A``) or ``"naive"`` (see module doc).
     """
 
-    params: VehicleParams
+    params: VehicleParams | CSADParams
     current: tuple[float, float, float] = (0.0, 0.0, 0.0)
     added_mass: bool = True
     damping: bool = True
@@ -109,34 +207,27 @@ class FossenReference:
     m_inv: np.ndarray = field(init=False, repr=False)
 
     def __post_init__(self) -> None:
-        p = self.params
+        n = self.n = numbers_of(self.params)
         if self.coriolis not in ("full", "none", "naive"):
             raise ValueError(f"coriolis must be full, none or naive, got {self.coriolis!r}")
-        # Built here from the scalar fields (not from params' matrix helpers), Fossen signs.
-        self.m_rb = np.diag([p.mass, p.mass, p.mass, p.ixx, p.iyy, p.izz])
-        m_a = np.zeros((6, 6))
-        if self.added_mass:
-            m_a = -np.diag([p.x_udot, p.y_vdot, p.z_wdot, p.k_pdot, p.m_qdot, p.n_rdot])
-            m_a[2, 4] = -p.z_qdot
-            m_a[4, 2] = -p.m_wdot
-        self.m_a = m_a
-        self.m_inv = np.linalg.inv(self.m_rb + m_a)
-        d_l = -np.diag([p.x_u, p.y_v, p.z_w, p.k_p, p.m_q, p.n_r])
-        d_l[2, 4] = -p.z_q
-        d_l[4, 2] = -p.m_w
-        self.d_l = d_l
-        self.d_q = -np.array([p.x_uu, p.y_vv, p.z_ww, p.k_pp, p.m_qq, p.n_rr])
-        self.i_g = np.diag([p.ixx, p.iyy, p.izz])
+        # Built from the source parameters' scalar fields (numbers_of), Fossen signs.
+        self.m_rb = np.diag([n.mass] * 3 + list(n.inertia))
+        self.m_a = n.m_a.copy() if self.added_mass else np.zeros((6, 6))
+        self.m_inv = np.linalg.inv(self.m_rb + self.m_a)
+        self.d_l = n.d_l
+        self.d_q = n.d_q
+        self.i_g = np.diag(n.inertia)
         self.v_c = np.asarray(self.current, float)
-        self.weight = p.mass * p.gravity if self.gravity else 0.0
-        self.buoy = (p.mass * p.gravity + p.net_buoyancy) if self.buoyancy else 0.0
-        self.r_b = np.array([0.0, 0.0, -p.bg])
-        self.r_a = np.array([p.assembly_x, 0.0, p.assembly_z])
-        self.fin_gain = 0.5 * p.rho * p.fin_area * p.fin_lift_slope if self.fin_lift else 0.0
+        self.weight = n.mass * n.gravity if self.gravity else 0.0
+        self.buoy = n.buoyancy if self.buoyancy else 0.0
+        self.restoring = n.restoring if (self.buoyancy and n.restoring is not None) else None
+        self.r_b = n.r_b
+        self.r_a = n.r_a
+        self.fin_gain = n.fin_gain if self.fin_lift else 0.0
 
     # ---- matrices ----------------------------------------------------------------------
     def c_rb(self, nu: np.ndarray) -> np.ndarray:
-        m = self.params.mass
+        m = self.n.mass
         c = np.zeros((6, 6))
         c[:3, 3:] = -m * skew(nu[:3])
         c[3:, :3] = -m * skew(nu[:3])
@@ -175,20 +266,25 @@ class FossenReference:
         nu: np.ndarray,
         force_at_assembly=(0.0, 0.0, 0.0),
         wrench_cg=(0.0, 0.0, 0.0, 0.0, 0.0, 0.0),
+        depth: float = 0.0,
     ) -> np.ndarray:
-        """Body acceleration ``nu_dot`` (Fossen frame) at attitude ``quat`` and velocity ``nu``."""
+        """Body acceleration ``nu_dot`` (Fossen frame) at attitude ``quat`` and velocity ``nu``
+        (``depth``: the NED ``d`` from the floating equilibrium, for a surface vessel)."""
         rot = quat_rotation(quat)
         nu = np.asarray(nu, float)
         v_cb = rot.T @ self.v_c
         nu_r = nu.copy()
         nu_r[:3] -= v_cb
         rhs = self.tau(force_at_assembly, wrench_cg) - self.c_rb(nu) @ nu - self.g(rot)
+        if self.restoring is not None:
+            phi, theta, _ = euler_from_rotation(rot)
+            rhs -= self.restoring[:, 2:5] @ np.array([depth, phi, theta])
         if self.damping:
             rhs -= self.d(nu_r) @ nu_r
         if self.fin_gain:
-            z_f = -self.fin_gain * abs(nu_r[0]) * (nu_r[2] - self.params.fin_x * nu_r[4])
+            z_f = -self.fin_gain * abs(nu_r[0]) * (nu_r[2] - self.n.fin_x * nu_r[4])
             rhs[2] += z_f
-            rhs[4] += -self.params.fin_x * z_f
+            rhs[4] += -self.n.fin_x * z_f
         if self.coriolis != "none" and self.coriolis != "naive":
             rhs -= self.c_a(nu_r) @ nu_r
         omega = nu[3:]
@@ -211,7 +307,7 @@ class FossenReference:
         # keep |q| = 1 against integration drift (standard constraint stabilisation)
         qdot += 10.0 * (1.0 - quat @ quat) * quat
         return np.concatenate(
-            (rot @ nu[:3], qdot, self.nu_dot(quat, nu, force_at_assembly, wrench_cg))
+            (rot @ nu[:3], qdot, self.nu_dot(quat, nu, force_at_assembly, wrench_cg, y[2]))
         )
 
     def simulate(

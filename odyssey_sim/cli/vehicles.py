@@ -1,0 +1,55 @@
+"""``odyssey-sim vehicles``: the registered vehicles, their azimuth units and fixed thrusters.
+
+``--json`` prints a list with one object per vehicle (:meth:`VehicleSpec.summary
+<odyssey_sim.vehicles.spec.VehicleSpec.summary>`): ``name``, ``azimuth_units`` (each ``{name,
+thrusters: [...], rate_limit_rad_s, angle_range_rad|null, ...}``), ``fixed_thrusters`` (each
+``{name, ...}``), ``held_dofs``, ``mass_kg`` and more; without it, a table. Needs no MuJoCo.
+"""
+
+from __future__ import annotations
+
+import argparse
+import json
+from typing import Any
+
+
+def add_parser(sub: Any) -> None:
+    veh = sub.add_parser(
+        "vehicles",
+        help="list the registered vehicles (azimuth units, fixed thrusters)",
+        description="List every registered vehicle with its azimuth units (thrusters, rate "
+        "limit, angle range) and fixed thrusters.",
+    )
+    veh.add_argument("--json", action="store_true", help="print one JSON list")
+    veh.set_defaults(handler=handle)
+
+
+def _range(value: object) -> str:
+    if value is None:
+        return "slip ring"
+    low, high = value  # type: ignore[misc]
+    return f"[{low:g}, {high:g}] rad"
+
+
+def handle(args: argparse.Namespace) -> int:
+    from odyssey_sim.vehicles.catalog import get_vehicle, vehicle_names
+
+    summaries = [get_vehicle(name).summary() for name in vehicle_names()]
+    if args.json:
+        print(json.dumps(summaries))
+        return 0
+    for s in summaries:
+        print(f"{s['name']}: {s['description']}")
+        print(f"  mass {s['mass_kg']:g} kg, holds {', '.join(s['held_dofs'])}")  # type: ignore[arg-type]
+        for u in s["azimuth_units"]:  # type: ignore[union-attr]
+            names = ", ".join(t["name"] for t in u["thrusters"])
+            limits = "/".join(f"{t['max_thrust_N']:g}" for t in u["thrusters"])
+            print(
+                f"  unit {u['name']:<20} {len(u['thrusters'])} thruster(s) [{names}] "
+                f"max {limits} N, rate <= {u['rate_limit_rad_s']:.4g} rad/s, "
+                f"{_range(u['angle_range_rad'])}"
+            )
+        for t in s["fixed_thrusters"]:  # type: ignore[union-attr]
+            d = ", ".join(f"{c:g}" for c in t["direction"])
+            print(f"  fixed {t['name']:<19} max {t['max_thrust_N']:g} N along ({d})")
+    return 0
