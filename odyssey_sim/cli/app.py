@@ -12,6 +12,8 @@ written); 130 on SIGINT and 143 on SIGTERM (within 2 s, no partial output, no wo
 Signals: SIGINT and SIGTERM become exceptions in the main thread, so every ``finally`` runs:
 staged outputs are removed (:class:`odyssey_sim.io.outputs.OutputSet`) and worker processes
 are terminated and joined (:mod:`odyssey_sim.studies.parallel`). Further signals are ignored
+during that cleanup, and a watchdog thread ends the process after :data:`WATCHDOG_S` should
+the cleanup itself be stuck (removing staged files and killing workers first).
 
 Environment: the commands render nothing, so ``MUJOCO_GL`` is set to ``disable`` (an unusable
 value would otherwise make ``import mujoco`` fail) and ``MPLBACKEND`` to ``Agg`` (figures are
@@ -135,6 +137,11 @@ def _signals() -> Iterator[_SignalState]:
         # the first signal decides the exit status; later ones must not cut its cleanup short
         signal.signal(signal.SIGINT, signal.SIG_IGN)
         signal.signal(signal.SIGTERM, signal.SIG_IGN)
+        state.signum = signum
+        state.watchdog = threading.Timer(WATCHDOG_S, _hard_exit, args=(state,))
+        state.watchdog.daemon = True
+        state.watchdog.start()
+        if signum == signal.SIGINT:
             raise KeyboardInterrupt
         raise Terminated
 
