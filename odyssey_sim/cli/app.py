@@ -55,6 +55,7 @@ COMMAND_MODULES: tuple[str, ...] = (
     "odyssey_sim.cli.check",
     "odyssey_sim.cli.figures",
     "odyssey_sim.cli.vehicles",
+    "odyssey_sim.cli.view",
 )
 
 

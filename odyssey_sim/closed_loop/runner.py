@@ -75,7 +75,14 @@ from odyssey_sim.validation import integer, real_number
 from odyssey_sim.vehicles.catalog import get_vehicle, rebuild
 from odyssey_sim.vehicles.spec import VehicleSpec
 
-__all__ = ["RunResult", "run_closed_loop", "sweep_cycle_times", "AZIMUTH_FORCE_FLOOR_N"]
+__all__ = [
+    "RunResult",
+    "run_closed_loop",
+    "sweep_cycle_times",
+    "AZIMUTH_FORCE_FLOOR_N",
+    "ClosedLoop",
+    "update_period",
+]
 
 #: Most physics steps in one run: every step is logged for the metrics (~30 floats a row,
 #: 2e6 rows = 0.5 GB), e.g. 4000 s at the 2 ms step.
@@ -125,6 +132,111 @@ def _plant_vehicle(
     if params is not None:
         return rebuild(controller.vehicle, params)
     return controller.vehicle if vehicle is None else get_vehicle(vehicle)
+
+
+# ---- shared stepping (run_closed_loop, odyssey_sim.viewer, odyssey_sim.envs) -----------------
+def update_period(controller: Controller, dt: float) -> float:
+    """The controller's call period (s) on a ``dt`` physics grid (module docstring, Timing).
+
+    A continuous-time law with a period below ``dt`` is sampled every step; a discrete design
+    with such a period is refused (:class:`InputError`).
+    """
+    period = controller.update_period
+    if isinstance(period, bool) or not (
+        isinstance(period, (int, float)) and math.isfinite(period) and period > 0
+    ):
+        raise InputError(f"controller update period must be > 0 s, got {period!r}")
+    if period < dt * (1.0 - 1e-9):
+        if not controller.continuous_time:
+            raise InputError(
+                f"controller update period {period!r} s is shorter than the physics step {dt} s"
+            )
+        period = dt  # a continuous-time law sampled as often as the plant allows
+    return period
+
+
+class ClosedLoop:
+    """A :class:`Simulator` stepped on the runner's schedule (module docstring, Timing).
+
+    The one implementation of that schedule, shared by :func:`run_closed_loop`, the live viewer
+    and the Gymnasium environment. :meth:`advance` steps the plant to a physics-step count,
+    calling ``controller.update`` at steps ``round(k * period / dt)`` and holding its command;
+    with ``controller=None`` the commands come from :meth:`command` (an agent, a user), held
+    likewise. With a ``log`` every physics step is recorded and :meth:`trajectory` builds the
+    run's :class:`Trajectory`; ``commands`` then lists ``(first log row, command, time)``.
+
+    Call ``sim.reset(...)`` first, then :meth:`start` once, then :meth:`advance` as often as
+    wanted (any chunking gives the same run: the schedule is in physics steps).
+    """
+
+    def __init__(
+        self,
+        sim: Simulator,
+        controller: Controller | None = None,
+        *,
+        noise: Any = None,
+        log: StepLog | None = None,
+    ) -> None:
+        self.sim = sim
+        self.controller = controller
+        self.noise = noise
+        self.log = log
+        self.period = None if controller is None else update_period(controller, sim.dt)
+        self.commands: list[tuple[int, PlantCommand, float]] = []
+        self.steps = 0  # physics steps done since start()
+        self._k = 0  # controller calls made
+        self._next = 0  # physics step of the next call
+        self._first: Measurement | None = None
+
+    def measure(self) -> Measurement:
+        """The true state, plus one noise sample when the scenario has noise."""
+        m = self.sim.measurement()
+        if self.noise is not None:
+            m = dataclasses.replace(m, state=m.state + self.noise.sample())
+        return m
+
+    def start(self) -> None:
+        """Reset the controller on the first measurement (the one its first update sees)."""
+        if self.controller is not None:
+            self._first = self.measure()
+            self.controller.reset(self._first)
+
+    def command(self, cmd: PlantCommand) -> None:
+        """Apply ``cmd`` and hold it from now on (the first one also records log row 0)."""
+        if not isinstance(cmd, PlantCommand):
+            name = getattr(self.controller, "name", "agent")
+            raise InputError(f"controller {name!r} returned {cmd!r}, not a PlantCommand")
+        sim, log = self.sim, self.log
+        sim.apply_command(cmd)
+        if log is not None:
+            self.commands.append((log.rows, cmd, float(sim.data.time)))
+            if log.rows == 0:
+                log.record(sim.data)
+
+    def advance(self, until: int) -> None:
+        """Step the plant up to physics step ``until`` (counted from :meth:`start`)."""
+        sim, ctrl = self.sim, self.controller
+        while self.steps < until:
+            if ctrl is not None and self.steps == self._next:
+                meas = self._first if self.steps == 0 else self.measure()
+                self.command(ctrl.update(meas))
+                self._k += 1
+                self._next = int(round(self._k * self.period / sim.dt))
+            stop = until if ctrl is None else min(self._next, until)
+            sim.step(stop - self.steps, self.log)
+            self.steps = stop
+
+    def trajectory(self) -> Trajectory:
+        """The logged run (needs a ``log``); after a divergence it ends at the last good row."""
+        if self.log is None:
+            raise InputError("trajectory() needs a ClosedLoop built with a log")
+        if self.log.rows == 0:  # diverged before the first row (non-finite first command)
+            self.log.record(self.sim.data)
+        commands = self.commands or [(0, PlantCommand(), 0.0)]
+        return _trajectory(self.sim, self.log, commands)
+
+
+# ---- end of the shared stepping --------------------------------------------------------------
 
 
 def run_closed_loop(
@@ -203,62 +315,20 @@ def run_closed_loop(
             f"the limit is {MAX_STEPS:.0e} (choose a larger timestep or a shorter duration)",
             "duration",
         )
-    period = controller.update_period
-    if isinstance(period, bool) or not (
-        isinstance(period, (int, float)) and math.isfinite(period) and period > 0
-    ):
-        raise InputError(f"controller update period must be > 0 s, got {period!r}")
-    if period < dt * (1.0 - 1e-9):
-        if not controller.continuous_time:
-            raise InputError(
-                f"controller update period {period!r} s is shorter than the physics step {dt} s"
-            )
-        period = dt  # a continuous-time law sampled as often as the plant allows
+    loop = ClosedLoop(
+        sim, controller, noise=noise, log=StepLog(sim.model, n_steps + 2, 1)
+    )  # validates the controller's update period
+    period = loop.period
     rates0 = {} if spin_up else dict(controller.steady_unit_rates)
     sim.reset(scenario.x0, scenario.initial_assembly_angle, rates0)
-    data = sim.data
-
-    log = StepLog(sim.model, n_steps + 2, 1)
-    # (first log row, command, time applied): rows from first_row on ran under that command
-    commands: list[tuple[int, PlantCommand, float]] = []
-
-    def measure() -> Measurement:
-        m = sim.measurement()
-        if noise is not None:
-            m = dataclasses.replace(m, state=m.state + noise.sample())
-        return m
 
     diverged = False
     try:
-        first = measure()
-        controller.reset(first)
-        k_update = 0
-        next_update = 0
-        i = 0
-        while i < n_steps:
-            if i == next_update:
-                meas = first if i == 0 else measure()
-                cmd = controller.update(meas)
-                if not isinstance(cmd, PlantCommand):
-                    raise InputError(
-                        f"controller {controller.name!r} returned {cmd!r}, not a PlantCommand"
-                    )
-                sim.apply_command(cmd)
-                commands.append((log.rows, cmd, float(data.time)))
-                if i == 0:
-                    log.record(data)
-                k_update += 1
-                next_update = int(round(k_update * period / dt))
-            stop = min(next_update, n_steps)
-            sim.step(stop - i, log)
-            i = stop
+        loop.start()
+        loop.advance(n_steps)
     except DivergenceError:
         diverged = True
-    if log.rows == 0:  # diverged before the first row (non-finite first command)
-        log.record(data)
-    if not commands:
-        commands.append((0, PlantCommand(), 0.0))
-    traj = _trajectory(sim, log, commands)
+    traj = loop.trajectory()
     info = controller.describe()
     traj.meta = {
         "controller": controller.name,
