@@ -25,13 +25,8 @@ gave ``X_max = 0.1 m``, ``Z_max = 10^-1.2 m = 0.063 m``, ``theta_max = 10^-1.75 
 
     Q = diag(100, 251.2, 3162.3, 100, 100, 100),   R = diag(2.5e-5, 2.5e-5)
 
-Closed-loop poles (rad/s, ``tests/test_controllers.py`` pins them): ``-3.72``,
-``-2.53 ± 1.84j`` (|p| = 3.12), ``-1.10``, ``-0.59 ± 0.71j`` (|p| = 0.93): slow 0.93, fast 3.72.
-Without the no-saturation restriction the search comes closer to (1, 3.6) but needs ~800 N
-from the default offset: our plant's pitch authority is only the assembly's 0.1 m lever arm, so
-a fast pitch pole costs a lot of force. The plant's transmission-zero pair
-``-0.0355 ± 1.506j`` (from ``(u_U, u_V)`` to ``(X, Z)``) does not trap a closed-loop pole here,
-because ``Q`` weights ``theta`` directly (the zeros are those of the position outputs only).
+The resulting closed-loop poles (pinned by ``tests/test_controllers.py``) and what a closer
+match to the paper's (1, 3.6) rad/s would cost in force are in ``docs/findings.md`` §3.
 """
 
 from __future__ import annotations

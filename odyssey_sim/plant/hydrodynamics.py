@@ -40,12 +40,12 @@ only at zero attitude; ``gravcomp`` cancels weight at the CoM with no restoring 
 used: the MJCF sets ``density = viscosity = 0`` and no armature or gravcomp, so nothing is
 counted twice.
 
-The exact step (DESIGN.md): ``mj_step1`` -> ``mj_fwdActuation`` -> :meth:`Hydrodynamics.apply`
-writes ``qfrc_applied`` -> ``mj_step2``. With ``f_mj = qfrc_actuator + qfrc_passive -
-qfrc_bias`` (what MuJoCo already has) and ``g`` the hydrodynamic wrench without the inertial
-``-M_A nu_dot`` term, the acceleration we want is ``qacc = (M + J^T M_A J)^-1 (f_mj + J^T g)``;
-setting ``qfrc_applied = J^T g - J^T M_A J qacc`` makes MuJoCo's own ``M qacc = f_mj +
-qfrc_applied`` produce exactly that ``qacc``.
+The exact step (docs/design.md §3): ``mj_step1`` -> ``mj_fwdActuation`` ->
+:meth:`Hydrodynamics.apply` writes ``qfrc_applied`` -> ``mj_step2``. With ``f_mj = qfrc_actuator
++ qfrc_passive - qfrc_bias`` (what MuJoCo already has) and ``g`` the hydrodynamic wrench without
+the inertial ``-M_A nu_dot`` term, the acceleration we want is ``qacc = (M + J^T M_A J)^-1 (f_mj
++ J^T g)``; setting ``qfrc_applied = J^T g - J^T M_A J qacc`` makes MuJoCo's own ``M qacc = f_mj
++ qfrc_applied`` produce exactly that ``qacc``.
 
 Cost: in body coordinates ``xi = [R^T v, w, alpha_dot] = S qdot`` (``S`` orthogonal) the
 composite mass matrix ``M_b`` is constant (the assembly is symmetric about its shaft), so

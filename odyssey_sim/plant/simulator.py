@@ -9,15 +9,14 @@ actuator is found by name. Step (docs/design.md, exact added-mass route)::
 MuJoCo's semi-implicit Euler integrator is used: the split step supports it and it uses the
 ``qfrc_applied`` written in the same step (RK4 cannot be split this way). It is first order:
 with the gyroscopic and Munk terms explicit, a tumbling vehicle with damping off gains energy
-roughly in proportion to the step (0.12 % over 20 s for a moderate tumble, 0.95 % for a
-0.9 rad/s one at 2 ms; ``tests/test_hydrodynamics.py``). The slew limit is enforced on the drive's
-rate command; the actual relative rate can exceed it by the servo's finite stiffness while the
-hull reacts (2e-5 relative, measured in ``tests/test_slip_ring.py``).
+roughly in proportion to the step. The slew limit is enforced on the drive's rate command; the
+actual relative rate can exceed it by the servo's finite stiffness while the hull reacts. The
+measured energy drift, slew excess and timestep convergence are in ``docs/findings.md`` §2.
 
 Physics step
 ------------
-``DEFAULT_TIMESTEP = 2 ms``. Justification (``tests/test_sim.py::test_timestep_convergence``):
-halving it to 1 ms changes a 20 s thrust-driven trajectory by well under 0.1 % of its range.
+``DEFAULT_TIMESTEP = 2 ms``, justified by the timestep-convergence test
+(``tests/test_sim.py::test_timestep_convergence``; numbers in ``docs/findings.md`` §2).
 The fastest dynamics are the assembly's velocity servo (time constant
 ``I_axial / kv`` = 10 ms, explicit Euler stable for ``dt < 2 tau``) and the 68 ms thrust lag,
 which ``filterexact`` integrates exactly.
