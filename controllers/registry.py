@@ -9,7 +9,8 @@ The CLI and the studies look controllers up here; the simulator and the runner t
 =====================  ==========================================================
 ``direct-lqr``         :class:`controllers.direct_lqr.DirectLQR` (ideal forces)
 ``nonlinear-thruster`` :class:`controllers.nonlinear_thruster.NonlinearThruster`
-``split-zoh``          :class:`controllers.split_zoh.SplitZOH`
+``split-zoh``          :class:`controllers.split_zoh.SplitZOH` (k azimuth units)
+``dp-allocation``      :class:`controllers.dp_allocation.DPAllocation`
 =====================  ==========================================================
 """
 
@@ -29,6 +30,7 @@ import numpy as np
 
 from controllers.base import Controller, ControllerConfig
 from controllers.direct_lqr import DirectLQR
+from controllers.dp_allocation import DPAllocation
 from controllers.nonlinear_thruster import NonlinearThruster
 from controllers.split_zoh import SplitZOH
 from odyssey_sim.errors import InputError
@@ -37,6 +39,7 @@ CONTROLLERS: dict[str, type[Controller]] = {
     DirectLQR.name: DirectLQR,
     NonlinearThruster.name: NonlinearThruster,
     SplitZOH.name: SplitZOH,
+    DPAllocation.name: DPAllocation,
 }
 
 

@@ -48,6 +48,21 @@ recomputes ``u[k]`` from the measured state. No computation delay (as in the pap
 design neglects the plant's 68 ms thrust lag and the drive's phase-locking transient, as the
 paper neglects jet dynamics; their effect is measured in ``tests/test_paper_findings.py``.
 
+k azimuth units
+---------------
+A vehicle with ``k`` units (``odyssey4-twin``: two; a DP vessel: six) gives each unit its own
+azimuth trajectory of the same cycle, offset by a phase ``φ_j`` (rad): the spin
+``α_j(t) = α_0 + φ_j + ω t``, the sweep ``α_j(t) = ᾱ cos(ω t + φ_j)``. ``phases`` sets every
+``φ_j``; by default they are ``φ_j = j · stagger`` with ``stagger = π/k``: with reversible
+thrust a unit at ``α + π`` is the unit at ``α`` with its sign flipped, so spreading the units
+evenly over a *half* turn is the even spread of their directions (for two units: always
+orthogonal). The lifted model (:func:`odyssey_sim.linear.lifted.lifted_cycle_model`) stacks
+every unit's n levels, then one level per cycle for each fixed thruster that acts on the held
+DOFs (none on the paper's vertical plane: the cross-body pair pushes sideways); eq. 8 applies
+per unit with one delay state per unit
+(:func:`odyssey_sim.linear.lifted.stacked_thrust_change_penalty`). For one unit this is the
+paper's design above, to the bit.
+
 Defaults are the paper's Fig. 4 values: ``Δt = 1.0 s``, ``Q = diag(1e4, 1e4, 1e5, 1e-4, 1e-4,
 1e-4)``, ``a = 1e-4``, ``b = 1e-2``, ``n = 4``.
 """
@@ -71,22 +86,28 @@ from controllers.base import (
     control_period,
     equal_split,
     option,
-    single_unit,
 )
+from controllers.held_state import held_state
 from odyssey_sim.errors import InputError
-from odyssey_sim.linear.design import AugmentedDesign, LQRResult, dlqr, thrust_change_penalty
-from odyssey_sim.linear.discretize import (
-    even_widths,
-    fixed_direction_inputs,
-    rotating_zoh,
-    rotating_zoh_constant_rate,
-    split_zoh,
-    sweep_azimuth,
+from odyssey_sim.linear.design import AugmentedDesign, LQRResult, dlqr
+from odyssey_sim.linear.lifted import (
+    Azimuth,
+    HeldModel,
+    held_model,
+    lifted_cycle_model,
+    stacked_thrust_change_penalty,
 )
-from odyssey_sim.linear.model import hover_linear_model
-from odyssey_sim.validation import boolean, choice, integer, positive_number, weight_matrix
+from odyssey_sim.validation import (
+    boolean,
+    choice,
+    finite_vector,
+    integer,
+    positive_number,
+    real_number,
+    weight_matrix,
+)
 from odyssey_sim.vehicles.catalog import DEFAULT_VEHICLE, get_vehicle
-from odyssey_sim.vehicles.spec import VehicleSpec
+from odyssey_sim.vehicles.spec import Thruster, VehicleSpec
 
 #: Fig. 4 state weight: Q_X = Q_Z = 1e4, Q_theta = 1e5, velocities 1e-4.
 FIG4_Q: tuple[float, ...] = (1e4, 1e4, 1e5, 1e-4, 1e-4, 1e-4)
@@ -101,6 +122,37 @@ def _validate_n(n: object) -> int:
     return integer(n, "n", low=1, high=MAX_SUBINTERVALS, allow_integral_float=True)
 
 
+def unit_phases(
+    k: int, phases: ArrayLike | None = None, stagger: float | None = None
+) -> tuple[float, ...]:
+    """Each unit's phase offset ``φ_j`` (rad): ``phases`` as given, else ``j · stagger``
+    (default ``stagger = π/k``)."""
+    if phases is not None:
+        return finite_vector(phases, "phases", k)
+    step = math.pi / k if stagger is None else real_number(stagger, "stagger")
+    return tuple(j * step for j in range(k))
+
+
+def azimuths(
+    cycle: float,
+    n: int,
+    phases: tuple[float, ...],
+    *,
+    phase: str = "centered",
+    sweep_amplitude: float | None = None,
+) -> tuple[Azimuth, ...]:
+    """Every unit's :class:`~odyssey_sim.linear.lifted.Azimuth` of the design."""
+    if sweep_amplitude is not None:
+        return tuple(
+            Azimuth("sweep", cycle, amplitude=sweep_amplitude, phase=phi) for phi in phases
+        )
+    alpha0 = -math.pi / n if phase == "centered" else 0.0
+    # phi = 0 adds nothing: the one-unit angles keep their bits
+    return tuple(
+        Azimuth("spin", cycle, alpha0=alpha0 + phi if phi else alpha0, axis0=phi) for phi in phases
+    )
+
+
 def cycle_model(
     cycle: float,
     n: int,
@@ -109,26 +161,19 @@ def cycle_model(
     phase: str = "centered",
     sweep_amplitude: float | None = None,
     vehicle: VehicleSpec | str = DEFAULT_VEHICLE,
+    phases: ArrayLike | None = None,
+    stagger: float | None = None,
 ) -> tuple[np.ndarray, np.ndarray]:
-    """``(Φ, Γ)`` (6×6, 6×n) of one cycle for the chosen design model (see module docstring)."""
+    """``(Φ, Γ)`` (p×p, p×(k n + m_f)) of one cycle for the chosen design (module docstring)."""
     choice(design, "design", DESIGNS)
     choice(phase, "phase", PHASES)
     spec = get_vehicle(vehicle)
-    unit = single_unit(spec, SplitZOH.name)
-    model = hover_linear_model(spec, point=unit.axis_point)
-    A, Bc, Bs = model.A, model.B[:, :1], model.B[:, 1:]
-    widths = even_widths(cycle, n)
-    if sweep_amplitude is None:
-        omega = 2.0 * math.pi / cycle
-        if design == "exact":
-            alpha0 = -math.pi / n if phase == "centered" else 0.0
-            return rotating_zoh_constant_rate(A, Bc, Bs, widths, alpha0=alpha0, rate=omega)
-        dirs = fixed_direction_inputs(Bc, Bs, widths, alpha=lambda t: omega * t, at=0.0)
-        return split_zoh(A, dirs, widths)
-    alpha = sweep_azimuth(cycle, sweep_amplitude)
-    if design == "exact":
-        return rotating_zoh(A, Bc, Bs, widths, alpha)
-    return split_zoh(A, fixed_direction_inputs(Bc, Bs, widths, alpha=alpha, at=0.5), widths)
+    model = held_model(spec)
+    k = len(model.units)
+    az = azimuths(
+        cycle, n, unit_phases(k, phases, stagger), phase=phase, sweep_amplitude=sweep_amplitude
+    )
+    return lifted_cycle_model(model.A, model.units, az, n, model.fixed, design=design)
 
 
 @dataclass(frozen=True)
@@ -146,36 +191,45 @@ class SplitZOHConfig(ControllerConfig):
         None, "sweep ᾱ cos(2πt/Δt) of amplitude ᾱ (rad) instead of spinning"
     )
     penalty_form: str = option("literal", "eq. 8 matrices", choices=PENALTY_FORMS)
-    force_limit: float | None = option(None, "clip of each level (N; default: the unit's total)")
+    force_limit: float | None = option(None, "clip of each level (N; default: each unit's total)")
     lag_compensation: bool = option(
         False, "lock the spin omega*tau behind the design azimuth (not in the paper)"
     )
     control_rate_hz: float = option(
         DEFAULT_CONTROL_RATE_HZ, "rate of the angle-reference stream of the sweep (Hz)"
     )
+    stagger: float | None = option(
+        None, "azimuth phase between consecutive units (rad; default pi/k)"
+    )
+    phases: tuple[float, ...] | None = option(
+        None, "each unit's azimuth phase offset (rad), overrides stagger", cli=False
+    )
 
 
 class SplitZOH(Controller):
-    """Sequential-linearization discrete LQR with a constantly turning (or sweeping) thruster.
+    """Sequential-linearization discrete LQR with constantly turning (or sweeping) units.
 
     Parameters
     ----------
-    cycle : cycle time Δt (s, > 0), one assembly turn. Default 1.0 (Fig. 4).
-    n : sub-intervals (thrust levels) per cycle, integer >= 1. Default 4.
-    Q : 6-vector (diagonal) or 6×6 weight on ``[X, Z, theta, Xdot, Zdot, thetadot]``.
+    cycle : cycle time Δt (s, > 0), one unit turn. Default 1.0 (Fig. 4).
+    n : sub-intervals (thrust levels) per cycle and unit, integer >= 1. Default 4.
+    Q : 6-vector (diagonal) or 6×6 weight on the held DOFs' ``[q; q̇]``
+        (``[X, Z, theta, Xdot, Zdot, thetadot]`` for the paper's vehicle).
     a : weight on each thrust level (1/N², > 0). b : weight on thrust changes (1/N², >= 0).
     design : ``"exact"`` (rotating-thrust discretization) or ``"quarter"`` (paper eq. 6).
     phase : ``"centered"`` or ``"start"`` (see the module docstring).
     sweep_amplitude : ``None`` (constant rate) or ᾱ (rad) for the sweep ``ᾱ cos(2πt/Δt)``.
     penalty_form : ``"literal"`` or ``"printed"`` eq. 8 matrices (same gain).
-    vehicle : the vehicle (one azimuth unit) of the design model.
-    force_limit : clip of each level (N), default the unit's total thrust.
+    vehicle : the vehicle of the design model.
+    force_limit : clip of each unit level (N), default each unit's total thrust (a fixed
+        thruster is clipped at its own limit).
     lag_compensation : **not in the paper** (default off). The thrusters' first-order force lag
         ``tau`` (the unit thrusters' ``time_constant``) delays each level by about ``tau``, while
         the thrust direction keeps turning at ``omega``: the force arrives ``omega tau`` (24° at
-        Δt = 1 s) past the direction the design assumed. With compensation the assembly is
+        Δt = 1 s) past the direction the design assumed. With compensation each unit is
         phase-locked ``omega tau`` *behind* the design's azimuth, so the lagged force points
         where the design expects it (a delay approximation of the lag; constant spin only).
+    stagger, phases : the units' phase offsets ``φ_j`` (module docstring).
     """
 
     name = "split-zoh"
@@ -184,7 +238,14 @@ class SplitZOH(Controller):
     def __init__(self, config: SplitZOHConfig | None = None, **options: Any) -> None:
         super().__init__(config, **options)
         c = self.config
-        self.unit = single_unit(self.vehicle, self.name)
+        if not self.vehicle.azimuth_units:
+            raise InputError(
+                f"controller {self.name!r} needs an azimuth unit; vehicle "
+                f"{self.vehicle.name!r} has none"
+            )
+        self.units = self.vehicle.azimuth_units
+        #: The first (for the paper's vehicle: the only) unit.
+        self.unit = self.units[0]
         self.cycle = positive_number(c.cycle, "cycle")
         self.cycle_s = self.cycle
         lag_compensation = boolean(c.lag_compensation, "lag_compensation")
@@ -206,67 +267,112 @@ class SplitZOH(Controller):
         self.sweep_amplitude = sweep_amplitude
         self.design_model = choice(c.design, "design", DESIGNS)
         self.phase = choice(c.phase, "phase", PHASES)
-        limit = self.unit.max_total_thrust if c.force_limit is None else c.force_limit
-        self.force_limit = positive_number(limit, "force_limit")
+        k = len(self.units)
+        self.phases = unit_phases(k, c.phases, c.stagger)
+        if c.force_limit is None:
+            self.unit_limits = np.array([u.max_total_thrust for u in self.units])
+        else:
+            self.unit_limits = np.full(k, positive_number(c.force_limit, "force_limit"))
+        #: Clip of the first unit's levels (N): the paper's single ``F_max``.
+        self.force_limit = float(self.unit_limits[0])
         self.omega = 2.0 * math.pi / self.cycle
         self.lag_compensation = lag_compensation
-        tau = self.unit.thrusters[0].time_constant
-        #: Azimuth lag of the drive's lock behind the design azimuth (rad), ``omega tau``.
-        self.phase_lag = self.omega * tau if lag_compensation else 0.0
-        self.alpha0 = -math.pi / self.n if self.phase == "centered" else 0.0
-        if sweep_amplitude is not None:
-            self.alpha0 = sweep_amplitude
-        self.Phi, self.Gamma = cycle_model(
-            self.cycle,
-            self.n,
-            design=self.design_model,
-            phase=self.phase,
-            sweep_amplitude=sweep_amplitude,
-            vehicle=self.vehicle,
+        lags = [self.omega * u.thrusters[0].time_constant for u in self.units]
+        #: Azimuth lag of each unit's lock behind its design azimuth (rad), ``omega tau``.
+        self.phase_lags = tuple(lag if lag_compensation else 0.0 for lag in lags)
+        self.phase_lag = self.phase_lags[0]
+        self.model: HeldModel = held_model(self.vehicle)
+        self.held_dofs = self.model.dofs
+        self.fixed_names = self.model.fixed_names
+        self.azimuths = azimuths(
+            self.cycle, self.n, self.phases, phase=self.phase, sweep_amplitude=sweep_amplitude
         )
-        self.augmented: AugmentedDesign = thrust_change_penalty(
-            self.Phi, self.Gamma, self.Q, self.a, self.b, form=c.penalty_form
+        self.alpha0 = sweep_amplitude if sweep_amplitude is not None else self.azimuths[0].alpha0
+        self.Phi, self.Gamma = lifted_cycle_model(
+            self.model.A,
+            self.model.units,
+            self.azimuths,
+            self.n,
+            self.model.fixed,
+            design=self.design_model,
+        )
+        self.augmented: AugmentedDesign = stacked_thrust_change_penalty(
+            self.Phi, self.Gamma, self.Q, self.a, self.b, k, self.n, form=c.penalty_form
         )
         aug = self.augmented
         self.lqr: LQRResult = dlqr(aug.Phi, aug.Gamma, aug.Q, aug.R, aug.N)
         self.K = self.lqr.K
+        fixed_limits = [self.vehicle_thruster(name).max_thrust for name in self.fixed_names]
+        #: Clip of every channel (N): each unit's n levels, then the fixed thrusters.
+        self.channel_limits = np.concatenate([np.repeat(self.unit_limits, self.n), fixed_limits])
         if sweep_amplitude is not None:
             # the sweep streams its angle reference at the control rate
             self.update_period = control_period(c.control_rate_hz)
             self.continuous_time = True
         else:
             self.update_period = self.cycle / self.n
-        # the sweep starts each cycle at rest (alpha_dot = 0 at t_k); the spin at omega
         self.steady_unit_rates = {
-            self.unit.name: 0.0 if sweep_amplitude is not None else self.omega
+            u.name: az.rate(0.0) for u, az in zip(self.units, self.azimuths, strict=True)
         }
-        self._reset_state(0.0, 0.0)
+        self._reset_state(0.0, {u.name: 0.0 for u in self.units})
+
+    def vehicle_thruster(self, name: str) -> Thruster:
+        """The vehicle's thruster called ``name``."""
+        return next(t for t in self.vehicle.all_thrusters if t.name == name)
 
     # ---- runtime ------------------------------------------------------------------------
-    def _reset_state(self, t0: float, alpha_meas: float) -> None:
+    def _reset_state(self, t0: float, angles: dict[str, float]) -> None:
         self._t0 = t0
         self._calls = 0
         self._cycle_index = -1
-        self._delay = 0.0
-        self._u = np.zeros(self.n)
-        lock0 = self.alpha0 - self.phase_lag
-        turns = round((alpha_meas - lock0) / (2.0 * math.pi))
-        self.alpha_lock = lock0 + 2.0 * math.pi * turns
-        #: ``(t_k, measured x[k], u[k])`` of every cycle of the run.
+        k = len(self.units)
+        self._delay = np.zeros(k)
+        self._u = np.zeros((k, self.n))
+        self._u_fixed = np.zeros(len(self.fixed_names))
+        locks = []
+        for unit, az, lag in zip(self.units, self.azimuths, self.phase_lags, strict=True):
+            lock0 = az.angle(0.0) - lag
+            turns = round((angles[unit.name] - lock0) / (2.0 * math.pi))
+            locks.append(lock0 + 2.0 * math.pi * turns)
+        #: Each unit's accumulated angle at the run's first sample instant (rad).
+        self.alpha_locks = tuple(locks)
+        self.alpha_lock = locks[0]
+        #: ``(t_k, measured x[k], u[k])`` of every cycle of the run (u: all channels).
         self.history: list[tuple[float, np.ndarray, np.ndarray]] = []
 
     def reset(self, measurement: Measurement) -> None:
-        self._reset_state(float(measurement.t), float(measurement.unit_angles[self.unit.name]))
+        angles = {u.name: float(measurement.unit_angles[u.name]) for u in self.units}
+        self._reset_state(float(measurement.t), angles)
 
-    def levels(self, state: np.ndarray, delay: float) -> np.ndarray:
-        """``u[k] = clip(-K [x; x_7], ±F_max)`` (N), the n thrust levels of one cycle."""
-        x_aug = np.append(np.asarray(state, dtype=float), delay)
-        return np.clip(-(self.K @ x_aug), -self.force_limit, self.force_limit)
+    def levels(self, state: np.ndarray, delay: float | ArrayLike) -> np.ndarray:
+        """``u[k] = clip(-K [x; x_d], ±limits)`` (N): every channel of one cycle.
+
+        ``delay`` holds each unit's last level of the previous cycle (a number for one unit).
+        """
+        x_aug = np.concatenate((np.asarray(state, dtype=float), np.atleast_1d(delay)))
+        return np.clip(-(self.K @ x_aug), -self.channel_limits, self.channel_limits)
+
+    def _delays(self, u: np.ndarray) -> np.ndarray:
+        return u[self.n - 1 : len(self.units) * self.n : self.n].copy()
 
     def _new_cycle(self, measurement: Measurement) -> None:
-        self._u = self.levels(measurement.state, self._delay)
-        self._delay = float(self._u[-1])
-        self.history.append((float(measurement.t), np.array(measurement.state), self._u.copy()))
+        state = held_state(measurement, self.held_dofs)
+        u = self.levels(state, self._delay)
+        k = len(self.units)
+        self._u = u[: k * self.n].reshape(k, self.n)
+        self._u_fixed = u[k * self.n :]
+        self._delay = self._delays(u)
+        self.history.append((float(measurement.t), np.array(state), u.copy()))
+
+    def _command(self, i: int, angles: list[tuple[float, float]]) -> PlantCommand:
+        units = {
+            unit.name: UnitCommand(
+                thrust=equal_split(unit, float(self._u[j, i])), rate=rate, angle=angle
+            )
+            for j, (unit, (angle, rate)) in enumerate(zip(self.units, angles, strict=True))
+        }
+        fixed = {name: float(f) for name, f in zip(self.fixed_names, self._u_fixed, strict=True)}
+        return PlantCommand(units=units, fixed=fixed, subinterval=i + 1)
 
     def update(self, measurement: Measurement) -> PlantCommand:
         tau = float(measurement.t) - self._t0
@@ -275,12 +381,9 @@ class SplitZOH(Controller):
             if i == 0:
                 self._new_cycle(measurement)
             self._calls += 1
-            command = UnitCommand(
-                thrust=equal_split(self.unit, float(self._u[i])),
-                rate=self.omega,
-                angle=self.alpha_lock + self.omega * tau,
+            return self._command(
+                i, [(lock + self.omega * tau, self.omega) for lock in self.alpha_locks]
             )
-            return PlantCommand(units={self.unit.name: command}, subinterval=i + 1)
         k = math.floor(tau / self.cycle + 1e-9)
         if k != self._cycle_index:
             self._cycle_index = k
@@ -289,27 +392,32 @@ class SplitZOH(Controller):
         i = min(int(phase_t / (self.cycle / self.n) + 1e-9), self.n - 1)
         arg = self.omega * phase_t
         amp = self.sweep_amplitude
-        command = UnitCommand(
-            thrust=equal_split(self.unit, float(self._u[i])),
-            rate=-amp * self.omega * math.sin(arg),
-            angle=self.alpha_lock - amp + amp * math.cos(arg),
-        )
-        return PlantCommand(units={self.unit.name: command}, subinterval=i + 1)
+        refs = []
+        for lock, az in zip(self.alpha_locks, self.azimuths, strict=True):
+            # (lock - ᾱ cos φ) + ᾱ cos(arg + φ): for φ = 0 the one-unit expression, bit for bit
+            start = amp * math.cos(az.phase)
+            refs.append(
+                (
+                    lock - start + amp * math.cos(arg + az.phase),
+                    -amp * self.omega * math.sin(arg + az.phase),
+                )
+            )
+        return self._command(i, refs)
 
     # ---- analysis -----------------------------------------------------------------------
-    def predict(self, x0: ArrayLike, cycles: int, delay0: float = 0.0) -> np.ndarray:
+    def predict(self, x0: ArrayLike, cycles: int, delay0: float | ArrayLike = 0.0) -> np.ndarray:
         """Discrete closed loop of the design model from ``x0``: states at ``t_k`` (cycles+1, 6).
 
-        ``x[k+1] = Φ x[k] + Γ u[k]``, ``u[k] = clip(-K [x[k]; x_7[k]])``, ``x_7[k+1] = u_n[k]``
-        (the same law and clipping as :meth:`update`).
+        ``x[k+1] = Φ x[k] + Γ u[k]``, ``u[k] = clip(-K [x[k]; x_d[k]])``, ``x_{d,j}[k+1] =
+        u_{j,n}[k]`` (the same law and clipping as :meth:`update`).
         """
         x = np.asarray(x0, dtype=float).copy()
         out = [x.copy()]
-        delay = float(delay0)
+        delay = np.broadcast_to(np.asarray(delay0, dtype=float), (len(self.units),)).copy()
         for _ in range(int(cycles)):
             u = self.levels(x, delay)
             x = self.Phi @ x + self.Gamma @ u
-            delay = float(u[-1])
+            delay = self._delays(u)
             out.append(x.copy())
         return np.array(out)
 
@@ -317,6 +425,7 @@ class SplitZOH(Controller):
         return {
             **super().describe(),
             "alpha0_rad": self.alpha0,
+            "unit_phases_rad": list(self.phases),
             "lag_compensation_rad": self.phase_lag,
             "sweep_amplitude_rad": self.sweep_amplitude,
             "Q_diag": np.diag(self.Q).tolist(),

@@ -47,7 +47,7 @@ def assembly(cmd):
 
 # ---- registry & bad input ------------------------------------------------------------------
 def test_registry_names():
-    assert list_controllers() == ["direct-lqr", "nonlinear-thruster", "split-zoh"]
+    assert list_controllers() == ["direct-lqr", "nonlinear-thruster", "split-zoh", "dp-allocation"]
     for name in list_controllers():
         assert make_controller(name).name == name
 

@@ -38,6 +38,8 @@ DESIGN_KEYS = {
     "thrust_reversals",
     "final_error",
     "diverged",
+    # added by issue 11 (keys may be added, never removed)
+    "holding_rms",
 }
 
 
@@ -109,7 +111,7 @@ def test_metric_keys_equal_design_contract() -> None:
     m = compute_metrics(make_traj(t, X=0.3 * np.exp(-t)), "direct-lqr", None)
     assert set(m) == DESIGN_KEYS
     assert set(METRIC_KEYS) == DESIGN_KEYS and len(METRIC_KEYS) == len(DESIGN_KEYS)
-    for key in ("settling_time_s", "overshoot", "final_error"):
+    for key in ("settling_time_s", "overshoot", "final_error", "holding_rms"):
         assert set(m[key]) == {"X", "Z", "theta"}
     assert m["controller"] == "direct-lqr"
     assert m["cycle_s"] is None
@@ -495,3 +497,15 @@ def test_format_table_rows_fixed_width() -> None:
     assert "never" in lines[3] and lines[3].rstrip().endswith("no")
     assert "1.10" in lines[3]
     assert format_metrics_table([]).count("\n") == 1  # header + rule only
+
+
+def test_holding_rms_is_the_rms_of_the_last_half() -> None:
+    # a constant standing error e over the last half: RMS = |e|; the transient before is ignored
+    t = _grid(10.0, 0.01)
+    x = np.where(t < 5.0, 0.3, -0.02)
+    m = compute_metrics(make_traj(t, X=x), "split-zoh", 1.0)
+    assert m["holding_rms"]["X"] == pytest.approx(0.02, rel=1e-12)
+    # a sinusoid of amplitude A over whole periods of the last half: RMS = A / sqrt(2)
+    s = 0.01 * np.sin(2 * np.pi * t)
+    m = compute_metrics(make_traj(t, X=s), "split-zoh", 1.0)
+    assert m["holding_rms"]["X"] == pytest.approx(0.01 / np.sqrt(2), rel=2e-3)

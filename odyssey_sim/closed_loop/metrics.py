@@ -1,4 +1,4 @@
-"""Settling metrics of one closed-loop run, with the JSON keys fixed by ``DESIGN.md``.
+"""Settling metrics of one closed-loop run, with the JSON keys of ``docs/design.md`` §9.
 
 :func:`compute_metrics` turns a :class:`~odyssey_sim.closed_loop.trajectory.Trajectory` into a plain
 ``dict`` (JSON-serialisable: ``str``, ``float``, ``int``, ``bool``, ``None`` only — never a
@@ -42,6 +42,10 @@ Overshoot ``overshoot[i]`` (dimensionless)
     count, nor does chatter around zero. An ideal-force run (``thrust_actual`` all zeros) has 0.
 ``final_error[i]``
     ``|x_i(t_{N-1})|`` (m or rad); ``None`` when non-finite.
+``holding_rms[i]`` (m or rad)
+    ``sqrt(mean(x_i²))`` over the samples of the run's last half (``t_k >= t_0 + T/2``, ``T``
+    the duration): how well the DOF is *held* once the transient is over (in a current or
+    under noise it is the standing error); ``None`` when non-finite or the run diverged.
 ``diverged``
     The caller's flag, forced ``True`` when the state, applied force, thrust or azimuth series
     contains a non-finite value; metrics built on a non-finite series are ``None``.
@@ -81,7 +85,7 @@ __all__ = [
     "thrust_effort",
 ]
 
-#: The metrics JSON keys of DESIGN.md, in order.
+#: The metrics JSON keys (docs/design.md §9), in order.
 METRIC_KEYS: tuple[str, ...] = (
     "controller",
     "cycle_s",
@@ -94,6 +98,7 @@ METRIC_KEYS: tuple[str, ...] = (
     "thrust_reversals",
     "final_error",
     "diverged",
+    "holding_rms",
 )
 #: The pose states scored by default (the paper's vertical-plane vehicle).
 POSE_STATES: tuple[str, ...] = ("X", "Z", "theta")
@@ -334,11 +339,15 @@ def compute_metrics(
     settling: dict[str, float | None] = {}
     over: dict[str, float | None] = {}
     final: dict[str, float | None] = {}
+    holding: dict[str, float | None] = {}
+    last_half = t >= t[0] + 0.5 * (t[-1] - t[0])
     for name in held:
         x = pose[:, _POSE_COLUMNS[name]]
         settling[name] = None if div else settling_time(t, x, band.width(name, x[0]))
         over[name] = overshoot(x, band.floor(name))
         final[name] = float(abs(x[-1])) if math.isfinite(x[-1]) else None
+        tail = x[last_half]
+        holding[name] = None if div else float(np.sqrt(np.mean(tail * tail)))
 
     # thrust reversals: sign changes of each unit's total thrust level, summed over the units
     groups = getattr(traj, "unit_thrusters", None) or (tuple(range(thrust.shape[1])),)
@@ -358,6 +367,7 @@ def compute_metrics(
         "thrust_reversals": reversals if thrust_ok else None,
         "final_error": final,
         "diverged": div,
+        "holding_rms": holding,
     }
 
 

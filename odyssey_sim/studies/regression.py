@@ -147,6 +147,9 @@ FLOORS: dict[str, float] = {
     "final_error.X": 1e-4,
     "final_error.Z": 1e-4,
     "final_error.theta": math.radians(0.1) / 100.0,
+    # issue 11: RMS holding error over the last half, as final_error
+    "holding_rms": 1e-4,
+    "holding_rms.theta": math.radians(0.1) / 100.0,
 }
 
 #: Metrics compared exactly whatever their value (identity of the run).
@@ -237,6 +240,25 @@ CASES: tuple[Case, ...] = (
         options={"cycle": 1.0},
         scenario="noisy",
         seed=0,
+    ),
+    # ---- issue 11: k azimuth units and the DP separation (each vehicle's default case) ----
+    _case(
+        "split-zoh-twin",
+        "split-zoh",
+        "split-ZOH LQR on odyssey4-twin (two units, stagger pi/2) at Δt = 1.0 s",
+        options={"cycle": 1.0, "vehicle": "odyssey4-twin"},
+    ),
+    _case(
+        "dp-allocation-twin",
+        "dp-allocation",
+        "vessel LQR + constrained QP allocation on odyssey4-twin",
+        options={"vehicle": "odyssey4-twin"},
+    ),
+    _case(
+        "dp-allocation-odyssey4",
+        "dp-allocation",
+        "vessel LQR + constrained QP allocation on odyssey4 (one assembly)",
+        options={"vehicle": "odyssey4"},
     ),
 )
 

@@ -1,0 +1,232 @@
+"""DP-style separation: a vessel LQR producing a body wrench, then quasi-static thrust allocation.
+
+This is the inner-outer design the paper argues against (its introduction: it needs the
+thruster loop to be "at least three to five" times faster than the vessel loop), built as
+dynamic-positioning practice builds it, so that the comparison with ``split-zoh`` is fair.
+
+Vessel loop
+-----------
+The held DOFs' linear model ``ẋ = A x + [0; M⁻¹] τ`` (:func:`odyssey_sim.linear.lifted.held_model`,
+``x = [q; q̇]``) with the generalized force restricted to what the actuators can produce at
+*some* angles, ``τ = U w``, ``U`` an orthonormal basis of the range of the extended-thrust
+matrix ``T_e`` (:mod:`odyssey_sim.linear.allocation`; for the paper's vehicle a 2-D subspace of
+``(X, Z, M)``, because one unit cannot set pitch moment and force independently; for a DP
+vessel with several units ``U = I``). LQR ``w = -K x`` minimising ``∫ xᵀQx + r wᵀw dt`` — an
+LQR rather than DP's PID because it needs no per-vehicle tuning and is the vessel controller
+the paper itself uses (its Fig. 2), so only the thruster handling differs between the designs.
+Default weights are Bryson's: ``Q_ii = 1/x_max²`` with 0.1 m for positions, 1° for angles,
+0.1 m/s (rad/s) for rates, and ``r = 1/F²``, ``F`` the sum of every thruster's limit (N);
+``bandwidth_scale = s`` divides ``r`` by ``s²`` (faster vessel loop). No integral action (the
+split-ZOH design has none either). ``vessel_bandwidth_rad_s`` is the largest closed-loop pole
+magnitude of this design (rad/s).
+
+Allocation, every control step ``dt = 1/control_rate_hz``
+---------------------------------------------------------
+* ``allocation="qp"`` (default): :func:`odyssey_sim.linear.allocation.constrained` — thrust
+  limits, azimuth rate limits (``|Δα| <= ω dt``) and forbidden sectors, linearised about the
+  measured angles; the units are commanded the ramp ``α_meas + (Δα/dt)(t - t_cmd)``.
+* ``allocation="pinv"``: :func:`~odyssey_sim.linear.allocation.pseudo_inverse` — each unit is
+  sent straight to its least-norm angle (or that angle + π with the thrust reversed, whichever
+  is nearer) and its thrust magnitude, clipped; the drive slews at its rate limit while the
+  thrust already acts — the textbook quasi-static assumption.
+"""
+
+from __future__ import annotations
+
+import math
+from dataclasses import dataclass
+from typing import Any
+
+import numpy as np
+
+from controllers.base import (
+    Controller,
+    ControllerConfig,
+    Measurement,
+    PlantCommand,
+    UnitCommand,
+    control_period,
+    equal_split,
+    option,
+)
+from controllers.held_state import held_state
+from odyssey_sim.errors import InputError
+from odyssey_sim.linear.allocation import (
+    SOLVERS,
+    TURN_DEADBAND,
+    AllocationProblem,
+    QPWeights,
+    constrained,
+    pseudo_inverse,
+)
+from odyssey_sim.linear.design import LQRResult, lqr
+from odyssey_sim.linear.lifted import HeldModel, held_model
+from odyssey_sim.validation import choice, positive_number, weight_matrix
+
+ALLOCATIONS = ("qp", "pinv")
+#: Bryson maxima of the default vessel weights: position (m), angle (rad), rate.
+POSITION_MAX_M = 0.1
+ANGLE_MAX_RAD = math.radians(1.0)
+RATE_MAX = 0.1
+_ANGLES = ("phi", "theta", "psi")
+#: Default control rate (Hz): DP practice runs allocation at 1-10 Hz full scale; 50 Hz keeps the
+#: sampling far faster than either loop on these small vehicles.
+DEFAULT_DP_RATE_HZ = 50.0
+
+
+def bryson_q(dofs: tuple[str, ...]) -> np.ndarray:
+    """``diag(1/x_max²)`` over ``[q; q̇]`` of ``dofs`` (module docstring)."""
+    pos = [1.0 / (ANGLE_MAX_RAD if d in _ANGLES else POSITION_MAX_M) ** 2 for d in dofs]
+    return np.diag(pos + [1.0 / RATE_MAX**2] * len(dofs))
+
+
+def allocation_problem(
+    model: HeldModel, vehicle: Any, sectors: tuple[tuple[str, float, float], ...] = ()
+) -> AllocationProblem:
+    """The :class:`~odyssey_sim.linear.allocation.AllocationProblem` of a held-DOF model."""
+    names = {u.name for u in vehicle.azimuth_units}
+    for unit_name, _, _ in sectors:
+        if unit_name not in names:
+            raise InputError(f"forbidden sector names no unit {unit_name!r}", "forbidden_sectors")
+    unit_cols = tuple(
+        np.column_stack([model.generalized(cols.Bc), model.generalized(cols.Bs)])
+        for cols in model.units
+    )
+    d = len(model.dofs)
+    fixed = (
+        np.column_stack([model.generalized(c) for c in model.fixed.T])
+        if model.fixed.shape[1]
+        else np.zeros((d, 0))
+    )
+    thr = {t.name: t for t in vehicle.all_thrusters}
+    return AllocationProblem(
+        unit_cols=unit_cols,
+        fixed_cols=fixed,
+        unit_limits=np.array([u.max_total_thrust for u in vehicle.azimuth_units]),
+        fixed_limits=np.array([thr[n].max_thrust for n in model.fixed_names]),
+        rate_limits=np.array([u.rate_limit for u in vehicle.azimuth_units]),
+        sectors=tuple(
+            tuple((lo, hi) for name, lo, hi in sectors if name == u.name)
+            for u in vehicle.azimuth_units
+        ),
+    )
+
+
+@dataclass(frozen=True)
+class DPAllocationConfig(ControllerConfig):
+    """Options of :class:`DPAllocation`."""
+
+    allocation: str = option("qp", "thrust allocation", choices=ALLOCATIONS)
+    solver: str = option("daqp", "QP solver of the constrained allocation", choices=SOLVERS)
+    bandwidth_scale: float = option(1.0, "vessel-loop speed-up s (the input weight r / s^2)")
+    control_rate_hz: float = option(DEFAULT_DP_RATE_HZ, "vessel control and allocation rate (Hz)")
+    Q: tuple[float, ...] | None = option(
+        None, "vessel state weight diagonal (default Bryson)", cli=False
+    )
+    forbidden_sectors: tuple[tuple[str, float, float], ...] = option(
+        (), "(unit, lo, hi) forbidden unit-angle sectors (rad, mod 2pi)", cli=False
+    )
+
+
+class DPAllocation(Controller):
+    """Vessel LQR + quasi-static thrust allocation (pseudo-inverse or constrained QP)."""
+
+    name = "dp-allocation"
+    Config = DPAllocationConfig
+    continuous_time = True
+
+    def __init__(self, config: DPAllocationConfig | None = None, **options: Any) -> None:
+        super().__init__(config, **options)
+        c = self.config
+        self.allocation = choice(c.allocation, "allocation", ALLOCATIONS)
+        self.solver = choice(c.solver, "solver", SOLVERS)
+        scale = positive_number(c.bandwidth_scale, "bandwidth_scale")
+        self.update_period = control_period(c.control_rate_hz)
+        self.model = held_model(self.vehicle)
+        self.held_dofs = self.model.dofs
+        p = 2 * len(self.held_dofs)
+        self.problem = allocation_problem(self.model, self.vehicle, tuple(c.forbidden_sectors))
+        T_e = self.problem.extended
+        u_, sv, _ = np.linalg.svd(T_e)
+        rank = int(np.sum(sv > 1e-9 * sv.max()))
+        # U = I when the actuators span every held DOF: w is then the wrench itself
+        self.basis = np.eye(T_e.shape[0]) if rank == T_e.shape[0] else u_[:, :rank]
+        total = float(self.problem.unit_limits.sum() + self.problem.fixed_limits.sum())
+        self.Q = bryson_q(self.held_dofs) if c.Q is None else weight_matrix(c.Q, p, "Q")
+        R = np.eye(rank) / (total * scale) ** 2
+        self.lqr: LQRResult = lqr(self.model.A, self.model.force_input @ self.basis, self.Q, R)
+        self.K = self.lqr.K
+        #: Largest closed-loop pole magnitude (rad/s): the vessel loop's bandwidth.
+        self.vessel_bandwidth = float(np.max(np.abs(self.lqr.poles)))
+        #: Wrench-error normalisation of the QP: the actuators' reach per DOF.
+        self.tau_scale = np.maximum(np.abs(T_e).max(axis=1) * total, 1e-9)
+        self.weights = QPWeights()
+        self.unit_names = tuple(u.name for u in self.vehicle.azimuth_units)
+        self.steady_unit_rates = {name: 0.0 for name in self.unit_names}
+        self._thrusts = np.zeros(len(self.unit_names))
+
+    def reset(self, measurement: Measurement) -> None:
+        self._thrusts = np.zeros(len(self.unit_names))
+
+    def wrench(self, state: np.ndarray) -> np.ndarray:
+        """The vessel loop's generalized force ``τ = -U K x`` on the held DOFs."""
+        return self.basis @ -(self.K @ np.asarray(state, dtype=float))
+
+    def update(self, measurement: Measurement) -> PlantCommand:
+        tau = self.wrench(held_state(measurement, self.held_dofs))
+        angles = np.array([measurement.unit_angles[n] for n in self.unit_names])
+        k = len(self.unit_names)
+        if self.allocation == "qp":
+            levels, dalpha = constrained(
+                self.problem,
+                tau,
+                angles,
+                self._thrusts,
+                self.update_period,
+                weights=self.weights,
+                solver=self.solver,
+                tau_scale=self.tau_scale,
+            )
+            rates = dalpha / self.update_period
+            refs = angles
+        else:
+            mags, targets = pseudo_inverse(self.problem, tau)
+            levels = mags.copy()
+            refs = np.empty(k)
+            for j in range(k):
+                if mags[j] <= TURN_DEADBAND * self.problem.unit_limits[j]:
+                    refs[j] = angles[j]  # a vanishing force has no direction: hold
+                    continue
+                # the nearer of α* and α* + π (thrust reversed), unwrapped next to the unit
+                d = (targets[j] - angles[j] + math.pi) % (2 * math.pi) - math.pi
+                if abs(d) > 0.5 * math.pi:
+                    d -= math.copysign(math.pi, d)
+                    levels[j] = -levels[j]
+                refs[j] = angles[j] + d
+            limits = np.concatenate([self.problem.unit_limits, self.problem.fixed_limits])
+            levels = np.clip(levels, -limits, limits)
+            rates = np.zeros(k)
+        self._thrusts = levels[:k].copy()
+        units = {
+            u.name: UnitCommand(
+                thrust=equal_split(u, float(levels[j])), rate=float(rates[j]), angle=float(refs[j])
+            )
+            for j, u in enumerate(self.vehicle.azimuth_units)
+        }
+        fixed = {n: float(f) for n, f in zip(self.model.fixed_names, levels[k:], strict=True)}
+        return PlantCommand(units=units, fixed=fixed)
+
+    def describe(self) -> dict[str, Any]:
+        return {
+            **super().describe(),
+            "vessel_bandwidth_rad_s": self.vessel_bandwidth,
+            "vessel_poles": [[float(p.real), float(p.imag)] for p in self.lqr.poles],
+            "wrench_basis_rank": int(self.basis.shape[1]),
+        }
+
+
+def rate_ratio(controller: DPAllocation) -> float:
+    """Thruster-loop to vessel-loop bandwidth ratio ``(2 ω_az / π) / ω_v``: the slowest unit's
+    quarter-turn rate ``ω_az / (π/2)`` (rad/s) over the vessel LQR's fastest pole (rad/s)."""
+    w_az = float(controller.problem.rate_limits.min()) / (0.5 * math.pi)
+    return w_az / controller.vessel_bandwidth

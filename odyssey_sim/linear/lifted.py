@@ -1,0 +1,377 @@
+"""The lifted (split-ZOH) cycle model of a vehicle with k azimuth units and fixed thrusters.
+
+Every azimuth unit ``j`` follows a fixed cyclic azimuth trajectory ``α_j(t)`` (``t`` from the
+sampling instant ``t_k``, one cycle ``Δt``), so the plant becomes linear time-varying,
+
+.. math::
+
+    \\dot x = A x + \\sum_j \\big(B^0_j + B^c_j \\cos α_j(t) + B^s_j \\sin α_j(t)\\big) u_j(t)
+               + \\sum_f B_f u_f ,
+
+with ``u_j`` the total thrust of unit ``j`` (N, signed, shared equally by its thrusters) and
+``u_f`` the thrust of fixed thruster ``f`` (N). The columns come from the unit's geometry: a
+unit thruster's direction ``d(α) = R(α) d_0`` turns with Rodrigues' ``R(α) = cos α I + sin α
+[k]_× + (1 - cos α) k kᵀ`` about the unit axis ``k``, so its generalized force is *exactly*
+``τ_0 + τ_c cos α + τ_s sin α`` (``τ_0`` is the part along the axis, zero for a thrust normal to
+it); :func:`unit_columns` recovers the three from ``τ(0)``, ``τ(π/2)``, ``τ(π)``.
+
+The cycle is split into ``n`` sub-intervals; unit ``j``'s level ``u_{j,i}`` is held over
+sub-interval ``i`` (its own n channels, discretized exactly with the direction turning
+inside the sub-interval, :func:`~odyssey_sim.linear.discretize.rotating_zoh_constant_rate` or
+:func:`~odyssey_sim.linear.discretize.rotating_zoh`), and each fixed thruster's level is held
+over the *whole cycle* (one channel each, :func:`~odyssey_sim.linear.discretize.zoh`): a fixed
+thruster's direction never changes, so splitting it would only add an open-loop schedule inside
+the cycle, not authority, and would add ``n - 1`` Riccati inputs per thruster. The lifted map
+is ``x[k+1] = Φ x[k] + Γ u[k]`` with ``u = [u_{1,1..n}, ..., u_{k,1..n}, u_{f_1}, ...]``.
+
+:func:`stacked_thrust_change_penalty` applies the paper's eq. 8 per unit: one delay state
+``x_{p+j}[k+1] = u_{j,n}[k]`` per unit, ``R = blkdiag(R_1, ..., R_k, a I)`` and the cross
+weight of each delay state on its own unit's first channel. For one unit and no fixed
+thruster it builds exactly :func:`~odyssey_sim.linear.design.thrust_change_penalty`'s arrays.
+"""
+
+from __future__ import annotations
+
+import math
+from collections.abc import Callable, Sequence
+from dataclasses import dataclass
+
+import numpy as np
+from numpy.typing import ArrayLike, NDArray
+
+from odyssey_sim.errors import InputError
+from odyssey_sim.linear.design import AugmentedDesign, thrust_change_weights
+from odyssey_sim.linear.discretize import (
+    even_widths,
+    fixed_direction_inputs,
+    rotating_zoh,
+    rotating_zoh_constant_rate,
+    split_zoh,
+    zoh,
+)
+from odyssey_sim.linear.model import (
+    dof_linear_model,
+    force_map_3dof,
+    hover_linear_model,
+    mass_matrix_3dof,
+    thruster_input_matrix,
+)
+from odyssey_sim.validation import finite_matrix
+from odyssey_sim.vehicles.catalog import get_vehicle
+from odyssey_sim.vehicles.spec import VehicleSpec
+
+#: The paper's vertical-plane DOFs, the order of its state ``[X, Z, theta, ...]``.
+VERTICAL_PLANE: tuple[str, ...] = ("X", "Z", "theta")
+
+FloatArray = NDArray[np.float64]
+
+#: Relative size below which a unit's axial column ``B^0`` counts as zero.
+AXIAL_TOL = 1e-12
+
+
+@dataclass(frozen=True)
+class UnitColumns:
+    """Input columns of one unit's total thrust: ``b(α) = B0 + Bc cos α + Bs sin α`` (p,)."""
+
+    B0: FloatArray
+    Bc: FloatArray
+    Bs: FloatArray
+
+    def at(self, alpha: float) -> FloatArray:
+        """``b(α)`` (p,) for the unit angle ``alpha`` (rad)."""
+        return self.B0 + self.Bc * math.cos(alpha) + self.Bs * math.sin(alpha)
+
+
+def unit_columns(column_at: Callable[[float], ArrayLike]) -> UnitColumns:
+    """``(B0, Bc, Bs)`` of a unit from its input column ``column_at(α)`` at 0, π/2 and π.
+
+    Exact for the Rodrigues form ``τ_0 + τ_c cos α + τ_s sin α`` (module docstring):
+    ``Bc = (b(0) - b(π)) / 2``, ``B0 = (b(0) + b(π)) / 2``, ``Bs = b(π/2) - B0``.
+    """
+    b_0 = np.asarray(column_at(0.0), dtype=float).reshape(-1)
+    b_90 = np.asarray(column_at(0.5 * math.pi), dtype=float).reshape(-1)
+    b_180 = np.asarray(column_at(math.pi), dtype=float).reshape(-1)
+    B0 = 0.5 * (b_0 + b_180)
+    scale = max(float(np.abs(b_0).max()), float(np.abs(b_90).max()), 1e-300)
+    if np.abs(B0).max() <= AXIAL_TOL * scale:
+        B0 = np.zeros_like(B0)
+    return UnitColumns(B0=B0, Bc=0.5 * (b_0 - b_180), Bs=b_90 - B0)
+
+
+@dataclass(frozen=True)
+class Azimuth:
+    """One unit's cyclic azimuth trajectory over a cycle ``Δt`` (``t`` from ``t_k``, s).
+
+    ``kind="spin"``: ``α(t) = alpha0 + ω t`` with ``ω = 2π/Δt`` (one turn per cycle); the
+    quarter-axis model (eq. 6) puts sub-interval 1 on the axis ``axis0`` instead.
+    ``kind="sweep"``: the §4 hard-limited sweep ``α(t) = amplitude · cos(ω t + phase)``.
+    """
+
+    kind: str
+    cycle: float
+    alpha0: float = 0.0
+    amplitude: float = 0.0
+    phase: float = 0.0
+    axis0: float = 0.0
+
+    @property
+    def omega(self) -> float:
+        """``2π/Δt`` (rad/s)."""
+        return 2.0 * math.pi / self.cycle
+
+    def angle(self, t: float) -> float:
+        """``α(t)`` (rad)."""
+        if self.kind == "spin":
+            return self.alpha0 + self.omega * t
+        # written as sweep_azimuth writes it (same bits for phase 0)
+        return self.amplitude * math.cos(2.0 * math.pi * t / self.cycle + self.phase)
+
+    def axis_angle(self, t: float) -> float:
+        """The quarter-axis model's direction ``axis0 + ω t`` (spin) or ``α(t)`` (sweep)."""
+        if self.kind == "spin":
+            return self.axis0 + self.omega * t
+        return self.angle(t)
+
+    def rate(self, t: float) -> float:
+        """``dα/dt`` (rad/s)."""
+        if self.kind == "spin":
+            return self.omega
+        return -self.amplitude * self.omega * math.sin(self.omega * t + self.phase)
+
+
+def _unit_gamma(
+    A: FloatArray, cols: UnitColumns, widths: FloatArray, az: Azimuth, design: str
+) -> tuple[FloatArray, FloatArray]:
+    """``(Φ, Γ_j)`` (p×p, p×n) of one unit over one cycle."""
+    bc, bs = cols.Bc[:, None], cols.Bs[:, None]
+    if design == "exact":
+        if az.kind == "spin":
+            Phi, G = rotating_zoh_constant_rate(A, bc, bs, widths, alpha0=az.alpha0, rate=az.omega)
+        else:
+            Phi, G = rotating_zoh(A, bc, bs, widths, az.angle)
+    else:
+        # the paper's eq. 6: the direction frozen at the sub-interval's start (spin, on its
+        # axis) or midpoint (sweep)
+        at = 0.0 if az.kind == "spin" else 0.5
+        dirs = fixed_direction_inputs(bc, bs, widths, alpha=az.axis_angle, at=at)
+        Phi, G = split_zoh(A, dirs, widths)
+    if np.any(cols.B0 != 0.0):
+        # the axial part does not turn: a plain held input in every sub-interval
+        _, G0 = split_zoh(A, [cols.B0[:, None]] * len(widths), widths)
+        G = G + G0
+    return Phi, G
+
+
+def lifted_cycle_model(
+    A: ArrayLike,
+    units: Sequence[UnitColumns],
+    azimuths: Sequence[Azimuth],
+    n: int,
+    fixed: ArrayLike | None = None,
+    *,
+    design: str = "exact",
+) -> tuple[FloatArray, FloatArray]:
+    """``(Φ, Γ)`` of one cycle: ``Γ = [Γ_1 | ... | Γ_k | Γ_f]`` (p × (k n + m_f)).
+
+    Parameters
+    ----------
+    A : (p, p) continuous state matrix (1/s).
+    units : each unit's :class:`UnitColumns` (k ≥ 0). azimuths : each unit's :class:`Azimuth`
+        (same cycle for all).
+    n : sub-intervals per cycle (≥ 1), even widths ``Δt/n``.
+    fixed : (p, m_f) columns of the fixed thrusters, each held over the whole cycle, or None.
+    design : ``"exact"`` (direction turning within each sub-interval) or ``"quarter"``.
+    """
+    A_ = finite_matrix(A, "A")
+    if len(units) != len(azimuths):
+        raise InputError(f"{len(units)} units but {len(azimuths)} azimuth trajectories")
+    cycles = {az.cycle for az in azimuths}
+    if len(cycles) > 1:
+        raise InputError(f"every unit must share one cycle time, got {sorted(cycles)}")
+    F = None if fixed is None else finite_matrix(fixed, "fixed")
+    if not units and (F is None or F.shape[1] == 0):
+        raise InputError("the lifted model needs at least one unit or fixed thruster")
+    if design not in ("exact", "quarter"):
+        raise InputError(f"design must be 'exact' or 'quarter', got {design!r}", "design")
+    blocks: list[FloatArray] = []
+    Phi: FloatArray | None = None
+    cycle = azimuths[0].cycle if azimuths else None
+    if units:
+        widths = even_widths(cycle, n)
+        for cols, az in zip(units, azimuths, strict=True):
+            Phi_j, G_j = _unit_gamma(A_, cols, widths, az, design)
+            # Φ from the first unit: the one-unit design keeps its own bits
+            Phi = Phi_j if Phi is None else Phi
+            blocks.append(G_j)
+    if F is not None and F.shape[1]:
+        if cycle is None:
+            raise InputError("fixed thrusters alone need a cycle time: give one unit or use zoh")
+        Phi_f, G_f = zoh(A_, F, cycle)
+        Phi = Phi_f if Phi is None else Phi
+        blocks.append(G_f)
+    assert Phi is not None
+    return Phi, np.hstack(blocks)
+
+
+def stacked_thrust_change_penalty(
+    Phi: ArrayLike,
+    Gamma: ArrayLike,
+    Q: ArrayLike,
+    a: float,
+    b: float,
+    units: int,
+    n: int,
+    form: str = "literal",
+) -> AugmentedDesign:
+    """Eq. 8 per unit, for ``units`` blocks of ``n`` channels then any fixed channels.
+
+    With ``x_a = [x; x_{p+1}, ..., x_{p+k}]``, ``x_{p+j}[k+1] = u_{j,n}[k]``:
+
+    .. math::
+
+        J_k = x^T Q x + \\sum_j \\Big(a \\sum_i u_{j,i}^2 + b\\big[\\sum_{i<n}
+              (u_{j,i} - u_{j,i+1})^2 + (x_{p+j} - u_{j,1})^2\\big]\\Big) + a \\sum_f u_f^2 ,
+
+    i.e. ``R = blkdiag(R_1, ..., R_k, a I)`` with ``R_j`` of
+    :func:`~odyssey_sim.linear.design.thrust_change_weights`, ``Q_a = blkdiag(Q, q_d I_k)`` and
+    ``N[p + j, j n] = -b``. ``form`` as in :func:`~odyssey_sim.linear.design.thrust_change_penalty`.
+    """
+    Phi_ = finite_matrix(Phi, "Phi")
+    p = Phi_.shape[0]
+    if Phi_.shape != (p, p) or p == 0:
+        raise InputError(f"Phi must be square and non-empty, got shape {Phi_.shape}")
+    G = finite_matrix(Gamma, "Gamma")
+    k, n = int(units), int(n)
+    if G.shape[0] != p or G.shape[1] < k * n or k < 1:
+        raise InputError(f"Gamma must be {p} x (>= {k}*{n}) with units >= 1, got {G.shape}")
+    Q_ = finite_matrix(Q, "Q")
+    if Q_.shape != (p, p):
+        raise InputError(f"Q must be {p}x{p}, got shape {Q_.shape}")
+    Q_ = 0.5 * (Q_ + Q_.T)
+    m = G.shape[1]
+    m_f = m - k * n
+    R_j, q_delay, n_row = thrust_change_weights(n, a, b, form)  # type: ignore[arg-type]
+    R = np.zeros((m, m))
+    for j in range(k):
+        R[j * n : (j + 1) * n, j * n : (j + 1) * n] = R_j
+    R[k * n :, k * n :] = float(a) * np.eye(m_f)
+    Phi_a = np.zeros((p + k, p + k))
+    Phi_a[:p, :p] = Phi_
+    last = np.zeros((k, m))
+    for j in range(k):
+        last[j, (j + 1) * n - 1] = 1.0
+    Gam_a = np.vstack([G, last])
+    Q_a = np.zeros((p + k, p + k))
+    Q_a[:p, :p] = Q_
+    N = np.zeros((p + k, m))
+    for j in range(k):
+        Q_a[p + j, p + j] = q_delay
+        N[p + j, j * n : (j + 1) * n] = n_row
+    return AugmentedDesign(Phi_a, Gam_a, Q_a, R, N, form)
+
+
+@dataclass(frozen=True)
+class HeldModel:
+    """The linear model of a vehicle's held DOFs with every actuator's input columns.
+
+    ``A`` (2d × 2d) on ``[q; q̇]`` of the ``dofs``; ``units[j]`` the columns of unit ``j``'s
+    total thrust; ``fixed`` (2d × m_f) the columns of ``fixed_names`` (the fixed thrusters that
+    act on the held DOFs at all); ``force_input`` (2d × d) maps a generalized force of the held
+    DOFs into the state derivative, ``[0; M⁻¹]`` (for the vessel-level designs); ``mass``
+    (d × d) the rigid-body plus added mass ``M`` of the held DOFs.
+    """
+
+    dofs: tuple[str, ...]
+    A: FloatArray
+    units: tuple[UnitColumns, ...]
+    fixed: FloatArray
+    fixed_names: tuple[str, ...]
+    force_input: FloatArray
+    mass: FloatArray
+
+    def generalized(self, column: FloatArray) -> FloatArray:
+        """The generalized force (d,) behind a state-derivative input column (2d,): ``M b[d:]``."""
+        d = len(self.dofs)
+        return self.mass @ np.asarray(column)[d:]
+
+
+def held_model(vehicle: VehicleSpec | str, dofs: Sequence[str] | None = None) -> HeldModel:
+    """:class:`HeldModel` of ``vehicle`` on ``dofs`` (default its ``held_dofs``).
+
+    The vertical plane ``(X, Z, theta)`` uses
+    :func:`~odyssey_sim.linear.model.hover_linear_model` at each unit's axis point (a unit
+    turning about body ``y`` with its thrust forward at angle 0 pushes ``(cos α, sin α)`` in
+    body ``(x, z)``: ``Bc``, ``Bs`` are that model's ``u_U``, ``u_V`` columns), so the one-unit
+    design is the paper's model to the bit. Any other DOFs (a DP vessel's ``(X, Y, psi)``) use
+    :func:`~odyssey_sim.linear.model.dof_linear_model` and
+    :func:`~odyssey_sim.linear.model.thruster_input_matrix`: a unit's column per newton of
+    total thrust is the mean of its thrusters' columns (equal split), as a function of its
+    angle, split into ``(B0, Bc, Bs)`` by :func:`unit_columns`.
+    """
+    spec = get_vehicle(vehicle)
+    dofs = tuple(spec.held_dofs if dofs is None else dofs)
+    if dofs != VERTICAL_PLANE:
+        return _general_held_model(spec, dofs)
+    units = []
+    A = None
+    for unit in spec.azimuth_units:
+        _check_vertical_unit(spec, unit)
+        model = hover_linear_model(spec, point=unit.axis_point)
+        A = model.A if A is None else A
+        units.append(UnitColumns(B0=np.zeros(6), Bc=model.B[:, 0], Bs=model.B[:, 1]))
+    base = hover_linear_model(spec)
+    A = base.A if A is None else A
+    mass = mass_matrix_3dof(spec)
+    m_inv = np.linalg.inv(mass)
+    force_input = np.vstack([np.zeros((3, 3)), m_inv])
+    cols, names = [], []
+    for thr in spec.fixed_thrusters:
+        d = np.asarray(thr.direction)
+        if abs(d[0]) < 1e-12 and abs(d[2]) < 1e-12:
+            continue  # pushes along y only: no force on the vertical plane
+        tau = force_map_3dof(spec, thr.position) @ np.array([d[0], d[2]])
+        cols.append(force_input @ tau)
+        names.append(thr.name)
+    fixed = np.column_stack(cols) if cols else np.zeros((6, 0))
+    return HeldModel(dofs, A, tuple(units), fixed, tuple(names), force_input, mass)
+
+
+def _general_held_model(spec: VehicleSpec, dofs: tuple[str, ...]) -> HeldModel:
+    model = dof_linear_model(spec, dofs)
+    d = len(dofs)
+    force_input = model.B
+    units = []
+    col = 0
+    for j, unit in enumerate(spec.azimuth_units):
+        cols = slice(col, col + len(unit.thrusters))
+        col += len(unit.thrusters)
+
+        def column_at(alpha: float, j: int = j, cols: slice = cols) -> FloatArray:
+            angles = [0.0] * len(spec.azimuth_units)
+            angles[j] = alpha
+            T = thruster_input_matrix(spec, dofs, angles)
+            return force_input @ T[:, cols].mean(axis=1)
+
+        units.append(unit_columns(column_at))
+    T0 = thruster_input_matrix(spec, dofs, None)
+    names, fixed_cols = [], []
+    for i, thr in enumerate(spec.fixed_thrusters):
+        tau = T0[:, col + i]
+        if np.abs(tau).max() > 1e-12:
+            names.append(thr.name)
+            fixed_cols.append(force_input @ tau)
+    fixed = np.column_stack(fixed_cols) if fixed_cols else np.zeros((2 * d, 0))
+    mass = np.linalg.inv(force_input[d:, :])
+    return HeldModel(dofs, model.A, tuple(units), fixed, tuple(names), force_input, mass)
+
+
+def _check_vertical_unit(spec: VehicleSpec, unit: object) -> None:
+    axis = np.asarray(unit.axis)
+    ok = abs(abs(axis[1]) - 1.0) < 1e-12 and all(
+        np.allclose(t.direction, (1.0, 0.0, 0.0)) for t in unit.thrusters
+    )
+    if not ok or axis[1] > 0:
+        raise InputError(
+            f"vehicle {spec.name!r}: unit {unit.name!r} is not a vertical-plane unit (axis -y, "
+            "thrust forward at angle 0)"
+        )
