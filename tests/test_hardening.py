@@ -20,6 +20,7 @@ import json
 import math
 import os
 import signal
+import stat
 import subprocess
 import sys
 import time
@@ -96,8 +97,9 @@ while running:
 print(json.dumps([results[i] for i in range(len(cases))]))
 """
 
-#: Files every case folder starts with: a regular file and a folder (to aim paths at).
-FIXTURE_FILE, FIXTURE_DIR = "afile", "adir"
+#: Files every case folder starts with (to aim paths at): a regular file, a folder, a FIFO and
+#: a symlink to /dev/null.
+FIXTURE_FILE, FIXTURE_DIR, FIXTURE_FIFO, FIXTURE_LINK_TO_NULL = "afile", "adir", "apipe", "anull"
 
 
 def _snapshot(folder: Path) -> set[str]:
@@ -108,6 +110,8 @@ def _prepare(folder: Path) -> set[str]:
     folder.mkdir()
     (folder / FIXTURE_FILE).write_text("not a folder\n")
     (folder / FIXTURE_DIR).mkdir()
+    os.mkfifo(folder / FIXTURE_FIFO)
+    (folder / FIXTURE_LINK_TO_NULL).symlink_to("/dev/null")
     return _snapshot(folder)
 
 
@@ -244,6 +248,35 @@ BAD_INPUT = [
     # was: cli.py _cmd_run: `args.rrd or DEFAULT_RRD` turns --rrd '' into the default path: exit
     # 0 and odyssey-run.rrd written instead of exit 2
     ("rrd-empty-writes-default", ["run", "--rrd", "", "--duration", "0.2"], ()),
+    # ---- issue 10: found by trying the CLI as a new user (each was a bug before) ------------
+    # outputs: devices, FIFOs and links to devices are refused, never replaced (were replaced
+    # by a regular file when run as root)
+    ("metrics-dev-null", ["run", "--metrics", "/dev/null", "--no-rrd"], ()),
+    ("rrd-dev-full", ["run", "--rrd", "/dev/full"], ()),
+    ("metrics-fifo", ["run", "--metrics", FIXTURE_FIFO, "--no-rrd"], ()),
+    ("rrd-link-to-device", ["run", "--rrd", FIXTURE_LINK_TO_NULL], ()),
+    ("figures-out-empty", ["figures", "--out", ""], ()),  # wrote into the current folder
+    ("no-rrd-and-rrd", ["run", "--no-rrd", "--rrd", "x.rrd"], ()),  # was accepted silently
+    # limits, checked before any work (robustness --samples 1e9 grew to 5.8 GB)
+    ("samples-huge", ["robustness", "--samples", "1000000000"], ()),
+    ("robustness-duration-overflow", ["robustness", "--samples", "1", "--duration", "1e308"], ()),
+    ("robustness-study-too-big", ["robustness", "--samples", "10000", "--duration", "20000"], ()),
+    ("robustness-controllers-repeat", ["robustness", "--controllers", "split-zoh,split-zoh"], ()),
+    ("sweep-too-many-cycles", ["sweep", "--cycle", "0.001:1000:0.000001"], ()),
+    ("sweep-cycle-above-limit", ["sweep", "--cycle", "200"], ()),
+    ("sweep-cycle-longer-than-run", ["sweep", "--cycle", "20", "--duration", "10"], ()),
+    ("sweep-study-too-big", ["sweep", "--cycle", "0.6:1.6:0.001", "--duration", "10000"], ()),
+    ("sweep-workers-huge", ["sweep", "--cycle", "1.0", "--workers", "100000"], ()),
+    ("duration-1e308", ["run", "--duration", "1e308"], ()),  # was an OverflowError traceback
+    ("log-rows-too-many", ["run", "--duration", "10000"], ()),
+    ("n-huge", ["run", "--n", "1000000000"], ()),  # designed for ever
+    ("seed-huge", ["run", "--seed", "99999999999999999999"], ()),
+    ("timestep-huge", ["run", "--timestep", "5"], ()),
+    ("cycle-1000-in-30s", ["run", "--cycle", "1000"], ()),  # passed without a word
+    ("cycle-longer-than-run", ["run", "--cycle", "50"], ()),
+    ("cycle-update-shorter-than-step", ["run", "--cycle", "0.004", "--n", "4"], ()),
+    # found by tests/test_cli_properties.py: numpy LinAlgError traceback from the design
+    ("a-overflows-design", ["run", "--a", "1e308"], ()),
     # was: cli.py _cmd_run: --metrics and --rrd may name the same file; the recording silently
     # replaces the metrics JSON (exit 0)
     (
@@ -326,6 +359,9 @@ def test_cli_bad_input(cli_results, case_id):
     assert r["rc"] == 2, r
     assert r["new_files"] == [], r["new_files"]
     assert not (r["cwd"] / "odyssey-run.rrd").exists()
+    assert stat.S_ISFIFO(os.lstat(r["cwd"] / FIXTURE_FIFO).st_mode)
+    assert os.readlink(r["cwd"] / FIXTURE_LINK_TO_NULL) == "/dev/null"
+    assert stat.S_ISCHR(os.stat("/dev/null").st_mode) and stat.S_ISCHR(os.stat("/dev/full").st_mode)
 
 
 def test_cli_divergence_exit_1_strict_json(cli_results):

@@ -28,7 +28,7 @@ import pytest
 
 #: Tries per command, and how many run at the same time.
 TRIES = {"sweep": 16, "robustness": 16, "check": 16, "figures": 16, "run": 6}
-CONCURRENT = 3
+CONCURRENT = 2
 #: Random delay range (s) after the handlers are installed.
 DELAY_S = (0.0, 2.5)
 #: The contract: the process has exited this long after the signal.

@@ -1,14 +1,21 @@
-"""Output-path checks and atomic writes."""
+"""Output-path checks and atomic writes: devices and FIFOs refused, symlinks followed, modes from
+the umask (new) or kept (rewritten), several files all or nothing."""
 
 from __future__ import annotations
 
 import json
 import os
+import stat
 
 import pytest
 
 from odyssey_sim.errors import InputError
-from odyssey_sim.io.outputs import check_writable, write_json_atomic, write_text_atomic
+from odyssey_sim.io.outputs import (
+    OutputSet,
+    check_writable,
+    write_json_atomic,
+    write_text_atomic,
+)
 
 
 def test_check_writable_accepts_and_leaves_nothing(tmp_path):
@@ -63,3 +70,110 @@ def test_failed_write_keeps_old_file(tmp_path, monkeypatch):
         write_text_atomic(target, "new")
     assert target.read_text() == "old"
     assert [x.name for x in tmp_path.iterdir()] == ["t.txt"]
+
+
+# ---- never replace what is not a regular file; symlinks followed; modes --------------------------
+@pytest.mark.parametrize("device", ["/dev/null", "/dev/full"])
+def test_device_is_refused_and_kept(device):
+    before = os.stat(device)
+    with pytest.raises(InputError, match="character device, not a regular file"):
+        check_writable(device, "--metrics")
+    with pytest.raises(InputError):
+        write_text_atomic(device, "x")
+    after = os.stat(device)
+    assert stat.S_ISCHR(after.st_mode) and after.st_rdev == before.st_rdev
+
+
+def test_fifo_is_refused_and_kept(tmp_path):
+    fifo = tmp_path / "pipe"
+    os.mkfifo(fifo)
+    with pytest.raises(InputError, match="FIFO"):
+        write_json_atomic(fifo, {"a": 1})
+    assert stat.S_ISFIFO(os.lstat(fifo).st_mode)
+    assert sorted(p.name for p in tmp_path.iterdir()) == ["pipe"]
+
+
+def test_symlink_is_followed_and_kept(tmp_path):
+    real = tmp_path / "real.json"
+    real.write_text("old")
+    os.chmod(real, 0o640)
+    link = tmp_path / "link.json"
+    link.symlink_to(real.name)
+    assert check_writable(link) == real
+    write_json_atomic(link, {"a": 1})
+    assert link.is_symlink() and os.readlink(link) == real.name
+    assert json.loads(real.read_text()) == {"a": 1}
+    assert stat.S_IMODE(real.stat().st_mode) == 0o640
+    dangling = tmp_path / "dangling.json"
+    dangling.symlink_to("new.json")
+    write_json_atomic(dangling, [1])
+    assert dangling.is_symlink() and json.loads((tmp_path / "new.json").read_text()) == [1]
+
+
+def test_symlink_to_a_device_is_refused(tmp_path):
+    link = tmp_path / "null"
+    link.symlink_to("/dev/null")
+    with pytest.raises(InputError, match="/dev/null is a character device"):
+        check_writable(link)
+    assert link.is_symlink()
+
+
+@pytest.mark.parametrize("umask", [0o022, 0o077, 0o002])
+def test_new_file_mode_follows_the_umask(tmp_path, umask):
+    old = os.umask(umask)
+    try:
+        write_text_atomic(tmp_path / "a.txt", "x")
+    finally:
+        os.umask(old)
+    assert stat.S_IMODE((tmp_path / "a.txt").stat().st_mode) == 0o666 & ~umask
+
+
+def test_rewritten_file_keeps_its_mode_even_read_only(tmp_path):
+    target = tmp_path / "baseline.json"
+    target.write_text("{}")
+    os.chmod(target, 0o444)
+    write_json_atomic(target, {"new": True})
+    assert json.loads(target.read_text()) == {"new": True}
+    assert stat.S_IMODE(target.stat().st_mode) == 0o444
+
+
+def test_output_set_is_all_or_nothing(tmp_path):
+    (tmp_path / "kept.json").write_text("old")
+    with pytest.raises(RuntimeError, match="boom"):
+        with OutputSet() as outputs:
+            a = outputs.file(tmp_path / "kept.json", "--a")
+            folder = outputs.folder(tmp_path / "figs", "--out")
+            b = folder.file("fig.png")
+            a.write_text("new")
+            b.write_bytes(b"png")
+            raise RuntimeError("boom")
+    assert (tmp_path / "kept.json").read_text() == "old"
+    assert sorted(p.name for p in tmp_path.iterdir()) == ["kept.json"]  # no folder, no temp
+    with OutputSet() as outputs:
+        a = outputs.file(tmp_path / "kept.json", "--a")
+        b = outputs.folder(tmp_path / "figs", "--out").file("fig.png")
+        a.write_text("new")
+        b.write_bytes(b"png")
+        outputs.commit()
+    assert (tmp_path / "kept.json").read_text() == "new"
+    assert (tmp_path / "figs" / "fig.png").read_bytes() == b"png"
+    assert sorted(p.name for p in tmp_path.iterdir()) == ["figs", "kept.json"]
+
+
+def test_output_set_refuses_the_same_file_twice(tmp_path):
+    with OutputSet() as outputs:
+        outputs.file(tmp_path / "x", "--metrics")
+        with pytest.raises(InputError, match="--rrd and --metrics name the same file"):
+            outputs.file(tmp_path / "x", "--rrd")
+
+
+def test_commit_refuses_a_target_that_became_a_fifo(tmp_path):
+    target = tmp_path / "m.json"
+    with OutputSet() as outputs:
+        f = outputs.file(target, "--metrics")
+        f.write_text("{}")
+        os.mkfifo(target)
+        with pytest.raises(InputError, match="no longer a regular file"):
+            outputs.commit()
+    assert stat.S_ISFIFO(os.lstat(target).st_mode)
+    assert sorted(p.name for p in tmp_path.iterdir()) == ["m.json"]

@@ -12,8 +12,10 @@ written); 130 on SIGINT and 143 on SIGTERM (within 2 s, no partial output, no wo
 Signals: SIGINT and SIGTERM become exceptions in the main thread, so every ``finally`` runs:
 staged outputs are removed (:class:`odyssey_sim.io.outputs.OutputSet`) and worker processes
 are terminated and joined (:mod:`odyssey_sim.studies.parallel`). Further signals are ignored
-during that cleanup, and a watchdog thread ends the process after :data:`WATCHDOG_S` should
-the cleanup itself be stuck (removing staged files and killing workers first).
+during that cleanup; an interrupt that surfaces inside a callback Python cannot propagate from
+(a weakref finaliser) is raised again in the normal flow; and a watchdog thread ends the
+process after :data:`WATCHDOG_S` should the cleanup itself be stuck (removing staged files
+and killing workers first).
 
 Environment: the commands render nothing, so ``MUJOCO_GL`` is set to ``disable`` (an unusable
 value would otherwise make ``import mujoco`` fail) and ``MPLBACKEND`` to ``Agg`` (figures are
@@ -33,6 +35,7 @@ import threading
 import warnings
 from collections.abc import Iterator, Sequence
 from contextlib import contextmanager
+from typing import Any
 
 from odyssey_sim import __version__
 from odyssey_sim.cli.common import CLIParser
@@ -138,20 +141,35 @@ def _signals() -> Iterator[_SignalState]:
         # the first signal decides the exit status; later ones must not cut its cleanup short
         signal.signal(signal.SIGINT, signal.SIG_IGN)
         signal.signal(signal.SIGTERM, signal.SIG_IGN)
-        state.signum = signum
-        state.watchdog = threading.Timer(WATCHDOG_S, _hard_exit, args=(state,))
-        state.watchdog.daemon = True
-        state.watchdog.start()
-        if signum == signal.SIGINT:
+        if state.signum is None:
+            state.signum = signum
+            state.watchdog = threading.Timer(WATCHDOG_S, _hard_exit, args=(state,))
+            state.watchdog.daemon = True
+            state.watchdog.start()
+        if state.signum == signal.SIGINT:
             raise KeyboardInterrupt
         raise Terminated
 
+    def unraisable(info: Any) -> None:
+        # The exception surfaced inside a callback that cannot propagate it (a weakref
+        # finaliser, importlib's module-lock callback, a __del__): Python would print it as
+        # "Exception ignored ..." and carry on. Raise it again at the next bytecode of the
+        # normal flow instead: re-arm the handler and signal ourselves.
+        if state.signum is not None and isinstance(info.exc_value, (KeyboardInterrupt, Terminated)):
+            signal.signal(state.signum, handler)
+            os.kill(os.getpid(), state.signum)
+            return
+        old_hook(info)
+
     old = {s: signal.signal(s, handler) for s in (signal.SIGINT, signal.SIGTERM)}
+    old_hook = sys.unraisablehook
+    sys.unraisablehook = unraisable
     try:
         yield state
     finally:
         if state.watchdog is not None:
             state.watchdog.cancel()
+        sys.unraisablehook = old_hook
         for s, h in old.items():
             signal.signal(s, h)
 

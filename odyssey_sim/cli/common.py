@@ -25,8 +25,8 @@ CONTROLLER_NAMES: tuple[str, ...] = ("direct-lqr", "nonlinear-thruster", "split-
 DEFAULT_TIMESTEP = 0.002
 
 #: Most physics steps of one run (``odyssey_sim.closed_loop.runner.MAX_STEPS``: the runner's
-#: own limit; the CLI refuses earlier, naming the flags).
-MAX_STEPS = 10_000_000
+#: own limit, 4000 s at 2 ms; the CLI refuses earlier, naming the flags).
+MAX_STEPS = 2_000_000
 #: Most logged rows of one run (~37 floats a row: 2e6 rows ~ 0.6 GB).
 MAX_LOG_ROWS = 2_000_000
 #: Most physics steps of a whole study (sweep, robustness): ~1e9 steps is ~1 h on 2 cores.
@@ -37,14 +37,17 @@ MAX_CYCLE_S = 100.0
 #: Most sub-intervals per cycle (split-ZOH ``--n``): the design costs one matrix exponential
 #: per sub-interval.
 MAX_SUBINTERVALS = 1000
+#: Largest split-ZOH input weight (--a, --b): 1e10 x the paper's a = 1e-4; at ~1e308 the
+#: design's weight matrix overflows (an eigenvalue solver error, not a message).
+MAX_WEIGHT = 1e6
 #: Longest physics step (s).
 MAX_TIMESTEP_S = 1.0
 #: Most Monte Carlo samples.
 MAX_SAMPLES = 10_000
 #: Most worker processes.
 MAX_WORKERS = 256
-#: Largest seed (numpy's 32-bit seed range).
-MAX_SEED = 2**32 - 1
+#: Largest seed: inside numpy's 32-bit range, and round so the message shows it exactly.
+MAX_SEED = 10**9
 
 
 class HelpFormatter(argparse.ArgumentDefaultsHelpFormatter):

@@ -64,13 +64,13 @@ def add_controller_flags(parser: argparse.ArgumentParser) -> None:
     )
     g.add_argument(
         "--a",
-        type=common.number("--a"),
-        help="split-zoh: thrust-level weight a (> 0; default 1e-4)",
+        type=common.number("--a", low=0.0, low_open=True, high=common.MAX_WEIGHT),
+        help="split-zoh: thrust-level weight a (default 1e-4)",
     )
     g.add_argument(
         "--b",
-        type=common.number("--b"),
-        help="split-zoh: thrust-change weight b (>= 0; default 1e-2)",
+        type=common.number("--b", low=0.0, high=common.MAX_WEIGHT),
+        help="split-zoh: thrust-change weight b (default 1e-2)",
     )
     g.add_argument(
         "--design", choices=("exact", "quarter"), help="split-zoh design model (default exact)"
@@ -137,8 +137,11 @@ def build_controller(name: str, options: dict[str, Any]) -> Any:
 
 
 def check_period(controller: Any, timestep: float) -> None:
-    """The controller's update period must be at least the physics step (named in flags)."""
+    """A cyclic controller's update period must be at least the physics step (named in flags);
+    a continuous-time law is sampled every step instead, as the runner does."""
     period = getattr(controller, "update_period", None)
+    if getattr(controller, "continuous_time", False):
+        return
     if period is not None and period < timestep * (1.0 - 1e-9):
         raise InputError(
             f"--cycle / --n give a controller update period of {period:g} s, shorter than the "

@@ -1,0 +1,61 @@
+"""Error messages name the flag the user typed and the accepted range, in one wording
+(:mod:`odyssey_sim.validation`), and are checked before any work starts."""
+
+from __future__ import annotations
+
+import pytest
+
+from odyssey_sim.cli import app as cli
+
+
+@pytest.fixture
+def no_work(monkeypatch):
+    def boom(*a, **k):
+        raise AssertionError("work started")
+
+    monkeypatch.setattr("odyssey_sim.closed_loop.runner.run_closed_loop", boom)
+    monkeypatch.setattr("odyssey_sim.studies.parallel.parallel_map", boom)
+
+
+@pytest.mark.parametrize(
+    ("argv", "message"),
+    [
+        (
+            ["run", "--controller", "direct-lqr", "--n", "4"],
+            "--n is not an option of controller direct-lqr; its options: ",
+        ),
+        (
+            ["run", "--controller", "nonlinear-thruster", "--a", "1"],
+            "--a is not an option of controller nonlinear-thruster; its options: --cycle",
+        ),
+        (["run", "--cycle", "1e300"], "--cycle must be a finite number in (0, 100], got 1e+300"),
+        (["run", "--cycle", "50"], "--cycle must be a finite number in (0, 30] (at least one"),
+        (["run", "--cycle", "nan"], "--cycle must be a finite number in (0, 100], got nan"),
+        (["run", "--a", "nan"], "--a must be a finite number in (0, 1e+06], got nan"),
+        (["run", "--duration", "inf"], "--duration must be a finite number in (0, inf), got inf"),
+        (["sweep", "--duration", "nan"], "--duration must be a finite number in (0, inf), got nan"),
+        (["robustness", "--duration", "-1"], "--duration must be a finite number in (0, inf)"),
+        (["run", "--n", "0"], "--n must be an integer in [1, 1000], got 0"),
+        (["run", "--seed", "1.5"], "--seed must be an integer in [0, 1e+09], got '1.5'"),
+        (
+            ["robustness", "--samples", "1000000000"],
+            "--samples must be an integer in [1, 10000], got 1000000000",
+        ),
+        (["sweep", "--workers", "0"], "--workers must be an integer in [1, 256], got 0"),
+        (["run", "--duration", "1e308"], "--duration 1e+308 s at a 0.002 s physics step is inf"),
+        (["run", "--scenario", "moon"], "--scenario must be one of default, "),
+        (["run", "--controller", "pid"], "--controller must be one of direct-lqr, "),
+        (["robustness", "--controllers", "pid"], "--controllers must be one of direct-lqr, "),
+        (["sweep", "--cycle", "0.001:1000:0.000001"], "limit"),
+        (["figures", "--out", ""], "--out must name a file or folder, got ''"),
+        (["check", "--case", "nope"], "--case must be one of direct-lqr, "),
+    ],
+)
+def test_message_names_the_flag_and_range(argv, message, no_work, capsys, tmp_path, monkeypatch):
+    monkeypatch.chdir(tmp_path)
+    assert cli.main([*argv, "--no-rrd"] if argv[0] == "run" else argv) == 2
+    err = capsys.readouterr().err
+    assert err.startswith("odyssey-sim: error: ") and err.count("\n") == 1, err
+    assert message in err, err
+    assert "Phi" not in err and "'n'" not in err
+    assert list(tmp_path.iterdir()) == []
