@@ -381,9 +381,11 @@ def _run(args, controller, duration, steps, outputs, rrd, metrics_file, live=Non
     from odyssey_sim.studies.parallel import progress_bar
 
     recording = _recording_module() if rrd is not None else None
+    # the runner has no progress hook yet (closed_loop/ is the lead's): a long run shows the
+    # bar with its elapsed time from the start, and its count completes when the run does
     with progress_bar(
         math.ceil(duration), "run (simulated s)", enabled=steps >= PROGRESS_MIN_STEPS
-    ):
+    ) as bar:
         result = run_closed_loop(
             controller,
             args.scenario,
