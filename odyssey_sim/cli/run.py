@@ -397,6 +397,7 @@ def _run(args, controller, duration, steps, outputs, rrd, metrics_file, live=Non
             spin_up=args.spin_up,
             **({} if live is None else {"observer": live}),  # streamed as it runs
         )
+        bar.advance_to(math.ceil(duration))
     metrics = dict(result.metrics)
     if metrics_file is not None:
         metrics_file.write_json(metrics)
