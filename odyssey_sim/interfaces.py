@@ -28,12 +28,17 @@ class Measurement:
         with the scenario's sensor noise when it has some.
     unit_angles : accumulated angle of each azimuth unit by name (rad, no wrap).
     unit_rates : each unit's rate relative to the hull (rad/s).
+    pose : 6-DOF pose ``[X, Y, Z, phi, theta, psi]`` (m, rad), or ``None`` where the source
+        gives only the paper state.
+    pose_rate : its time derivative ``[Xdot, Ydot, Zdot, phidot, thetadot, psidot]``.
     """
 
     t: float
     state: np.ndarray
     unit_angles: Mapping[str, float] = field(default_factory=lambda: _EMPTY)
     unit_rates: Mapping[str, float] = field(default_factory=lambda: _EMPTY)
+    pose: np.ndarray | None = None
+    pose_rate: np.ndarray | None = None
 
 
 @dataclass(frozen=True)

@@ -138,3 +138,25 @@ def test_bad_input():
         run_closed_loop(Probe(), "nope")
     with pytest.raises(InputError, match="log_every"):
         run_closed_loop(Probe(), "default", log_every=0)
+
+
+def test_measured_pose_rate_is_the_derivative_of_the_pose():
+    """Measurement.pose_rate (world velocity and Euler rates) equals the finite difference of
+    Measurement.pose along a tumbling, drifting run (two independent computations)."""
+    sim = odyssey_simulator()
+    sim.reset(np.array([0.2, -0.1, 0.3, 0.05, 0.02, 0.1]), assembly_angle=0.4)
+    sim.data.qvel[3:6] = [0.3, -0.2, 0.25]  # roll, pitch and yaw rates at once
+    sim.data.qvel[1] = 0.1  # sway
+    sim.apply_command(odyssey_command(vectored_thrust=80.0, assembly_rate=2.0))
+    sim.step(200)
+    before = sim.measurement()
+    sim.step(5)
+    m0 = sim.measurement()
+    sim.step(5)
+    after = sim.measurement()
+    central = (after.pose - before.pose) / (10 * sim.dt)
+    # the discrete slope lags the sampled rate by half a step (semi-implicit Euler): ~1e-3;
+    # a wrong sign or a swapped q/r would be off by ~0.2 rad/s
+    np.testing.assert_allclose(central, m0.pose_rate, rtol=0, atol=3e-3)
+    np.testing.assert_allclose(m0.pose[[0, 2, 4]], m0.state[:3], rtol=0, atol=1e-15)
+    np.testing.assert_allclose(m0.pose_rate[[0, 2, 4]], m0.state[3:], rtol=0, atol=1e-15)

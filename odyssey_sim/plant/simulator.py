@@ -41,7 +41,7 @@ from odyssey_sim.plant.compiled_step import CompiledStepper
 from odyssey_sim.plant.drive import Drive
 from odyssey_sim.plant.hydrodynamics import Hydrodynamics, HydroSwitches
 from odyssey_sim.plant.mjcf import IDEAL_ACTUATORS, build_mjcf, drive_name
-from odyssey_sim.plant.state import paper_state
+from odyssey_sim.plant.state import paper_state, pose_and_rate
 from odyssey_sim.validation import real_number
 from odyssey_sim.vehicles.catalog import DEFAULT_VEHICLE, get_vehicle
 from odyssey_sim.vehicles.spec import VehicleSpec
@@ -336,11 +336,14 @@ class Simulator:
 
     def measurement(self) -> Measurement:
         """Noise-free measurement of the true state."""
+        pose, rate = pose_and_rate(self.data.qpos, self.data.qvel)
         return Measurement(
             t=self.time,
             state=self.paper_state(),
             unit_angles=self.unit_angles(),
             unit_rates=self.unit_rates(),
+            pose=pose,
+            pose_rate=rate,
         )
 
     def thruster_forces(self) -> dict[str, float]:

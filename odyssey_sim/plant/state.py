@@ -9,7 +9,9 @@ the quaternion, normalised) and ``R_n = FLIP R FLIP`` (entries with exactly one 
     X = x,  Y = -y,  Z = -z
     phi = atan2(R_n[2,1], R_n[2,2]),  theta = -asin(R_n[2,0]),  psi = atan2(R_n[1,0], R_n[0,0])
     p = w_x,  q = -w_y,  r = -w_z                                   (Fossen body rates)
-    thetadot = q cos(phi) - r sin(phi)                               (Fossen 2021, eq. 2.29)
+    phidot   = p + (q sin(phi) + r cos(phi)) tan(theta)              (Fossen 2021, eq. 2.29)
+    thetadot = q cos(phi) - r sin(phi)
+    psidot   = (q sin(phi) + r cos(phi)) / cos(theta)
     paper state = [X, Z, theta, Xdot, Zdot, thetadot]
 
 :func:`paper_state` evaluates them on Python floats (a controller update must not pay NumPy's
@@ -31,6 +33,7 @@ _SCALAR = SimpleNamespace(
     atan2=math.atan2,
     cos=math.cos,
     sin=math.sin,
+    tan=math.tan,
     clip=lambda v: min(1.0, max(-1.0, v)),
 )
 _ARRAY = SimpleNamespace(
@@ -38,6 +41,7 @@ _ARRAY = SimpleNamespace(
     atan2=np.arctan2,
     cos=np.cos,
     sin=np.sin,
+    tan=np.tan,
     clip=lambda v: np.clip(v, -1.0, 1.0),
 )
 
@@ -62,6 +66,22 @@ def _pose_terms(qpos7, qvel6, ops):
     q_f, r_f = -wy, -wz
     thetadot = q_f * ops.cos(phi) - r_f * ops.sin(phi)
     return px, -py, -pz, phi, theta, psi, vx, -vy, -vz, thetadot
+
+
+def _euler_rates(phi, theta, p, q, r, ops):
+    """``(phidot, psidot)`` (rad/s) from the Fossen body rates; ``thetadot`` is in
+    :func:`_pose_terms` (singular at theta = +-pi/2, like the ZYX angles themselves)."""
+    s = q * ops.sin(phi) + r * ops.cos(phi)
+    return p + s * ops.tan(theta), s / ops.cos(theta)
+
+
+def pose_and_rate(qpos: np.ndarray, qvel: np.ndarray) -> tuple[np.ndarray, np.ndarray]:
+    """6-DOF pose ``[X, Y, Z, phi, theta, psi]`` and its rate (world-frame velocity and Euler
+    angle rates) of the current state (scalar arithmetic)."""
+    v = qvel[:6].tolist()
+    X, Y, Z, phi, theta, psi, Xd, Yd, Zd, thetad = _pose_terms(qpos[:7].tolist(), v, _SCALAR)
+    phid, psid = _euler_rates(phi, theta, v[3], -v[4], -v[5], _SCALAR)
+    return np.array([X, Y, Z, phi, theta, psi]), np.array([Xd, Yd, Zd, phid, thetad, psid])
 
 
 def paper_state(qpos: np.ndarray, qvel: np.ndarray) -> np.ndarray:
