@@ -14,7 +14,17 @@ from odyssey_sim import __version__
 from odyssey_sim.cli import app as cli
 from odyssey_sim.cli import common
 
-COMMANDS = ["run", "linearize", "sweep", "robustness", "check", "figures"]
+COMMANDS = [
+    "run",
+    "linearize",
+    "sweep",
+    "robustness",
+    "check",
+    "figures",
+    "noise",
+    "vehicles",
+    "view",
+]
 HEAVY = ("mujoco", "rerun", "matplotlib", "control")
 
 

@@ -57,6 +57,7 @@ COMMAND_MODULES: tuple[str, ...] = (
     "odyssey_sim.cli.robustness",
     "odyssey_sim.cli.check",
     "odyssey_sim.cli.figures",
+    "odyssey_sim.cli.noise",
     "odyssey_sim.cli.vehicles",
     "odyssey_sim.cli.view",
 )
