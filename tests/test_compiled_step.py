@@ -109,3 +109,17 @@ def test_bad_nsteps_refused() -> None:
 def test_library_found() -> None:
     assert "mujoco" in compiled_step.mujoco_library_path()
     assert compiled_step.AVAILABLE
+
+
+def test_surface_vessel_restoring_matches() -> None:
+    """csad: the waterplane restoring term in the compiled loop (heave, roll, pitch offsets)."""
+
+    def drive(sim: Simulator) -> np.ndarray:
+        sim.reset(pose=(0.0, 0.0, 0.02, 0.05, -0.03, 0.0))
+        units = {u.name: UnitCommand(thrust=(0.5,), rate=0.3) for u in sim.vehicle.azimuth_units}
+        sim.apply_command(KeyedCommand(units=units))
+        sim.step(1000)
+        return np.concatenate((sim.data.qpos, sim.data.qvel))
+
+    plain, fast = drive(Simulator("csad")), drive(Simulator("csad", compiled=True))
+    np.testing.assert_array_equal(fast, plain)

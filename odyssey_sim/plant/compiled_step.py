@@ -81,12 +81,16 @@ def hydro_coefficients(hydro) -> dict[str, np.ndarray]:
     in the form the compiled loop takes (MuJoCo body frame)."""
     sw = hydro.switches
     fins = np.array(hydro.fins if sw.fin_lift else (), dtype=float).reshape(-1, 2)
-    flags = np.array([sw.added_mass, sw.damping, len(fins) > 0, sw.buoyancy], dtype=np.int64)
+    restoring = sw.buoyancy and hydro.restoring_mj is not None
+    flags = np.array(
+        [sw.added_mass, sw.damping, len(fins) > 0, sw.buoyancy, restoring], dtype=np.int64
+    )
     scal = np.array([hydro.buoyancy_force, *hydro.cb_mj, *hydro.current_world_mj], dtype=float)
     return {
         "flags": flags,
         "scalars": scal,
         "fins": np.ascontiguousarray(fins),
+        "restoring": _dense(hydro.restoring_mj) if restoring else np.zeros((6, 3)),
         "m_added": _dense(hydro.m_added),
         "m_added_c": _dense(hydro.m_added[:, :3]),
         "d_linear": _dense(hydro.d_linear),
@@ -135,6 +139,7 @@ def _build_kernel():
         flags,
         scal,
         fins,
+        rest,
         ma,
         ma_c,
         dl,
@@ -153,6 +158,7 @@ def _build_kernel():
         nq = qpos.shape[0]
         nu_ = actuator_force.shape[0]
         added, damping, fin, buoy = flags[0] != 0, flags[1] != 0, flags[2] != 0, flags[3] != 0
+        restoring = flags[4] != 0
         b_force = scal[0]
         bx, by, bz = scal[1], scal[2], scal[3]
         cx, cy, cz = scal[4], scal[5], scal[6]
@@ -254,6 +260,12 @@ def _build_kernel():
                 g[3] += by * fbz - bz * fby
                 g[4] += bz * fbx - bx * fbz
                 g[5] += bx * fby - by * fbx
+            if restoring:  # waterplane G: heave, roll, pitch from the floating equilibrium
+                ez = -qpos[2]
+                ephi = np.arctan2(r21, r22)
+                eth = np.arcsin(min(1.0, max(-1.0, r20)))
+                for i in range(6):
+                    g[i] -= rest[i, 0] * ez + rest[i, 1] * ephi + rest[i, 2] * eth
             f0 = qfrc_actuator[0] + qfrc_passive[0] - qfrc_bias[0]
             f1 = qfrc_actuator[1] + qfrc_passive[1] - qfrc_bias[1]
             f2 = qfrc_actuator[2] + qfrc_passive[2] - qfrc_bias[2]
@@ -406,6 +418,7 @@ class CompiledStepper:
             c["flags"],
             c["scalars"],
             c["fins"],
+            c["restoring"],
             c["m_added"],
             c["m_added_c"],
             c["d_linear"],
