@@ -23,6 +23,9 @@ class InputError(ValueError):
         super().__init__(message)
         self.parameter = parameter
 
+    def __reduce__(self):  # keep ``parameter`` across processes (worker errors are pickled)
+        return (type(self), (str(self), self.parameter))
+
     def for_flag(self, flag: str) -> InputError:
         """The same error worded for the command line: the leading parameter name becomes
         ``flag`` (e.g. ``"n must be ..."`` -> ``"--n must be ..."``)."""

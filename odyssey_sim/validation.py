@@ -23,9 +23,14 @@ from numpy.typing import ArrayLike, NDArray
 from odyssey_sim.errors import InputError
 
 
+def _bound(value: float | None, unbounded: str) -> str:
+    if value is None:
+        return unbounded
+    return str(value) if isinstance(value, Integral) else f"{value:g}"  # 4294967295, not 4.3e9
+
+
 def _interval_text(low: float | None, high: float | None, low_open: bool, high_open: bool) -> str:
-    lo = "-inf" if low is None else f"{low:g}"
-    hi = "inf" if high is None else f"{high:g}"
+    lo, hi = _bound(low, "-inf"), _bound(high, "inf")
     left = "(" if (low is None or low_open) else "["
     right = ")" if (high is None or high_open) else "]"
     return f"{left}{lo}, {hi}{right}"
