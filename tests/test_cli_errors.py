@@ -36,7 +36,7 @@ def no_work(monkeypatch):
         (["sweep", "--duration", "nan"], "--duration must be a finite number in (0, inf), got nan"),
         (["robustness", "--duration", "-1"], "--duration must be a finite number in (0, inf)"),
         (["run", "--n", "0"], "--n must be an integer in [1, 1000], got 0"),
-        (["run", "--seed", "1.5"], "--seed must be an integer in [0, 1e+09], got '1.5'"),
+        (["run", "--seed", "1.5"], "--seed must be an integer in [0, 4294967295], got '1.5'"),
         (
             ["robustness", "--samples", "1000000000"],
             "--samples must be an integer in [1, 10000], got 1000000000",

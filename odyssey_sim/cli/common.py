@@ -20,7 +20,12 @@ from odyssey_sim import validation
 from odyssey_sim.errors import InputError
 
 #: Registered controller names (``controllers.registry.CONTROLLERS``; pinned by a test).
-CONTROLLER_NAMES: tuple[str, ...] = ("direct-lqr", "nonlinear-thruster", "split-zoh")
+CONTROLLER_NAMES: tuple[str, ...] = (
+    "direct-lqr",
+    "nonlinear-thruster",
+    "split-zoh",
+    "dp-allocation",
+)
 #: ``odyssey_sim.plant.simulator.DEFAULT_TIMESTEP`` (s; pinned by a test).
 DEFAULT_TIMESTEP = 0.002
 
@@ -47,7 +52,7 @@ MAX_SAMPLES = 10_000
 #: Most worker processes.
 MAX_WORKERS = 256
 #: Largest seed: inside numpy's 32-bit range, and round so the message shows it exactly.
-MAX_SEED = 10**9
+MAX_SEED = 2**32 - 1  # numpy.random.default_rng takes any such seed
 
 
 class HelpFormatter(argparse.ArgumentDefaultsHelpFormatter):
