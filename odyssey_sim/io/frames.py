@@ -39,7 +39,7 @@ FRAME_WIDTH = 320
 FRAME_HEIGHT = 240
 
 
-class _Offscreen:
+class OffscreenRenderer:
     """An offscreen OpenGL context and MuJoCo render context of ``width`` x ``height``."""
 
     def __init__(self, model: mujoco.MjModel, width: int, height: int) -> None:
@@ -138,7 +138,7 @@ def render_frames(
     rows = frame_rows(len(traj), frames)
     cam = replay_camera(model)
     images = []
-    renderer = _Offscreen(vis, width, height)
+    renderer = OffscreenRenderer(vis, width, height)
     try:
         for k in rows:
             forces = replay_row(vis, data, traj, int(k))
