@@ -80,7 +80,9 @@ def test_light_constants_match_the_sources():
     from odyssey_sim.plant.simulator import DEFAULT_TIMESTEP
     from odyssey_sim.studies.montecarlo import DEFAULT_CONTROLLERS
 
-    assert tuple(list_controllers()) == common.CONTROLLER_NAMES == DEFAULT_CONTROLLERS
+    assert tuple(list_controllers()) == common.CONTROLLER_NAMES
+    # the robustness study's default set is the paper's three designs
+    assert DEFAULT_CONTROLLERS == ("direct-lqr", "nonlinear-thruster", "split-zoh")
     assert common.DEFAULT_TIMESTEP == DEFAULT_TIMESTEP
     assert common.MAX_STEPS == MAX_STEPS
 
