@@ -87,6 +87,8 @@ __all__ = [
 #: Most physics steps in one run: every step is logged for the metrics (~30 floats a row,
 #: 2e6 rows = 0.5 GB), e.g. 4000 s at the 2 ms step.
 MAX_STEPS = 2_000_000
+#: Default simulated time (s) between calls of a run's observer (live streaming).
+OBSERVE_EVERY_S = 0.25
 #: Absolute floor (N) of the force magnitude below which an ideal-force azimuth is held.
 AZIMUTH_FORCE_FLOOR_N = 0.5
 #: Relative part of that threshold (fraction of the run's peak commanded ideal force).
@@ -251,6 +253,8 @@ def run_closed_loop(
     thrust_lag: bool = True,
     log_every: int = 1,
     spin_up: bool = False,
+    observer: Callable[[Trajectory], None] | None = None,
+    observe_every: float = OBSERVE_EVERY_S,
 ) -> RunResult:
     """Run ``controller`` against the MuJoCo plant on ``scenario`` and score it.
 
@@ -270,6 +274,12 @@ def run_closed_loop(
     spin_up : start the units at rest instead of at the controller's ``steady_unit_rates``
         (the default is the steady cycle the paper's design assumes; spinning up from rest
         adds the drive's reaction torque on the hull).
+    observer : called as the run goes (e.g. a live Rerun stream) with a :class:`Trajectory` of
+        the full-rate rows logged since its previous call, every ``observe_every`` s of
+        simulated time and once at the end; every row is passed exactly once. It changes no
+        value of the run (the schedule is in physics steps, so any chunking gives the same
+        run). The blocks' ``meta`` holds ``vehicle`` and ``held_dofs``.
+    observe_every : simulated seconds between observer calls (> 0).
 
     Returns
     -------
@@ -320,15 +330,44 @@ def run_closed_loop(
     )  # validates the controller's update period
     period = loop.period
     rates0 = {} if spin_up else dict(controller.steady_unit_rates)
-    sim.reset(scenario.x0, scenario.initial_assembly_angle, rates0)
+    if scenario.initial_pose is None:
+        sim.reset(scenario.x0, scenario.initial_assembly_angle, rates0)
+    else:  # a 6-DOF start (issue 11)
+        sim.reset(
+            None,
+            scenario.initial_assembly_angle,
+            rates0,
+            pose=scenario.initial_pose,
+            velocity=scenario.initial_velocity,
+        )
+    # the DOFs scored are the controller's (a 6-DOF design on odyssey4 holds all six; the
+    # paper's designs the vehicle's X, Z, theta)
+    held = tuple(getattr(controller, "held_dofs", plant.held_dofs))
 
+    # ---- observer hook (live streaming): the same run, stepped in observe_every blocks ----
+    every = n_steps
+    if observer is not None:
+        if not callable(observer):
+            raise InputError(f"observer must be callable, got {observer!r}", "observer")
+        period_s = real_number(observe_every, "observe_every", low=0.0, low_open=True)
+        every = max(1, round(period_s / dt))
+    block_meta = {"vehicle": plant.name, "held_dofs": list(held)}
+    sent = 0  # log rows already passed to the observer
     diverged = False
     try:
         loop.start()
-        loop.advance(n_steps)
+        if observer is None:
+            loop.advance(n_steps)
+        else:
+            for until in range(every, n_steps + every, every):
+                loop.advance(min(until, n_steps))
+                sent = _notify(observer, loop, sent, block_meta)
     except DivergenceError:
         diverged = True
     traj = loop.trajectory()
+    if observer is not None:
+        _notify(observer, loop, sent, block_meta)
+    # ---- end of the observer hook ----
     info = controller.describe()
     traj.meta = {
         "controller": controller.name,
@@ -342,10 +381,10 @@ def run_closed_loop(
         "duration_s": total,
         "update_period_s": period,
         "diverged": diverged,
-        "held_dofs": list(plant.held_dofs),
+        "held_dofs": list(held),
     }
     metrics = compute_metrics(
-        traj, controller.name, controller.cycle_s, diverged=diverged, held=plant.held_dofs
+        traj, controller.name, controller.cycle_s, diverged=diverged, held=held
     )
     if log_every > 1:
         keep = np.arange(0, len(traj), log_every)
@@ -359,6 +398,32 @@ def run_closed_loop(
         model=sim.model,
         vehicle=plant,
     )
+
+
+# ---- observer hook: the rows logged since the last call, as a Trajectory ------------------
+def _notify(
+    observer: Callable[[Trajectory], None], loop: ClosedLoop, sent: int, meta: dict[str, object]
+) -> int:
+    """Pass log rows ``sent:`` to ``observer`` (if any); return the rows passed so far."""
+    log = loop.log
+    rows = 0 if log is None else log.rows
+    if log is None or rows <= sent:
+        return sent
+    block = StepLog.__new__(StepLog)  # a view of rows sent:rows, re-based to row 0
+    block.t, block.qpos = log.t[sent:rows], log.qpos[sent:rows]
+    block.qvel, block.force = log.qvel[sent:rows], log.force[sent:rows]
+    block.every, block.rows, block.pending = log.every, rows - sent, 0
+    commands = loop.commands or [(0, PlantCommand(), 0.0)]
+    starts = [c[0] for c in commands]
+    first = max(int(np.searchsorted(starts, sent, side="right")) - 1, 0)  # in force at row sent
+    rebased = [(max(r - sent, 0), c, tc) for r, c, tc in commands[first:] if r < rows]
+    traj = _trajectory(loop.sim, block, rebased)
+    traj.meta = dict(meta)
+    observer(traj)
+    return rows
+
+
+# ---- end of the observer hook ------------------------------------------------------------------
 
 
 def _command_table(
