@@ -160,3 +160,12 @@ def test_measured_pose_rate_is_the_derivative_of_the_pose():
     np.testing.assert_allclose(central, m0.pose_rate, rtol=0, atol=3e-3)
     np.testing.assert_allclose(m0.pose[[0, 2, 4]], m0.state[:3], rtol=0, atol=1e-15)
     np.testing.assert_allclose(m0.pose_rate[[0, 2, 4]], m0.state[3:], rtol=0, atol=1e-15)
+
+
+def test_noise_reaches_the_pose_consistently():
+    """A noisy measurement's pose and rate carry the same noise as its paper state."""
+    p = Probe(period=0.1)
+    run_closed_loop(p, "noisy", duration=1.0, seed=2)
+    for m in p.calls:
+        np.testing.assert_array_equal(m.pose[[0, 2, 4]], m.state[:3])
+        np.testing.assert_array_equal(m.pose_rate[[0, 2, 4]], m.state[3:])

@@ -194,7 +194,12 @@ class ClosedLoop:
         """The true state, plus one noise sample when the scenario has noise."""
         m = self.sim.measurement()
         if self.noise is not None:
-            m = dataclasses.replace(m, state=m.state + self.noise.sample())
+            # the paper-state noise also corrupts the same entries of the 6-DOF pose and rate
+            # (X, Z, theta and their rates), so every view of the measurement agrees
+            state = m.state + self.noise.sample()
+            pose, rate = m.pose.copy(), m.pose_rate.copy()
+            pose[[0, 2, 4]], rate[[0, 2, 4]] = state[:3], state[3:]
+            m = dataclasses.replace(m, state=state, pose=pose, pose_rate=rate)
         return m
 
     def start(self) -> None:
