@@ -70,6 +70,7 @@ Defaults are the paper's Fig. 4 values: ``Δt = 1.0 s``, ``Q = diag(1e4, 1e4, 1e
 from __future__ import annotations
 
 import math
+import warnings
 from dataclasses import dataclass
 from typing import Any
 
@@ -90,6 +91,7 @@ from controllers.base import (
 from controllers.held_state import held_state
 from odyssey_sim.errors import InputError
 from odyssey_sim.linear.design import AugmentedDesign, LQRResult, dlqr
+from odyssey_sim.linear.lag import lag_state_update, lagged_rotating_zoh
 from odyssey_sim.linear.lifted import (
     Azimuth,
     HeldModel,
@@ -195,6 +197,9 @@ class SplitZOHConfig(ControllerConfig):
     lag_compensation: bool = option(
         False, "lock the spin omega*tau behind the design azimuth (not in the paper)"
     )
+    lag_in_design: bool = option(
+        False, "thrust lag (a state) in the lifted design model (not in the paper)"
+    )
     control_rate_hz: float = option(
         DEFAULT_CONTROL_RATE_HZ, "rate of the angle-reference stream of the sweep (Hz)"
     )
@@ -229,7 +234,18 @@ class SplitZOH(Controller):
         Δt = 1 s) past the direction the design assumed. With compensation each unit is
         phase-locked ``omega tau`` *behind* the design's azimuth, so the lagged force points
         where the design expects it (a delay approximation of the lag; constant spin only).
+    lag_in_design : **not in the paper** (default off, so Fig. 4 stays the paper's design).
+        The design model carries the thrusters' first-order force lag as a state ``f``
+        (:func:`odyssey_sim.linear.lag.lagged_rotating_zoh`, exact): ``z = [x; f]``,
+        ``u[k] = -K [x; f; x_d]``; the controller tracks ``f`` from its own levels
+        (``f[k+1] = e^{-Δt/τ} f[k] + g·u[k]``, :func:`~odyssey_sim.linear.lag.lag_state_update`).
+        One unit, constant spin, exact design only.
     stagger, phases : the units' phase offsets ``φ_j`` (module docstring).
+
+    Every design is also checked on the exact rotating model (with and without the thrust
+    lag): ``describe()["exact_model_spectral_radius"]`` and ``["lagged_model_spectral_radius"]``,
+    and a :class:`UserWarning` when the gain is unstable on the exact rotating model (e.g.
+    ``design="quarter", phase="start"``).
     """
 
     name = "split-zoh"
@@ -296,12 +312,33 @@ class SplitZOH(Controller):
             self.model.fixed,
             design=self.design_model,
         )
+        # ---- lag in the design (issue 12) -------------------------------------------------
+        self.lag_in_design = boolean(c.lag_in_design, "lag_in_design")
+        self._lag_a, self._lag_g = 0.0, np.zeros(0)
+        Q_design = self.Q
+        if self.lag_in_design:
+            self.Phi, self.Gamma, self._lag_a, self._lag_g = self._lagged_model()
+            Q_design = np.zeros((self.Phi.shape[0],) * 2)
+            Q_design[:6, :6] = self.Q  # no weight on the force state itself
+        #: Rows of the design state beyond the held DOFs' (1 with the lag in the design).
+        self.lag_states = self.Phi.shape[0] - self.Q.shape[0]
+        # ---- end lag in the design ------------------------------------------------------------
         self.augmented: AugmentedDesign = stacked_thrust_change_penalty(
-            self.Phi, self.Gamma, self.Q, self.a, self.b, k, self.n, form=c.penalty_form
+            self.Phi, self.Gamma, Q_design, self.a, self.b, k, self.n, form=c.penalty_form
         )
         aug = self.augmented
         self.lqr: LQRResult = dlqr(aug.Phi, aug.Gamma, aug.Q, aug.R, aug.N)
         self.K = self.lqr.K
+        self.exact_model_radius, self.lagged_model_radius = self._check_on_exact_models(
+            c.penalty_form
+        )
+        if self.exact_model_radius >= 1.0:
+            warnings.warn(
+                f"split-zoh: the {self.design_model!r} design (phase {self.phase!r}) is unstable "
+                f"on the exact rotating model (spectral radius {self.exact_model_radius:.3f})",
+                UserWarning,
+                stacklevel=2,
+            )
         fixed_limits = [self.vehicle_thruster(name).max_thrust for name in self.fixed_names]
         #: Clip of every channel (N): each unit's n levels, then the fixed thrusters.
         self.channel_limits = np.concatenate([np.repeat(self.unit_limits, self.n), fixed_limits])
@@ -316,6 +353,72 @@ class SplitZOH(Controller):
         }
         self._reset_state(0.0, {u.name: 0.0 for u in self.units})
 
+    # ---- lag in the design and the exact-model check (issue 12) -----------------------------
+    def _lagged_model(self) -> tuple[np.ndarray, np.ndarray, float, np.ndarray]:
+        """``(Φ_z, Γ_z, a, g)``: the exact rotating model with the force-lag state."""
+        if len(self.units) != 1 or self.sweep_amplitude is not None:
+            raise InputError("lag_in_design needs one azimuth unit and the constant spin")
+        if self.design_model != "exact" or self.lag_compensation:
+            raise InputError(
+                "lag_in_design works with design='exact' and without lag_compensation",
+                "lag_in_design",
+            )
+        if self.model.fixed.shape[1]:
+            raise InputError("lag_in_design: fixed thrusters on the held DOFs are not supported")
+        cols = self.model.units[0]
+        if np.abs(cols.B0).max() > 1e-12 * max(1.0, np.abs(cols.Bc).max()):
+            raise InputError("lag_in_design: the unit's thrust must be normal to its axis")
+        tau = self.unit.thrusters[0].time_constant
+        if tau <= 0 or any(t.time_constant != tau for t in self.unit.thrusters):
+            raise InputError("lag_in_design needs one time constant > 0 for the unit's thrusters")
+        Phi, Gamma = lagged_rotating_zoh(
+            self.model.A,
+            cols.Bc[:, None],
+            cols.Bs[:, None],
+            np.full(self.n, self.cycle / self.n),
+            tau,
+            alpha0=self.azimuths[0].alpha0,
+            rate=self.omega,
+        )
+        a, g = lag_state_update(Phi, Gamma)
+        return Phi, Gamma, a, g
+
+    def _check_on_exact_models(self, form: str) -> tuple[float, float]:
+        """Spectral radii of this gain on the exact rotating model without and with the lag
+        (``nan`` where a model does not apply: k units or the sweep for the lagged one)."""
+        k = len(self.units)
+        Phi_e, Gamma_e = lifted_cycle_model(
+            self.model.A, self.model.units, self.azimuths, self.n, self.model.fixed, design="exact"
+        )
+        K = self.K
+        if self.lag_states:  # this gain also reads f; on the lag-free model f stays 0
+            K = np.delete(K, range(6, 6 + self.lag_states), axis=1)
+        aug = stacked_thrust_change_penalty(Phi_e, Gamma_e, self.Q, self.a, self.b, k, self.n, form)
+        exact = float(np.max(np.abs(np.linalg.eigvals(aug.Phi - aug.Gamma @ K))))
+        if self.lag_states:
+            return exact, float(np.max(np.abs(self.lqr.poles)))
+        if k != 1 or self.sweep_amplitude is not None or self.model.fixed.shape[1]:
+            return exact, float("nan")
+        tau = self.unit.thrusters[0].time_constant
+        if tau <= 0:
+            return exact, exact
+        cols = self.model.units[0]
+        Phi_l, Gamma_l = lagged_rotating_zoh(
+            self.model.A,
+            cols.Bc[:, None],
+            cols.Bs[:, None],
+            np.full(self.n, self.cycle / self.n),
+            tau,
+            alpha0=self.azimuths[0].alpha0 - self.phase_lag,
+            rate=self.omega,
+        )
+        Ql = np.zeros((7, 7))
+        Ql[:6, :6] = self.Q
+        aug_l = stacked_thrust_change_penalty(Phi_l, Gamma_l, Ql, self.a, self.b, 1, self.n, form)
+        K_l = np.insert(self.K, 6, 0.0, axis=1)  # the lag-free gain ignores f
+        return exact, float(np.max(np.abs(np.linalg.eigvals(aug_l.Phi - aug_l.Gamma @ K_l))))
+
+    # ---- end lag in the design and the exact-model check ----------------------------------------
     def vehicle_thruster(self, name: str) -> Thruster:
         """The vehicle's thruster called ``name``."""
         return next(t for t in self.vehicle.all_thrusters if t.name == name)
@@ -329,6 +432,7 @@ class SplitZOH(Controller):
         self._delay = np.zeros(k)
         self._u = np.zeros((k, self.n))
         self._u_fixed = np.zeros(len(self.fixed_names))
+        self._force = 0.0  # the lag state f (N) of a lag-aware design: thrust starts at 0
         locks = []
         for unit, az, lag in zip(self.units, self.azimuths, self.phase_lags, strict=True):
             lock0 = az.angle(0.0) - lag
@@ -349,7 +453,10 @@ class SplitZOH(Controller):
 
         ``delay`` holds each unit's last level of the previous cycle (a number for one unit).
         """
-        x_aug = np.concatenate((np.asarray(state, dtype=float), np.atleast_1d(delay)))
+        x = np.asarray(state, dtype=float)
+        if self.lag_states and x.shape[0] == self.Q.shape[0]:
+            x = np.append(x, self._force)  # the tracked lag state
+        x_aug = np.concatenate((x, np.atleast_1d(delay)))
         return np.clip(-(self.K @ x_aug), -self.channel_limits, self.channel_limits)
 
     def _delays(self, u: np.ndarray) -> np.ndarray:
@@ -362,6 +469,8 @@ class SplitZOH(Controller):
         self._u = u[: k * self.n].reshape(k, self.n)
         self._u_fixed = u[k * self.n :]
         self._delay = self._delays(u)
+        if self.lag_states:
+            self._force = self._lag_a * self._force + float(self._lag_g @ u[: self.n])
         self.history.append((float(measurement.t), np.array(state), u.copy()))
 
     def _command(self, i: int, angles: list[tuple[float, float]]) -> PlantCommand:
@@ -412,13 +521,15 @@ class SplitZOH(Controller):
         u_{j,n}[k]`` (the same law and clipping as :meth:`update`).
         """
         x = np.asarray(x0, dtype=float).copy()
-        out = [x.copy()]
+        if self.lag_states:
+            x = np.append(x, np.zeros(self.lag_states))  # thrust at rest at t_0
+        out = [x[:6].copy()]
         delay = np.broadcast_to(np.asarray(delay0, dtype=float), (len(self.units),)).copy()
         for _ in range(int(cycles)):
             u = self.levels(x, delay)
             x = self.Phi @ x + self.Gamma @ u
             delay = self._delays(u)
-            out.append(x.copy())
+            out.append(x[:6].copy())
         return np.array(out)
 
     def describe(self) -> dict[str, Any]:
@@ -431,4 +542,6 @@ class SplitZOH(Controller):
             "Q_diag": np.diag(self.Q).tolist(),
             "force_limit_N": self.force_limit,
             "closed_loop_pole_moduli": sorted(float(abs(p)) for p in self.lqr.poles),
+            "exact_model_spectral_radius": self.exact_model_radius,
+            "lagged_model_spectral_radius": self.lagged_model_radius,
         }

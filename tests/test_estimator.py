@@ -96,7 +96,7 @@ def test_kalman_estimate_tracks_the_plant(name):
                     worst = max(worst, float(err.max()))
             cmd = c.update(m)
             sim.apply_command(cmd)
-            est.command(cmd, m)
+            est.command(cmd, m.unit_angles)
             k += 1
             nxt = int(round(k * period / sim.dt))
         stop = min(nxt, n)
@@ -106,3 +106,22 @@ def test_kalman_estimate_tracks_the_plant(name):
     step = np.diff(log["t"])
     assert np.allclose(step, c.cycle_s if name == "split-zoh" else period, atol=1e-9)
     assert worst < 4.0
+
+
+def test_runner_records_the_estimate_and_truth_is_untouched():
+    from odyssey_sim.closed_loop.runner import run_closed_loop
+
+    truth = run_closed_loop(make_controller("split-zoh"), "default", duration=3.0)
+    assert truth.trajectory.estimate.shape == (0, 6)
+    assert truth.trajectory.meta["estimator"] == "truth"
+    r = run_closed_loop(make_controller("split-zoh"), "noisy", duration=3.0, estimator="kalman")
+    tr = r.trajectory
+    np.testing.assert_allclose(tr.estimate_t, [0.0, 1.0, 2.0], atol=1e-9)
+    assert tr.estimate.shape == (3, 6) and tr.innovation.shape == (3, 7)
+    assert np.all(tr.estimate_std > 0)
+    # at t = 1 s every channel delivered, including the USBL fix triggered at t = 0
+    assert np.all(np.isfinite(tr.innovation[1]))
+    thin = tr.rows(slice(0, None, 10))
+    assert thin.estimate.shape == (3, 6)
+    with pytest.raises(ValueError, match="estimator"):
+        run_closed_loop(make_controller("split-zoh"), "default", duration=1.0, estimator="ekf")

@@ -102,3 +102,77 @@ def test_bad_tau():
     A, Bc, Bs = _model()
     with pytest.raises(ValueError, match="tau"):
         lagged_rotating_zoh(A, Bc, Bs, even_widths(1.0, 4), 0.0)
+
+
+# ---- the lag-aware split-ZOH design ------------------------------------------------------------
+def test_controller_lagged_model_reduces_to_the_design_model():
+    """The controller's lagged model (small tau) tends to its lag-free lifted model: the same
+    frames and phases in both constructions (lifted.py and lag.py)."""
+    from controllers.registry import make_controller
+
+    plain = make_controller("split-zoh")
+    lagged = make_controller("split-zoh", lag_in_design=True)
+    assert lagged.Phi.shape == (7, 7) and lagged.K.shape == (4, 8)
+    cols = plain.model.units[0]
+    _, Gz = lagged_rotating_zoh(
+        plain.model.A,
+        cols.Bc[:, None],
+        cols.Bs[:, None],
+        even_widths(1.0, 4),
+        1e-5,
+        alpha0=plain.azimuths[0].alpha0,
+    )
+    np.testing.assert_allclose(
+        Gz[:6], plain.Gamma, rtol=1e-3, atol=1e-4 * np.abs(plain.Gamma).max()
+    )
+    # the lag-free default is untouched by the option's existence
+    assert plain.lag_states == 0 and plain.K.shape == (4, 7)
+
+
+@pytest.mark.slow
+def test_lag_in_design_closes_the_model_gap_on_mujoco():
+    """Model vs MuJoCo at the sample instants (RMS over 20 cycles, fraction of the offset):
+    X 9.1 % (lag-free design) -> 1.0 % with the lag in the design (1.8 % for the
+    lag_compensation heuristic); settling X/Z/theta 10.9/10.6/18.9 -> 7.8/6.6/12.9 s."""
+    from controllers.registry import make_controller
+    from odyssey_sim.closed_loop.runner import run_closed_loop
+
+    out = {}
+    for opts in ({}, {"lag_in_design": True}):
+        c = make_controller("split-zoh", **opts)
+        r = run_closed_loop(c, "default", duration=30.0)
+        xs = np.array([h[1] for h in c.history])
+        rel = (c.predict(xs[0], len(xs) - 1) - xs)[:21, :3] / np.array([0.3, 0.3, 0.0872665])
+        out[bool(opts)] = (np.sqrt(np.mean(rel**2, axis=0)), r.metrics)
+    (gap0, m0), (gap1, m1) = out[False], out[True]
+    assert gap0[0] > 0.08 and gap1[0] < 0.02
+    assert np.all(gap1 <= gap0 + 1e-3)
+    for s in ("X", "Z", "theta"):
+        assert m1["settling_time_s"][s] < m0["settling_time_s"][s]
+
+
+def test_quarter_start_warns_unstable_on_exact_model():
+    from controllers.registry import make_controller
+
+    with pytest.warns(UserWarning, match="unstable on the exact rotating model"):
+        c = make_controller("split-zoh", design="quarter", phase="start")
+    assert c.describe()["exact_model_spectral_radius"] == pytest.approx(1.0241, abs=1e-3)
+    # the default (exact) design is its own exact model: the same radius as its poles
+    d = make_controller("split-zoh").describe()
+    assert d["exact_model_spectral_radius"] == pytest.approx(max(d["closed_loop_pole_moduli"]))
+    assert d["lagged_model_spectral_radius"] > d["exact_model_spectral_radius"]
+
+
+@pytest.mark.parametrize(
+    "opts",
+    [
+        {"lag_in_design": True, "design": "quarter"},
+        {"lag_in_design": True, "lag_compensation": True},
+        {"lag_in_design": True, "sweep_amplitude": 1.0},
+    ],
+)
+def test_lag_in_design_refuses_what_it_does_not_model(opts):
+    from controllers.registry import make_controller
+
+    with pytest.raises(ValueError, match="lag_in_design"):
+        make_controller("split-zoh", **opts)

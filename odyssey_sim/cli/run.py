@@ -43,6 +43,7 @@ CONTROLLER_FLAGS: dict[str, str] = {
     "--phase": "phase",
     "--sweep-amplitude": "sweep_amplitude",
     "--lag-compensation": "lag_compensation",
+    "--lag-in-design": "lag_in_design",
     "--width": "width",
     "--signum": "signum",
 }
@@ -89,6 +90,13 @@ def add_controller_flags(parser: argparse.ArgumentParser) -> None:
         const=True,
         default=None,
         help="split-zoh: lock the spin omega*tau behind the design azimuth (not in the paper)",
+    )
+    g.add_argument(
+        "--lag-in-design",
+        action="store_const",
+        const=True,
+        default=None,
+        help="split-zoh: the thrust lag as a state of the lifted design model (not in the paper)",
     )
     g.add_argument(
         "--width",
@@ -324,6 +332,13 @@ def add_parser(sub: Any) -> None:
         help="start the assembly at rest instead of in the controller's steady cycle",
     )
     run.add_argument(
+        "--estimator",
+        choices=("truth", "kalman"),
+        default="truth",
+        help="what the controller sees: the true state, or a Kalman filter of the navigation "
+        "sensors (depth, IMU, DVL, USBL) on its design model",
+    )
+    run.add_argument(
         "--log-every",
         type=common.integer("--log-every", low=1, high=common.MAX_STEPS),
         default=1,
@@ -376,8 +391,8 @@ def handle(args: argparse.Namespace) -> int:
 
 
 def _run(args, controller, duration, steps, outputs, rrd, metrics_file, live=None) -> int:  # type: ignore[no-untyped-def]
-    from odyssey_sim.closed_loop.metrics import format_metrics_table
     from odyssey_sim.closed_loop.runner import run_closed_loop
+    from odyssey_sim.io.tables import format_metrics_table
     from odyssey_sim.studies.parallel import progress_bar
 
     recording = _recording_module() if rrd is not None else None
@@ -395,6 +410,7 @@ def _run(args, controller, duration, steps, outputs, rrd, metrics_file, live=Non
             thrust_lag=not args.no_lag,
             log_every=args.log_every,
             spin_up=args.spin_up,
+            estimator=args.estimator,
             **({} if live is None else {"observer": live}),  # streamed as it runs
         )
         bar.advance_to(math.ceil(duration))

@@ -27,6 +27,7 @@ fix), with that covariance. The disturbance the filter assumes is a white body f
 from __future__ import annotations
 
 import math
+from collections.abc import Mapping
 from dataclasses import dataclass, field
 
 import numpy as np
@@ -187,8 +188,12 @@ class TruthEstimator:
             m = Measurement(m.t, m.state + self.noise.sample(), m.unit_angles, m.unit_rates)
         return m
 
-    def command(self, cmd: PlantCommand, measurement: Measurement) -> None:
+    def command(self, cmd: PlantCommand, unit_angles: Mapping[str, float]) -> None:
         """Truth needs no input."""
+
+    def trajectory_fields(self) -> dict[str, np.ndarray]:
+        """Nothing to add to the trajectory."""
+        return {}
 
 
 class KalmanEstimator:
@@ -241,8 +246,8 @@ class KalmanEstimator:
             unit_rates=sim.unit_rates(),
         )
 
-    def command(self, cmd: PlantCommand, measurement: Measurement) -> None:
-        """Record the input the filter predicts with."""
+    def command(self, cmd: PlantCommand, unit_angles: Mapping[str, float]) -> None:
+        """Record the input the filter predicts with (``unit_angles`` in rad, at the command)."""
         if self.lifted:
             self._inputs.append(sum(sum(u.thrust) for u in cmd.units.values()))
             return
@@ -251,9 +256,19 @@ class KalmanEstimator:
             return
         force = np.zeros(2)
         for name, uc in cmd.units.items():
-            a = float(measurement.unit_angles[name])
+            a = float(unit_angles[name])
             force += sum(uc.thrust) * np.array([math.cos(a), math.sin(a)])
         self._force = force
+
+    def trajectory_fields(self) -> dict[str, np.ndarray]:
+        """The :class:`~odyssey_sim.closed_loop.trajectory.Trajectory` estimator fields."""
+        a = self.log.arrays()
+        return {
+            "estimate_t": a["t"],
+            "estimate": a["state"],
+            "estimate_std": a["std"],
+            "innovation": a["innovation"],
+        }
 
     # ---- internals -------------------------------------------------------------------------
     def _input(self) -> np.ndarray:

@@ -64,6 +64,7 @@ import numpy as np
 
 from controllers.base import Controller, Measurement, PlantCommand
 from controllers.registry import make_controller
+from odyssey_sim.closed_loop.estimation import make_estimator
 from odyssey_sim.closed_loop.metrics import compute_metrics
 from odyssey_sim.closed_loop.scenarios import Scenario, get_scenario
 from odyssey_sim.closed_loop.trajectory import Trajectory
@@ -178,10 +179,15 @@ class ClosedLoop:
         *,
         noise: Any = None,
         log: StepLog | None = None,
+        estimator: Any = None,
     ) -> None:
         self.sim = sim
         self.controller = controller
         self.noise = noise
+        #: What the controller sees instead of the true state (issue 12): ``None`` = truth
+        #: (bitwise the historical run), else e.g. a
+        #: :class:`~odyssey_sim.closed_loop.estimation.KalmanEstimator`.
+        self.estimator = estimator
         self.log = log
         self.period = None if controller is None else update_period(controller, sim.dt)
         self.commands: list[tuple[int, PlantCommand, float]] = []
@@ -191,7 +197,10 @@ class ClosedLoop:
         self._first: Measurement | None = None
 
     def measure(self) -> Measurement:
-        """The true state, plus one noise sample when the scenario has noise."""
+        """The true state, plus one noise sample when the scenario has noise (or the
+        estimator's estimate)."""
+        if self.estimator is not None:
+            return self.estimator.measure(self.sim)
         m = self.sim.measurement()
         if self.noise is not None:
             # the paper-state noise also corrupts the same entries of the 6-DOF pose and rate
@@ -215,6 +224,8 @@ class ClosedLoop:
             raise InputError(f"controller {name!r} returned {cmd!r}, not a PlantCommand")
         sim, log = self.sim, self.log
         sim.apply_command(cmd)
+        if self.estimator is not None:  # the input its prediction uses
+            self.estimator.command(cmd, sim.unit_angles())
         if log is not None:
             self.commands.append((log.rows, cmd, float(sim.data.time)))
             if log.rows == 0:
@@ -258,6 +269,7 @@ def run_closed_loop(
     thrust_lag: bool = True,
     log_every: int = 1,
     spin_up: bool = False,
+    estimator: str = "truth",
     observer: Callable[[Trajectory], None] | None = None,
     observe_every: float = OBSERVE_EVERY_S,
 ) -> RunResult:
@@ -276,6 +288,10 @@ def run_closed_loop(
     timestep : physics step (s). thrust_lag : the plant's first-order thrust lag on/off.
     log_every : keep one row every this many physics steps in the returned trajectory
         (integer >= 1; the metrics always use every step).
+    estimator : what the controller sees: ``"truth"`` (the state, plus the scenario's state
+        noise) or ``"kalman"`` (:mod:`odyssey_sim.closed_loop.estimation`: the navigation
+        sensors through a Kalman filter on the controller's design model, seeded by ``seed``;
+        the trajectory's ``estimate*`` and ``innovation`` fields hold its output).
     spin_up : start the units at rest instead of at the controller's ``steady_unit_rates``
         (the default is the steady cycle the paper's design assumes; spinning up from rest
         adds the drive's reaction torque on the hull).
@@ -334,6 +350,10 @@ def run_closed_loop(
         sim, controller, noise=noise, log=StepLog(sim.model, n_steps + 2, 1)
     )  # validates the controller's update period
     period = loop.period
+    # ---- estimator hook (issue 12): truth leaves the loop exactly as before ----
+    if estimator != "truth":
+        loop.estimator = make_estimator(estimator, controller, sim.model, period, seed=seed)
+    # ---- end of the estimator hook ----
     rates0 = {} if spin_up else dict(controller.steady_unit_rates)
     if scenario.initial_pose is None:
         sim.reset(scenario.x0, scenario.initial_assembly_angle, rates0)
@@ -373,6 +393,8 @@ def run_closed_loop(
     if observer is not None:
         _notify(observer, loop, sent, block_meta)
     # ---- end of the observer hook ----
+    if loop.estimator is not None:
+        traj = dataclasses.replace(traj, **loop.estimator.trajectory_fields())
     info = controller.describe()
     traj.meta = {
         "controller": controller.name,
@@ -380,6 +402,7 @@ def run_closed_loop(
         "vehicle": plant.name,
         "scenario": scenario.describe(),
         "seed": int(seed),
+        "estimator": estimator,
         "timestep_s": dt,
         "thrust_lag": bool(thrust_lag),
         "log_every": log_every,

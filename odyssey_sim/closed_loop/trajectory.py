@@ -69,6 +69,14 @@ class Trajectory:
     azimuth: np.ndarray
     subinterval: np.ndarray
     meta: dict[str, object] = field(default_factory=dict)
+    # ---- estimator output (issue 12; empty for the truth estimator) ----
+    #: Filter instants (K,) s; estimate (K, 6) paper state; its std (K, 6) from the covariance
+    #: diagonal; innovation (K, 7) per channel component (names
+    #: :data:`odyssey_sim.closed_loop.estimation.INNOVATION_NAMES`, NaN where none delivered).
+    estimate_t: np.ndarray = field(default_factory=lambda: np.zeros(0))
+    estimate: np.ndarray = field(default_factory=lambda: np.zeros((0, 6)))
+    estimate_std: np.ndarray = field(default_factory=lambda: np.zeros((0, 6)))
+    innovation: np.ndarray = field(default_factory=lambda: np.zeros((0, 7)))
 
     def __len__(self) -> int:
         return int(self.t.shape[0])
@@ -97,6 +105,11 @@ class Trajectory:
             thruster_names=self.thruster_names,
             unit_thrusters=self.unit_thrusters,
             meta=dict(self.meta),
+            # the estimator's series are per filter instant, not per row: kept whole
+            estimate_t=self.estimate_t,
+            estimate=self.estimate,
+            estimate_std=self.estimate_std,
+            innovation=self.innovation,
         )
 
     # ---- the one-unit view of the paper's vehicle --------------------------------------------

@@ -265,7 +265,7 @@ def measure(
                 next_sample += h
             cmd = controller.update(meas)
             sim.apply_command(cmd)
-            est.command(cmd, meas)
+            est.command(cmd, meas.unit_angles)
             w = disturbance_std * rng.standard_normal(2)
             sim.set_body_wrench((float(w[0]), 0.0, float(w[1])))
             k += 1
