@@ -17,13 +17,13 @@ from odyssey_sim.closed_loop.metrics import (
     acceptable,
     azimuth_travel,
     compute_metrics,
-    format_metrics_table,
     overshoot,
     settling_time,
     sign_changes,
 )
 from odyssey_sim.closed_loop.trajectory import Trajectory
 from odyssey_sim.errors import InputError
+from odyssey_sim.io.tables import format_metrics_table
 
 DEG = math.pi / 180.0
 DESIGN_KEYS = {

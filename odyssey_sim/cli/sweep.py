@@ -79,8 +79,9 @@ def preflight(args: argparse.Namespace) -> tuple[list[float], float]:
 
 
 def handle(args: argparse.Namespace) -> int:
-    from odyssey_sim.closed_loop.metrics import acceptable, format_metrics_table
+    from odyssey_sim.closed_loop.metrics import acceptable
     from odyssey_sim.io.outputs import OutputSet
+    from odyssey_sim.io.tables import format_metrics_table
     from odyssey_sim.studies.sweep import parallel_sweep
 
     cycles, duration = preflight(args)

@@ -78,7 +78,6 @@ __all__ = [
     "acceptable",
     "azimuth_travel",
     "compute_metrics",
-    "format_metrics_table",
     "overshoot",
     "settling_time",
     "sign_changes",
@@ -395,68 +394,3 @@ def acceptable(metrics: Mapping[str, object], *, max_settling_s: float | None = 
         if max_settling_s is not None and float(ts) > max_settling_s:
             return False
     return True
-
-
-def _cell(value: object, spec: str, width: int, none: str = "-") -> str:
-    """Format ``value`` to fit ``width`` characters (scientific notation if too wide)."""
-    if value is None:
-        return none
-    text = format(value, spec)
-    if len(text) > width and isinstance(value, (int, float)):
-        text = format(float(value), f".{max(width - 7, 0)}e")
-    return text
-
-
-_TABLE_COLUMNS: tuple[tuple[str, int], ...] = (
-    ("controller", 20),
-    ("cycle_s", 7),
-    ("Ts_X", 7),
-    ("Ts_Z", 7),
-    ("Ts_th", 7),
-    ("OS_X", 7),
-    ("OS_Z", 7),
-    ("OS_th", 7),
-    ("peak_N", 8),
-    ("effort_Ns", 10),
-    ("az_rad", 8),
-    ("rev", 7),
-    ("div", 4),
-    ("ok", 3),
-)
-
-
-def format_metrics_table(runs: Sequence[Mapping[str, object]]) -> str:
-    """Fixed-width text table, one row per run (a header and a rule first).
-
-    Settling times (s) show ``never`` when not settled; other missing values show ``-``.
-    Overshoots are fractions of the initial offset. ``ok`` is :func:`acceptable`.
-    """
-    widths = [w for _, w in _TABLE_COLUMNS]
-    header = " ".join(
-        f"{name:<{w}}" if i == 0 else f"{name:>{w}}" for i, (name, w) in enumerate(_TABLE_COLUMNS)
-    )
-    lines = [header, "-" * len(header)]
-    for m in runs:
-        ts, os_ = _pose_dict(m, "settling_time_s"), _pose_dict(m, "overshoot")
-        cells = [
-            str(m["controller"])[: widths[0]],
-            _cell(m["cycle_s"], ".2f", widths[1], "cont"),
-            *(
-                _cell(ts[s], ".2f", w, "never")
-                for s, w in zip(POSE_STATES, widths[2:5], strict=True)
-            ),
-            *(_cell(os_[s], ".3f", w) for s, w in zip(POSE_STATES, widths[5:8], strict=True)),
-            _cell(m["peak_thrust_N"], ".1f", widths[8]),
-            _cell(m["thrust_effort_Ns"], ".1f", widths[9]),
-            _cell(m["azimuth_travel_rad"], ".1f", widths[10]),
-            _cell(m["thrust_reversals"], "d", widths[11]),
-            "yes" if m["diverged"] else "no",
-            "yes" if acceptable(m) else "no",
-        ]
-        lines.append(
-            " ".join(
-                f"{c:<{w}}" if i == 0 else f"{c:>{w}}"
-                for i, (c, (_, w)) in enumerate(zip(cells, _TABLE_COLUMNS, strict=True))
-            )
-        )
-    return "\n".join(lines)

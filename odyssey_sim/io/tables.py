@@ -1,21 +1,24 @@
 """Fixed-width text tables printed by the command line.
 
-:func:`format_summary` is the report of ``odyssey-sim robustness`` (a
-:class:`~odyssey_sim.studies.montecarlo.MonteCarloResult`). Pure formatting: it reads the
-result's fields and :meth:`~odyssey_sim.studies.montecarlo.MonteCarloResult.comparison`,
-computes nothing.
+:func:`format_metrics_table` is the metrics table of ``run`` and ``sweep`` (one row per run, a
+settling-time and an overshoot column per held DOF); :func:`format_summary` is the report of
+``odyssey-sim robustness`` (a :class:`~odyssey_sim.studies.montecarlo.MonteCarloResult`). Pure
+formatting: it reads the result's fields and
+:meth:`~odyssey_sim.studies.montecarlo.MonteCarloResult.comparison`, computes nothing.
 """
 
 from __future__ import annotations
 
+from collections.abc import Mapping, Sequence
 from typing import TYPE_CHECKING
 
-from odyssey_sim.closed_loop.metrics import POSE_STATES
+from odyssey_sim.closed_loop.metrics import POSE_STATES, acceptable
+from odyssey_sim.closed_loop.trajectory import POSE_NAMES
 
 if TYPE_CHECKING:  # annotation only: io does not import the studies layer at run time
     from odyssey_sim.studies.montecarlo import MonteCarloResult
 
-__all__ = ["format_summary"]
+__all__ = ["format_metrics_table", "format_summary"]
 
 
 def _fmt(x: float | None, spec: str = ".2f") -> str:
@@ -106,4 +109,69 @@ def format_summary(result: MonteCarloResult) -> str:
                 f"  MuJoCo: acceptable {c['fraction_mc_acceptable']:.0%}, not diverged "
                 f"{c['fraction_mc_not_diverged']:.0%}"
             )
+    return "\n".join(lines)
+
+
+def _cell(value: object, spec: str, width: int, none: str = "-") -> str:
+    """Format ``value`` to fit ``width`` characters (scientific notation if too wide)."""
+    if value is None:
+        return none
+    text = format(value, spec)
+    if len(text) > width and isinstance(value, (int, float)):
+        text = format(float(value), f".{max(width - 7, 0)}e")
+    return text
+
+
+_SHORT = {"theta": "th", "phi": "ph", "psi": "ps"}
+
+
+def _held(runs: Sequence[Mapping[str, object]]) -> list[str]:
+    """The DOFs scored in any of ``runs``, in pose order (X, Z, theta for the paper's runs)."""
+    seen = {dof for m in runs for dof in m.get("settling_time_s") or {}}  # type: ignore[union-attr]
+    return [d for d in POSE_NAMES if d in seen] or list(POSE_STATES)
+
+
+def format_metrics_table(runs: Sequence[Mapping[str, object]]) -> str:
+    """Fixed-width text table, one row per run (a header and a rule first).
+
+    Columns: controller, cycle time (``cont`` for a continuous controller), ``Ts_<dof>``
+    settling time (s; ``never`` when not settled) and ``OS_<dof>`` overshoot (fraction of the
+    initial offset) of every held DOF, peak thrust (N), thrust effort (N s), azimuth travel
+    (rad), thrust reversals, diverged, and ``ok`` (:func:`~odyssey_sim.closed_loop.metrics.
+    acceptable`: no divergence and every held DOF settled). A DOF a run does not hold shows
+    ``-``.
+    """
+    dofs = _held(runs)
+    columns = (
+        [("controller", 20), ("cycle_s", 7)]
+        + [(f"Ts_{_SHORT.get(d, d)}", 7) for d in dofs]
+        + [(f"OS_{_SHORT.get(d, d)}", 7) for d in dofs]
+        + [("peak_N", 8), ("effort_Ns", 10), ("az_rad", 8), ("rev", 7), ("div", 4), ("ok", 3)]
+    )
+    header = " ".join(
+        f"{name:<{w}}" if i == 0 else f"{name:>{w}}" for i, (name, w) in enumerate(columns)
+    )
+    lines = [header, "-" * len(header)]
+    for m in runs:
+        ts = m.get("settling_time_s") or {}
+        os_ = m.get("overshoot") or {}
+        held = dict.fromkeys(ts)  # type: ignore[arg-type]
+        cells = [
+            str(m["controller"])[:20],
+            _cell(m["cycle_s"], ".2f", 7, "cont"),
+            *(_cell(ts.get(d), ".2f", 7, "never" if d in held else "-") for d in dofs),  # type: ignore[union-attr]
+            *(_cell(os_.get(d), ".3f", 7) for d in dofs),  # type: ignore[union-attr]
+            _cell(m["peak_thrust_N"], ".1f", 8),
+            _cell(m["thrust_effort_Ns"], ".1f", 10),
+            _cell(m["azimuth_travel_rad"], ".1f", 8),
+            _cell(m["thrust_reversals"], "d", 7),
+            "yes" if m["diverged"] else "no",
+            "yes" if acceptable(m) else "no",
+        ]
+        lines.append(
+            " ".join(
+                f"{c:<{w}}" if i == 0 else f"{c:>{w}}"
+                for i, (c, (_, w)) in enumerate(zip(cells, columns, strict=True))
+            )
+        )
     return "\n".join(lines)
