@@ -176,3 +176,31 @@ def test_lag_in_design_refuses_what_it_does_not_model(opts):
 
     with pytest.raises(ValueError, match="lag_in_design"):
         make_controller("split-zoh", **opts)
+
+
+def test_monte_carlo_takes_the_lag_aware_design():
+    """run_monte_carlo passes controller options to every run and to the design-time
+    prediction (an 8-state loop: x, the force state f and the delay state)."""
+    from odyssey_sim.studies.montecarlo import run_monte_carlo
+
+    res = run_monte_carlo(
+        ["split-zoh"],
+        2,
+        0,
+        duration=2.0,
+        workers=1,
+        progress=False,
+        options={"split-zoh": {"lag_in_design": True}},
+    )
+    assert len(res.split_zoh.scale) == 8
+    assert np.all(res.split_zoh.schur_stable)
+    with pytest.raises(ValueError, match="lag_in_design"):
+        run_monte_carlo(
+            ["split-zoh"],
+            1,
+            0,
+            duration=1.0,
+            workers=1,
+            progress=False,
+            options={"split-zoh": {"lag_in_design": 1}},
+        )

@@ -12,6 +12,7 @@ import argparse
 from typing import Any
 
 from odyssey_sim.cli import common
+from odyssey_sim.cli import run as run_cli
 from odyssey_sim.errors import InputError
 
 
@@ -47,6 +48,15 @@ def add_parser(sub: Any) -> None:
         "--scenario", default="default", help=f"one of {', '.join(common.scenario_names())}"
     )
     common.add_workers(p)
+    # the run command's controller flags (e.g. --lag-in-design), each for the controllers
+    # that take it
+    run_cli.add_controller_flags(p)
+    p.add_argument(
+        "--estimator",
+        choices=("truth", "kalman"),
+        default="truth",
+        help="what every controller sees (as in run)",
+    )
     p.add_argument(
         "--json",
         metavar="PATH",
@@ -72,9 +82,25 @@ def preflight(args: argparse.Namespace) -> list[str]:
             f"--controllers must not repeat a name, got {args.controllers!r}", "--controllers"
         )
     common.check_scenario(args.scenario)
+    controller_options(args, names)  # a flag no listed controller takes is refused here
     steps = common.run_steps(args.duration, common.DEFAULT_TIMESTEP)
     common.study_steps(args.samples * len(names), steps, "robustness --samples x --duration")
     return names
+
+
+def controller_options(args: argparse.Namespace, names: list[str]) -> dict[str, dict[str, Any]]:
+    """``{controller: {option: value}}``: every given controller flag goes to the listed
+    controllers that take it; a flag none of them takes is an error naming it."""
+    from controllers.registry import controller_options as accepted_options
+
+    given = run_cli.controller_options(args)
+    accepted = {n: {getattr(o, "name", o) for o in accepted_options(n)} for n in names}
+    for flag, opt in run_cli.CONTROLLER_FLAGS.items():
+        if opt in given and not any(opt in accepted[n] for n in names):
+            raise InputError(
+                f"{flag} is not an option of any of --controllers {','.join(names)}", flag
+            )
+    return {n: {k: v for k, v in given.items() if k in accepted[n]} for n in names}
 
 
 def handle(args: argparse.Namespace) -> int:
@@ -93,6 +119,8 @@ def handle(args: argparse.Namespace) -> int:
             duration=args.duration,
             workers=args.workers,
             progress=True,
+            options=controller_options(args, names),
+            estimator=args.estimator,
         )
         if target is not None:
             target.write_json(result.to_json())

@@ -74,14 +74,23 @@ class MonteCarloJob:
     scenario: str
     duration: float
     seed: int
+    #: Controller options (e.g. ``(("lag_in_design", True),)``), the same for every sample.
+    options: tuple[tuple[str, Any], ...] = ()
+    #: What the controller sees (``"truth"`` or ``"kalman"``, :func:`run_closed_loop`).
+    estimator: str = "truth"
 
 
 def run_job(job: MonteCarloJob) -> dict[str, Any]:
     """Metrics of one Monte Carlo run (runs in a worker process)."""
-    ctrl = make_controller(job.controller)  # nominal design
+    ctrl = make_controller(job.controller, **dict(job.options))  # nominal design
     plant = DEFAULT_PARAMS.replace(**dict(job.changes))
     return run_closed_loop(
-        ctrl, job.scenario, params=plant, duration=job.duration, seed=job.seed
+        ctrl,
+        job.scenario,
+        params=plant,
+        duration=job.duration,
+        seed=job.seed,
+        estimator=job.estimator,
     ).metrics
 
 
@@ -334,6 +343,8 @@ def run_monte_carlo(
     workers: int | None = None,
     progress: bool = True,
     uncertainty: UncertaintyModel | None = None,
+    options: Mapping[str, Mapping[str, Any]] | None = None,
+    estimator: str = "truth",
 ) -> MonteCarloResult:
     """Run every controller (designed once, on nominal parameters) on ``n_samples`` perturbed
     plants drawn by ``uncertainty.sample(n_samples, seed)``, all runs spread over ``workers``
@@ -342,7 +353,10 @@ def run_monte_carlo(
     samples, whichever of them is in ``controllers``).
 
     ``seed`` also seeds the scenario's sensor noise (the same noise in every run). ``duration``
-    in s. All input is checked (:class:`InputError`) before any run starts. The result is the
+    in s. ``options[name]`` are controller ``name``'s options (its design and the design-time
+    prediction both use them; a lag-aware split-ZOH's scaled radius takes 100 N for its force
+    state, as for the delay state). All input is checked (:class:`InputError`) before any run
+    starts. The result is the
     same for any ``workers`` (jobs are deterministic, results come back in order).
     """
     names = _validate_controllers(controllers)
@@ -360,14 +374,30 @@ def run_monte_carlo(
     if unc.nominal != DEFAULT_PARAMS:
         raise InputError("run_monte_carlo perturbs DEFAULT_PARAMS; uncertainty.nominal differs")
 
+    opts = {name: dict((options or {}).get(name, {})) for name in names}
+    if estimator not in ("truth", "kalman"):
+        raise InputError(f"estimator must be truth or kalman, got {estimator!r}", "estimator")
+    for name in names:
+        make_controller(name, **opts[name])  # bad options fail here, before any run
     samples = unc.sample(n, seed)
     jobs = [
         MonteCarloJob(
-            name, s.index, tuple(s.changes(unc.nominal).items()), scenario, duration, seed
+            name,
+            s.index,
+            tuple(s.changes(unc.nominal).items()),
+            scenario,
+            duration,
+            seed,
+            tuple(sorted(opts[name].items())),
+            estimator,
         )
         for name in names
         for s in samples
     ]
+    sz = opts.get("split-zoh", {})
+    sz_scale = DEFAULT_SCALE
+    if sz.get("lag_in_design"):
+        sz_scale = DEFAULT_SCALE[:6] + (100.0,) + DEFAULT_SCALE[6:]
     runs = parallel_map(run_job, jobs, workers=workers, label="robustness", progress=progress)
     metrics = {name: runs[k * n : (k + 1) * n] for k, name in enumerate(names)}
     summaries = {name: summarize(name, metrics[name], samples, duration) for name in names}
@@ -381,7 +411,11 @@ def run_monte_carlo(
         samples=tuple(samples),
         metrics=metrics,
         summaries=summaries,
-        split_zoh=split_zoh_prediction(samples) if "split-zoh" in names else None,
+        split_zoh=(
+            split_zoh_prediction(samples, scale=sz_scale, **sz) if "split-zoh" in names else None
+        ),
         direct_lqr=direct_lqr_prediction(samples) if "direct-lqr" in names else None,
-        split_zoh_sensitivity=split_zoh_sensitivity(unc) if "split-zoh" in names else None,
+        split_zoh_sensitivity=(
+            split_zoh_sensitivity(unc, scale=sz_scale, **sz) if "split-zoh" in names else None
+        ),
     )
