@@ -204,3 +204,22 @@ def test_monte_carlo_takes_the_lag_aware_design():
             progress=False,
             options={"split-zoh": {"lag_in_design": 1}},
         )
+
+
+@pytest.mark.parametrize("command", ["run", "sweep", "robustness"])
+def test_lag_in_design_flag_on_the_commands(command, capsys):
+    from odyssey_sim.cli.app import main
+
+    assert main([command, "--help"]) == 0
+    assert "--lag-in-design" in capsys.readouterr().out
+    args = {"run": ["--controller", "direct-lqr"], "sweep": ["--controller", "nonlinear-thruster"]}
+    args["robustness"] = ["--controllers", "direct-lqr"]
+    assert (
+        main(
+            [command, *args[command], "--lag-in-design", "--no-rrd"][
+                : None if command == "run" else -1
+            ]
+        )
+        == 2
+    )
+    assert "--lag-in-design" in capsys.readouterr().err

@@ -41,6 +41,13 @@ def add_parser(sub: Any) -> None:
         type=common.number("--duration", low=0.0, low_open=True),
         help="run length (s; default: the scenario's)",
     )
+    sweep.add_argument(
+        "--lag-in-design",
+        action="store_const",
+        const=True,
+        default=None,
+        help="split-zoh: the thrust lag as a state of the lifted design model (not in the paper)",
+    )
     common.add_seed(sweep, "sensor-noise seed")
     common.add_workers(sweep)
     sweep.add_argument(
@@ -74,8 +81,16 @@ def preflight(args: argparse.Namespace) -> tuple[list[float], float]:
                 f"and at least one cycle in the {duration:g} s run), got {cycle:g}",
                 "--cycle",
             )
-        check_period(build_controller(args.controller, {"cycle": cycle}), common.DEFAULT_TIMESTEP)
+        check_period(
+            build_controller(args.controller, {"cycle": cycle, **_options(args)}),
+            common.DEFAULT_TIMESTEP,
+        )
     return cycles, duration
+
+
+def _options(args: argparse.Namespace) -> dict[str, Any]:
+    """The controller options given as flags (``--lag-in-design``)."""
+    return {} if args.lag_in_design is None else {"lag_in_design": True}
 
 
 def handle(args: argparse.Namespace) -> int:
@@ -91,6 +106,7 @@ def handle(args: argparse.Namespace) -> int:
             args.controller,
             cycles,
             scenario=args.scenario,
+            options=_options(args),
             duration=duration,
             seed=args.seed,
             workers=args.workers,
