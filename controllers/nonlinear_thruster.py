@@ -33,45 +33,25 @@ plant's 68 ms thrust lag and thrust limits apply; the design neglects them (as t
 from __future__ import annotations
 
 import math
-from dataclasses import dataclass
 from typing import Any
 
 import numpy as np
 
 from controllers.base import (
-    DEFAULT_CONTROL_RATE_HZ,
     Controller,
-    ControllerConfig,
     Measurement,
     PlantCommand,
     UnitCommand,
     control_period,
     equal_split,
-    option,
     single_unit,
 )
-from controllers.direct_lqr import DEFAULT_Q, DEFAULT_R, design_force_lqr
+from controllers.configs import MAX_CYCLE_S, SIGNUM_SHAPES, NonlinearThrusterConfig
+from controllers.direct_lqr import design_force_lqr
 from odyssey_sim.conventions import wrap_angle
-from odyssey_sim.validation import choice, positive_number
+from odyssey_sim.validation import choice, positive_number, real_number
 
-SIGNUM_SHAPES = ("clip", "tanh")
 _TWO_PI = 2.0 * math.pi
-
-
-@dataclass(frozen=True)
-class NonlinearThrusterConfig(ControllerConfig):
-    """Options of :class:`NonlinearThruster`."""
-
-    cycle: float = option(1.0, "cycle time Δt (s); sets the slew rate 2π/Δt")
-    width: float = option(0.05, "smoothed-signum width w (rad)")
-    signum: str = option("clip", "smoothed signum shape", choices=SIGNUM_SHAPES)
-    Q: tuple[float, ...] = option(DEFAULT_Q, "state weight of the force LQR", cli=False)
-    R: tuple[float, ...] = option(DEFAULT_R, "input weight of the force LQR", cli=False)
-    force_limit: float | None = option(
-        None, "thrust-level cap (N; default: the unit's total thrust)"
-    )
-    min_force: float = option(1e-6, "below this force magnitude (N) the unit holds still")
-    control_rate_hz: float = option(DEFAULT_CONTROL_RATE_HZ, "control rate (Hz)")
 
 
 class NonlinearThruster(Controller):
@@ -95,7 +75,7 @@ class NonlinearThruster(Controller):
         super().__init__(config, **options)
         c = self.config
         self.unit = single_unit(self.vehicle, self.name)
-        self.cycle = positive_number(c.cycle, "cycle")
+        self.cycle = real_number(c.cycle, "cycle", low=0.0, low_open=True, high=MAX_CYCLE_S)
         self.cycle_s = self.cycle
         self.width = positive_number(c.width, "width")
         self.signum = choice(c.signum, "signum", SIGNUM_SHAPES)

@@ -6,6 +6,10 @@ The CLI and the studies look controllers up here; the simulator and the runner t
 :class:`~controllers.base.Controller` subclass with its own ``Config``), so
 ``odyssey-sim run --controller mypkg.ctrl:MyController`` runs it.
 
+A registered controller is a ``module:Class`` path and its config class
+(:mod:`controllers.configs`): listing names and options imports no controller module (they pull
+in python-control), and :func:`controller_class` imports the one asked for, like a user's.
+
 =====================  ==========================================================
 ``direct-lqr``         :class:`controllers.direct_lqr.DirectLQR` (ideal forces)
 ``nonlinear-thruster`` :class:`controllers.nonlinear_thruster.NonlinearThruster`
@@ -29,17 +33,23 @@ from typing import Any
 import numpy as np
 
 from controllers.base import Controller, ControllerConfig
-from controllers.direct_lqr import DirectLQR
-from controllers.dp_allocation import DPAllocation
-from controllers.nonlinear_thruster import NonlinearThruster
-from controllers.split_zoh import SplitZOH
+from controllers.configs import (
+    DirectLQRConfig,
+    DPAllocationConfig,
+    NonlinearThrusterConfig,
+    SplitZOHConfig,
+)
 from odyssey_sim.errors import InputError
 
-CONTROLLERS: dict[str, type[Controller]] = {
-    DirectLQR.name: DirectLQR,
-    NonlinearThruster.name: NonlinearThruster,
-    SplitZOH.name: SplitZOH,
-    DPAllocation.name: DPAllocation,
+#: Registered controllers: name -> (``module:Class``, its config class).
+CONTROLLERS: dict[str, tuple[str, type[ControllerConfig]]] = {
+    "direct-lqr": ("controllers.direct_lqr:DirectLQR", DirectLQRConfig),
+    "nonlinear-thruster": (
+        "controllers.nonlinear_thruster:NonlinearThruster",
+        NonlinearThrusterConfig,
+    ),
+    "split-zoh": ("controllers.split_zoh:SplitZOH", SplitZOHConfig),
+    "dp-allocation": ("controllers.dp_allocation:DPAllocation", DPAllocationConfig),
 }
 
 
@@ -59,6 +69,8 @@ class OptionSpec:
     help: str
     choices: tuple[str, ...] | None
     optional: bool
+    #: the remaining ``option(...)`` metadata: bounds ``low``, ``high``, ``low_open``
+    metadata: dict[str, Any] = dataclasses.field(default_factory=dict)
 
 
 def list_controllers() -> list[str]:
@@ -71,18 +83,23 @@ def controller_class(name: str) -> type[Controller]:
     if not isinstance(name, str):
         raise InputError(f"controller must be a name, got {name!r}", "controller")
     if name in CONTROLLERS:
-        return CONTROLLERS[name]
+        return _load(CONTROLLERS[name][0])
     if ":" not in name:
         known = ", ".join(CONTROLLERS)
         raise InputError(
             f"controller must be one of {known} or package.module:ClassName; got {name!r}",
             "controller",
         )
-    module_name, _, class_name = name.partition(":")
     # like uvicorn's --app-dir ".": a module in the working folder is found from a console
     # script too (whose sys.path starts at its bin folder, not at the working folder)
     if os.getcwd() not in sys.path:
         sys.path.append(os.getcwd())
+    return _load(name)
+
+
+def _load(name: str) -> type[Controller]:
+    """Import the controller class ``package.module:ClassName`` and check what it is."""
+    module_name, _, class_name = name.partition(":")
     try:
         module = importlib.import_module(module_name)
     except ImportError as exc:
@@ -109,12 +126,19 @@ def _kind(annotation: Any) -> tuple[type, bool]:
     return (hint if hint in (float, int, str, bool) else object), optional
 
 
+def controller_config(name: str) -> type[ControllerConfig]:
+    """The config class of controller ``name`` (a registered one without importing it)."""
+    if isinstance(name, str) and name in CONTROLLERS:
+        return CONTROLLERS[name][1]
+    return controller_class(name).Config
+
+
 def controller_options(name: str) -> list[OptionSpec]:
     """Every option of controller ``name`` that the command line can set."""
-    cls = controller_class(name)
-    hints = typing.get_type_hints(cls.Config)
+    config = controller_config(name)
+    hints = typing.get_type_hints(config)
     out = []
-    for f in dataclasses.fields(cls.Config):
+    for f in dataclasses.fields(config):
         if not f.metadata.get("cli", False):
             continue
         kind, optional = _kind(hints[f.name])
@@ -129,6 +153,7 @@ def controller_options(name: str) -> list[OptionSpec]:
                 help=f.metadata.get("help", ""),
                 choices=f.metadata.get("choices"),
                 optional=optional,
+                metadata={k: v for k, v in f.metadata.items() if k in ("low", "high", "low_open")},
             )
         )
     return out

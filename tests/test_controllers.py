@@ -9,7 +9,8 @@ import pytest
 from scipy.linalg import expm
 
 from controllers.base import Measurement
-from controllers.direct_lqr import DEFAULT_Q, DEFAULT_R, DirectLQR
+from controllers.configs import DEFAULT_Q, DEFAULT_R
+from controllers.direct_lqr import DirectLQR
 from controllers.nonlinear_thruster import NonlinearThruster
 from controllers.registry import list_controllers, make_controller
 from controllers.split_zoh import SplitZOH, cycle_model

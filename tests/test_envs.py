@@ -68,7 +68,7 @@ def test_noise_is_seeded_by_reset():
 
 
 def test_reward_is_minus_the_lqr_cost_of_the_step():
-    from controllers.direct_lqr import DEFAULT_Q, DEFAULT_R
+    from controllers.configs import DEFAULT_Q, DEFAULT_R
 
     env = envs.OdysseyHoverEnv(duration=2.0, control_period=0.2)
     env.reset(seed=0)

@@ -10,10 +10,11 @@ from __future__ import annotations
 
 import argparse
 import contextlib
+import dataclasses
 import math
 import sys
 import time
-from collections.abc import Iterator
+from collections.abc import Callable, Iterator
 from typing import Any
 
 from odyssey_sim.cli import common
@@ -30,118 +31,136 @@ METRICS_HELP = (
 )
 
 
-# ---- controller-specific flags ----------------------------------------------------------------
-# The lead engineer will replace this block by flags derived from the controllers' config
-# dataclasses; until then every controller flag lives here, in one place.
-#: CLI flag -> controller option name (passed only when given).
-CONTROLLER_FLAGS: dict[str, str] = {
-    "--cycle": "cycle",
-    "--n": "n",
-    "--a": "a",
-    "--b": "b",
-    "--design": "design",
-    "--phase": "phase",
-    "--sweep-amplitude": "sweep_amplitude",
-    "--lag-compensation": "lag_compensation",
-    "--lag-in-design": "lag_in_design",
-    "--width": "width",
-    "--signum": "signum",
-}
+# ---- controller options, derived from the controllers' config dataclasses ------------------------
+def add_vehicle_flag(parser: argparse.ArgumentParser) -> None:
+    """``--vehicle NAME``: the registered vehicle the controller is designed for and the plant."""
+    from odyssey_sim.vehicles.catalog import DEFAULT_VEHICLE, vehicle_names
+
+    parser.add_argument(
+        "--vehicle",
+        default=DEFAULT_VEHICLE,
+        choices=vehicle_names(),
+        help="vehicle (see `odyssey-sim vehicles`)",
+    )
+
+
+def _option_specs() -> dict[str, tuple[Any, dict[str, Any]]]:
+    """``{option name: (OptionSpec, {controller: its default})}`` over every registered
+    controller (light: :mod:`controllers.configs`, no controller module is imported)."""
+    from controllers.registry import controller_options as options_of
+    from controllers.registry import list_controllers
+
+    table: dict[str, tuple[Any, dict[str, Any]]] = {}
+    for name in list_controllers():
+        for spec in options_of(name):
+            table.setdefault(spec.name, (spec, {}))[1][name] = spec.default
+    return table
+
+
+def _default_text(defaults: dict[str, Any]) -> str:
+    """``default X``, or each controller's when they differ."""
+    shown = {n: "derived" if d is None else d for n, d in defaults.items()}
+    if len(set(map(str, shown.values()))) == 1:
+        return f"default {next(iter(shown.values()))}"
+    return "defaults " + ", ".join(f"{n} {d}" for n, d in shown.items())
+
+
+#: CLI flag -> controller option name, for every option of every registered controller.
+CONTROLLER_FLAGS: dict[str, str] = {spec.flag: name for name, (spec, _) in _option_specs().items()}
+
+
+def _flag_type(spec: Any) -> Callable[[str], Any]:
+    meta = {k: spec.metadata[k] for k in ("low", "high", "low_open") if k in spec.metadata}
+    if spec.kind is int:
+        return common.integer(spec.flag, low=meta.get("low"), high=meta.get("high"))
+    return common.number(spec.flag, **meta)
 
 
 def add_controller_flags(parser: argparse.ArgumentParser) -> None:
-    """The controller options as flags (``--cycle`` ... ``--signum``); see the note above."""
-    g = parser.add_argument_group("controller options (only for the controllers named)")
+    """One flag per controller option (the fields of the registered controllers' configs),
+    with the controllers that take it, its help and its default; a flag is passed to the
+    controller only when given. ``--set NAME=VALUE`` sets any other option by name (a user's
+    ``package.module:Class`` controller's included)."""
+    g = parser.add_argument_group("controller options (each for the controllers named)")
+    for spec, defaults in _option_specs().values():
+        text = f"{', '.join(defaults)}: {spec.help} ({_default_text(defaults)})"
+        if spec.kind is bool:
+            g.add_argument(spec.flag, action="store_const", const=True, default=None, help=text)
+        elif spec.choices:
+            g.add_argument(spec.flag, choices=spec.choices, help=text)
+        elif spec.kind is str:
+            g.add_argument(spec.flag, help=text)
+        else:
+            g.add_argument(spec.flag, type=_flag_type(spec), help=text)
     g.add_argument(
-        "--cycle",
-        type=common.number("--cycle", low=0.0, low_open=True, high=common.MAX_CYCLE_S),
-        help="nonlinear-thruster, split-zoh: cycle time Δt (s; at most the run length) "
-        "(default 1.0)",
-    )
-    g.add_argument(
-        "--n",
-        type=common.integer("--n", low=1, high=common.MAX_SUBINTERVALS),
-        help="split-zoh: sub-intervals per cycle (default 4)",
-    )
-    g.add_argument(
-        "--a",
-        type=common.number("--a", low=0.0, low_open=True, high=common.MAX_WEIGHT),
-        help="split-zoh: thrust-level weight a (default 1e-4)",
-    )
-    g.add_argument(
-        "--b",
-        type=common.number("--b", low=0.0, high=common.MAX_WEIGHT),
-        help="split-zoh: thrust-change weight b (default 1e-2)",
-    )
-    g.add_argument(
-        "--design", choices=("exact", "quarter"), help="split-zoh design model (default exact)"
-    )
-    g.add_argument(
-        "--phase", choices=("centered", "start"), help="split-zoh azimuth phase (default centered)"
-    )
-    g.add_argument(
-        "--sweep-amplitude",
-        type=common.number("--sweep-amplitude"),
-        help="split-zoh: sweep ᾱ cos(2πt/Δt) (rad, (0, π]) instead of spinning",
-    )
-    g.add_argument(
-        "--lag-compensation",
-        action="store_const",
-        const=True,
-        default=None,
-        help="split-zoh: lock the spin omega*tau behind the design azimuth (not in the paper)",
-    )
-    g.add_argument(
-        "--lag-in-design",
-        action="store_const",
-        const=True,
-        default=None,
-        help="split-zoh: the thrust lag as a state of the lifted design model (not in the paper)",
-    )
-    g.add_argument(
-        "--width",
-        type=common.number("--width"),
-        help="nonlinear-thruster: signum width (rad, > 0)",
-    )
-    g.add_argument(
-        "--signum", choices=("clip", "tanh"), help="nonlinear-thruster: smoothing (default clip)"
+        "--set",
+        action="append",
+        default=[],
+        metavar="NAME=VALUE",
+        help="set controller option NAME (a config field) to VALUE (a number, true/false or a "
+        "word); repeatable",
     )
 
 
 def controller_options(args: argparse.Namespace) -> dict[str, Any]:
-    """``{option: value}`` of the controller flags the user gave."""
-    return {
+    """``{option: value}`` of the controller flags the user gave (and of ``--set``)."""
+    given = {
         opt: getattr(args, flag[2:].replace("-", "_"))
         for flag, opt in CONTROLLER_FLAGS.items()
-        if getattr(args, flag[2:].replace("-", "_")) is not None
+        if getattr(args, flag[2:].replace("-", "_"), None) is not None
     }
+    for item in getattr(args, "set", None) or []:
+        name, sep, text = item.partition("=")
+        name = name.strip().replace("-", "_")
+        if not sep or not name.isidentifier():
+            raise InputError(f"--set must be NAME=VALUE, got {item!r}", "--set")
+        if name in given:
+            raise InputError(f"--set {name} repeats an option already given", "--set")
+        given[name] = _set_value(text.strip())
+    return given
 
 
-def build_controller(name: str, options: dict[str, Any]) -> Any:
+def _set_value(text: str) -> Any:
+    """``--set`` values: true/false, an int, a float, else the word itself."""
+    if text.lower() in ("true", "false"):
+        return text.lower() == "true"
+    for kind in (int, float):
+        try:
+            return kind(text)
+        except ValueError:
+            pass
+    return text
+
+
+def build_controller(name: str, options: dict[str, Any], vehicle: Any = None) -> Any:
     """``make_controller(name, **options)`` with errors worded in flags.
 
     An option the controller does not take is refused here, naming the flag and the flags the
     controller does take.
     """
-    from controllers.registry import controller_options as accepted_options
-    from controllers.registry import make_controller
+    from controllers.registry import controller_config, make_controller
 
-    common.check_controller(name)
-    # registry entries are option names or OptionSpec records (with .name)
-    accepted = {getattr(o, "name", o) for o in accepted_options(name)}
-    for flag, opt in CONTROLLER_FLAGS.items():
-        if opt in options and opt not in accepted:
-            own = [f for f, o in CONTROLLER_FLAGS.items() if o in accepted]
+    if ":" not in name:
+        common.check_controller(name)
+    try:
+        accepted = [f.name for f in dataclasses.fields(controller_config(name))]
+    except InputError as exc:
+        raise common.reword(exc, {"controller": "--controller"}) from None
+    to_flag = {opt: flag for flag, opt in CONTROLLER_FLAGS.items()}
+    for opt in options:
+        if opt not in accepted:
+            own = [to_flag.get(o, f"--set {o}=") for o in accepted if o != "vehicle"]
             raise InputError(
-                f"{flag} is not an option of controller {name}; its options: "
-                f"{', '.join(own) or 'none'}",
-                flag,
+                f"{to_flag.get(opt, '--set ' + opt)} is not an option of controller {name}; "
+                f"its options: {', '.join(own) or 'none'}",
+                to_flag.get(opt, "--set"),
             )
-    by_option = {opt: flag for flag, opt in CONTROLLER_FLAGS.items()}
+    if vehicle is not None:
+        options = {**options, "vehicle": vehicle}
     try:
         return make_controller(name, **options)
     except InputError as exc:
-        raise common.reword(exc, by_option) from None
+        raise common.reword(exc, {**to_flag, "vehicle": "--vehicle"}) from None
 
 
 def check_period(controller: Any, timestep: float) -> None:
@@ -296,6 +315,7 @@ def add_parser(sub: Any) -> None:
         default="split-zoh",
         help=f"one of {', '.join(common.CONTROLLER_NAMES)}",
     )
+    add_vehicle_flag(run)
     run.add_argument(
         "--duration",
         type=common.number("--duration", low=0.0, low_open=True),
@@ -369,7 +389,7 @@ def preflight(args: argparse.Namespace) -> tuple[Any, float, int]:
     common.check_controller(args.controller)
     options = controller_options(args)
     check_cycle_fits(options, duration)
-    controller = build_controller(args.controller, options)
+    controller = build_controller(args.controller, options, vehicle=args.vehicle)
     check_period(controller, args.timestep)
     check_live(args)
     return controller, duration, steps

@@ -40,7 +40,7 @@ import gymnasium as gym
 import numpy as np
 from gymnasium import spaces
 
-from controllers.direct_lqr import DEFAULT_Q, DEFAULT_R
+from controllers.configs import DEFAULT_Q, DEFAULT_R
 from odyssey_sim.closed_loop.metrics import compute_metrics
 from odyssey_sim.closed_loop.runner import ClosedLoop
 from odyssey_sim.closed_loop.scenarios import Scenario, get_scenario

@@ -39,7 +39,6 @@ from collections.abc import Sequence
 from dataclasses import dataclass
 
 import numpy as np
-import scipy.optimize
 from numpy.typing import NDArray
 
 from odyssey_sim.errors import InputError
@@ -196,6 +195,8 @@ def solve_box_lsq(
 ) -> FloatArray:
     """``argmin ||M y - v||²`` subject to ``lb <= y <= ub`` with the chosen QP back-end."""
     if solver == "scipy":
+        import scipy.optimize  # heavy (~0.5 s), only for this back-end: --help stays light
+
         return scipy.optimize.lsq_linear(M, v, bounds=(lb, ub), method="bvls").x
     H = M.T @ M
     g = -(M.T @ v)

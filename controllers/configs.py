@@ -1,0 +1,155 @@
+"""Every controller's options: one frozen dataclass per controller, the one place an option
+is written.
+
+The registry (:mod:`controllers.registry`), the command line's flags with their defaults and
+help, ``describe()``, the recordings' properties and the Monte Carlo redesign on a perturbed
+plant (``dataclasses.replace(config, vehicle=...)``) all derive from these fields. The module
+is light (no python-control, no MuJoCo), so ``odyssey-sim --help`` can list every option
+without importing the controllers themselves.
+"""
+
+from __future__ import annotations
+
+from dataclasses import dataclass
+
+from controllers.base import DEFAULT_CONTROL_RATE_HZ, ControllerConfig, option
+from odyssey_sim.linear.allocation import SOLVERS
+
+#: Longest cycle time Δt (s) a design accepts (its discretization overflows far beyond).
+MAX_CYCLE_S = 100.0
+#: Largest eq. 8 weight a, b (1/N^2): beyond it the Riccati equation loses precision.
+MAX_WEIGHT = 1e6
+
+# ---- direct-lqr, nonlinear-thruster ------------------------------------------------------------
+#: Default state weight of the force LQR (see :mod:`controllers.direct_lqr` for how it was
+#: chosen).
+DEFAULT_Q: tuple[float, ...] = (1e2, 10**2.4, 10**3.5, 1e2, 1e2, 1e2)
+#: Default input weight, ``1 / (200 N)²`` on each of ``u_U``, ``u_V``.
+DEFAULT_R: tuple[float, ...] = (2.5e-5, 2.5e-5)
+SIGNUM_SHAPES = ("clip", "tanh")
+
+# ---- split-zoh ---------------------------------------------------------------------------------
+#: Fig. 4 state weight: Q_X = Q_Z = 1e4, Q_theta = 1e5, velocities 1e-4.
+FIG4_Q: tuple[float, ...] = (1e4, 1e4, 1e5, 1e-4, 1e-4, 1e-4)
+DESIGNS = ("exact", "quarter")
+#: Most sub-intervals per cycle: a 1 s cycle at the 2 ms physics step holds 500 steps.
+MAX_SUBINTERVALS = 1000
+PHASES = ("centered", "start")
+PENALTY_FORMS = ("literal", "printed")
+
+# ---- dp-allocation -----------------------------------------------------------------------------
+ALLOCATIONS = ("qp", "pinv")
+#: Default control rate (Hz): DP practice runs allocation at 1-10 Hz full scale; 50 Hz keeps the
+#: sampling far faster than either loop on these small vehicles.
+DEFAULT_DP_RATE_HZ = 50.0
+
+
+@dataclass(frozen=True)
+class SplitZOHConfig(ControllerConfig):
+    """Options of :class:`SplitZOH` (defaults: the paper's Fig. 4)."""
+
+    # ---- issue 11: vehicle-derived defaults (None = derived, controllers.split_zoh) ----
+    cycle: float | None = option(
+        None,
+        "cycle time Δt (s): one assembly turn (default 1.0 s, longer where a unit's rate "
+        "limit cannot spin that fast)",
+        low=0.0,
+        low_open=True,
+        high=MAX_CYCLE_S,
+    )
+    n: int = option(4, "sub-intervals (thrust levels) per cycle", low=1, high=MAX_SUBINTERVALS)
+    Q: tuple[float, ...] | None = option(
+        None, "state weight diagonal (default Fig. 4, Bryson off the vertical plane)", cli=False
+    )
+    a: float | None = option(
+        None,
+        "thrust-level weight a (1/N^2; default 1e-4, 1/F^2 off the vertical plane)",
+        low=0.0,
+        low_open=True,
+        high=MAX_WEIGHT,
+    )
+    b: float | None = option(
+        None,
+        "thrust-change weight b (1/N^2; default 1e-2, = a off the vertical plane)",
+        low=0.0,
+        high=MAX_WEIGHT,
+    )
+    dofs: str | None = option(
+        None, "held DOFs, comma-separated from X,Y,Z,phi,theta,psi, or 'all' (default the "
+        "vehicle's)"
+    )
+    # ---- end issue 11 ----
+    design: str = option("exact", "design model", choices=DESIGNS)
+    phase: str = option("centered", "azimuth phase at the sample instants", choices=PHASES)
+    sweep_amplitude: float | None = option(
+        None, "sweep ᾱ cos(2πt/Δt) of amplitude ᾱ (rad) instead of spinning"
+    )
+    penalty_form: str = option("literal", "eq. 8 matrices", choices=PENALTY_FORMS)
+    force_limit: float | None = option(None, "clip of each level (N; default: each unit's total)")
+    lag_compensation: bool = option(
+        False, "lock the spin omega*tau behind the design azimuth (not in the paper)"
+    )
+    lag_in_design: bool = option(
+        False, "thrust lag (a state) in the lifted design model (not in the paper)"
+    )
+    control_rate_hz: float = option(
+        DEFAULT_CONTROL_RATE_HZ, "rate of the angle-reference stream of the sweep (Hz)"
+    )
+    stagger: float | None = option(
+        None, "azimuth phase between consecutive units (rad; default pi/k)"
+    )
+    phases: tuple[float, ...] | None = option(
+        None, "each unit's azimuth phase offset (rad), overrides stagger", cli=False
+    )
+
+
+@dataclass(frozen=True)
+class DPAllocationConfig(ControllerConfig):
+    """Options of :class:`DPAllocation`."""
+
+    allocation: str = option("qp", "thrust allocation", choices=ALLOCATIONS)
+    solver: str = option("daqp", "QP solver of the constrained allocation", choices=SOLVERS)
+    bandwidth_scale: float = option(1.0, "vessel-loop speed-up s (the input weight r / s^2)")
+    control_rate_hz: float = option(DEFAULT_DP_RATE_HZ, "vessel control and allocation rate (Hz)")
+    Q: tuple[float, ...] | None = option(
+        None, "vessel state weight diagonal (default Bryson)", cli=False
+    )
+    dofs: str | None = option(  # issue 11
+        None, "held DOFs, comma-separated from X,Y,Z,phi,theta,psi, or 'all' (default the "
+        "vehicle's)"
+    )
+    forbidden_sectors: tuple[tuple[str, float, float], ...] = option(
+        (), "(unit, lo, hi) forbidden unit-angle sectors (rad, mod 2pi)", cli=False
+    )
+
+
+@dataclass(frozen=True)
+class DirectLQRConfig(ControllerConfig):
+    """Options of :class:`DirectLQR`."""
+
+    Q: tuple[float, ...] = option(
+        DEFAULT_Q, "state weight diagonal (X, Z, theta, rates)", cli=False
+    )
+    R: tuple[float, ...] = option(DEFAULT_R, "input weight diagonal (1/N^2)", cli=False)
+    force_limit: float | None = option(
+        None, "magnitude limit of the commanded force (N; default: the units' total thrust)"
+    )
+    control_rate_hz: float = option(DEFAULT_CONTROL_RATE_HZ, "control rate (Hz)")
+
+
+@dataclass(frozen=True)
+class NonlinearThrusterConfig(ControllerConfig):
+    """Options of :class:`NonlinearThruster`."""
+
+    cycle: float = option(
+        1.0, "cycle time Δt (s); sets the slew rate 2π/Δt", low=0.0, low_open=True, high=MAX_CYCLE_S
+    )
+    width: float = option(0.05, "smoothed-signum width w (rad)")
+    signum: str = option("clip", "smoothed signum shape", choices=SIGNUM_SHAPES)
+    Q: tuple[float, ...] = option(DEFAULT_Q, "state weight of the force LQR", cli=False)
+    R: tuple[float, ...] = option(DEFAULT_R, "input weight of the force LQR", cli=False)
+    force_limit: float | None = option(
+        None, "thrust-level cap (N; default: the unit's total thrust)"
+    )
+    min_force: float = option(1e-6, "below this force magnitude (N) the unit holds still")
+    control_rate_hz: float = option(DEFAULT_CONTROL_RATE_HZ, "control rate (Hz)")
