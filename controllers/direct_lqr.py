@@ -31,7 +31,6 @@ match to the paper's (1, 3.6) rad/s would cost in force are in ``docs/findings.m
 
 from __future__ import annotations
 
-import math
 from dataclasses import dataclass
 from typing import Any
 
@@ -39,6 +38,7 @@ import numpy as np
 from numpy.typing import ArrayLike
 
 from controllers.base import (
+    LinearFeedback,
     DEFAULT_CONTROL_RATE_HZ,
     Controller,
     ControllerConfig,
@@ -110,6 +110,11 @@ class DirectLQR(Controller):
         self.R = weight_matrix(c.R, 2, "R")
         limit = total_azimuth_thrust(self.vehicle) if c.force_limit is None else c.force_limit
         self.force_limit = positive_number(limit, "force_limit")
+        self._feedback = LinearFeedback(
+            K=tuple(tuple(float(k) for k in row) for row in self.K),
+            limit=self.force_limit,
+            axes=(0, 2),  # u_U -> body X force, u_V -> body Z force
+        )
         self.update_period = control_period(c.control_rate_hz)
         self.continuous_time = True
 
@@ -120,12 +125,13 @@ class DirectLQR(Controller):
         """The unclipped LQR force ``-K x`` (N), ``x`` in the paper state order."""
         return -(self.K @ np.asarray(state, dtype=float))
 
+    def linear_feedback(self) -> LinearFeedback:
+        """``u = sat(-K x)`` into the ideal wrench's X and Z (the whole update law)."""
+        return self._feedback
+
     def update(self, measurement: Measurement) -> PlantCommand:
-        u = self.force_command(measurement.state)
-        mag = math.hypot(u[0], u[1])
-        if mag > self.force_limit:
-            u = u * (self.force_limit / mag)
-        return PlantCommand(ideal_wrench=(float(u[0]), 0.0, float(u[1]), 0.0, 0.0, 0.0))
+        # the same float operations as the compiled loop's fast path (LinearFeedback)
+        return self._feedback.command(measurement.state)
 
     def describe(self) -> dict[str, Any]:
         return {

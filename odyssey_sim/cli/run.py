@@ -76,13 +76,15 @@ def _flag_type(spec: Any) -> Callable[[str], Any]:
     return common.number(spec.flag, **meta)
 
 
-def add_controller_flags(parser: argparse.ArgumentParser) -> None:
+def add_controller_flags(parser: argparse.ArgumentParser, exclude: tuple[str, ...] = ()) -> None:
     """One flag per controller option (the fields of the registered controllers' configs),
     with the controllers that take it, its help and its default; a flag is passed to the
     controller only when given. ``--set NAME=VALUE`` sets any other option by name (a user's
     ``package.module:Class`` controller's included)."""
     g = parser.add_argument_group("controller options (each for the controllers named)")
     for spec, defaults in _option_specs().values():
+        if spec.name in exclude:  # e.g. sweep's own --cycle range
+            continue
         text = f"{', '.join(defaults)}: {spec.help} ({_default_text(defaults)})"
         if spec.kind is bool:
             g.add_argument(spec.flag, action="store_const", const=True, default=None, help=text)
@@ -92,6 +94,7 @@ def add_controller_flags(parser: argparse.ArgumentParser) -> None:
             g.add_argument(spec.flag, help=text)
         else:
             g.add_argument(spec.flag, type=_flag_type(spec), help=text)
+    parser.set_defaults(controller_flags_excluded=tuple(exclude))
     g.add_argument(
         "--set",
         action="append",
@@ -104,10 +107,11 @@ def add_controller_flags(parser: argparse.ArgumentParser) -> None:
 
 def controller_options(args: argparse.Namespace) -> dict[str, Any]:
     """``{option: value}`` of the controller flags the user gave (and of ``--set``)."""
+    excluded = getattr(args, "controller_flags_excluded", ())
     given = {
         opt: getattr(args, flag[2:].replace("-", "_"))
         for flag, opt in CONTROLLER_FLAGS.items()
-        if getattr(args, flag[2:].replace("-", "_"), None) is not None
+        if opt not in excluded and getattr(args, flag[2:].replace("-", "_"), None) is not None
     }
     for item in getattr(args, "set", None) or []:
         name, sep, text = item.partition("=")
@@ -359,6 +363,13 @@ def add_parser(sub: Any) -> None:
         "sensors (depth, IMU, DVL, USBL) on its design model",
     )
     run.add_argument(
+        "--compiled",
+        action=argparse.BooleanOptionalAction,
+        default=None,
+        help="step the plant through the numba-compiled loop (same run bit for bit; needs "
+        "odyssey-sim[fast]); default: when numba is installed and the run is long",
+    )
+    run.add_argument(
         "--log-every",
         type=common.integer("--log-every", low=1, high=common.MAX_STEPS),
         default=1,
@@ -431,6 +442,7 @@ def _run(args, controller, duration, steps, outputs, rrd, metrics_file, live=Non
             log_every=args.log_every,
             spin_up=args.spin_up,
             estimator=args.estimator,
+            compiled=args.compiled,
             **({} if live is None else {"observer": live}),  # streamed as it runs
         )
         bar.advance_to(math.ceil(duration))

@@ -10,6 +10,7 @@ import argparse
 from typing import Any
 
 from odyssey_sim.cli import common
+from odyssey_sim.cli import run as run_cli
 from odyssey_sim.errors import InputError
 
 
@@ -41,13 +42,9 @@ def add_parser(sub: Any) -> None:
         type=common.number("--duration", low=0.0, low_open=True),
         help="run length (s; default: the scenario's)",
     )
-    sweep.add_argument(
-        "--lag-in-design",
-        action="store_const",
-        const=True,
-        default=None,
-        help="split-zoh: the thrust lag as a state of the lifted design model (not in the paper)",
-    )
+    run_cli.add_vehicle_flag(sweep)
+    # the run command's controller flags (--lag-in-design, --n, ...) but its --cycle: here a range
+    run_cli.add_controller_flags(sweep, exclude=("cycle",))
     common.add_seed(sweep, "sensor-noise seed")
     common.add_workers(sweep)
     sweep.add_argument(
@@ -82,15 +79,22 @@ def preflight(args: argparse.Namespace) -> tuple[list[float], float]:
                 "--cycle",
             )
         check_period(
-            build_controller(args.controller, {"cycle": cycle, **_options(args)}),
+            build_controller(
+                args.controller, {"cycle": cycle, **_options(args)}, vehicle=args.vehicle
+            ),
             common.DEFAULT_TIMESTEP,
         )
     return cycles, duration
 
 
 def _options(args: argparse.Namespace) -> dict[str, Any]:
-    """The controller options given as flags (``--lag-in-design``)."""
-    return {} if args.lag_in_design is None else {"lag_in_design": True}
+    """The controller options given as flags (and the vehicle, when not the default)."""
+    from odyssey_sim.vehicles.catalog import DEFAULT_VEHICLE
+
+    options = run_cli.controller_options(args)
+    if args.vehicle != DEFAULT_VEHICLE:
+        options["vehicle"] = args.vehicle
+    return options
 
 
 def handle(args: argparse.Namespace) -> int:
