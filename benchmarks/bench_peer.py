@@ -13,8 +13,8 @@ is copied here. Timed, best of ``--repeat``, all in this process:
 * ``plant compiled`` — the same steps through :mod:`odyssey_sim.plant.compiled_step`
   (numba; skipped without it) — trajectory checked equal to ``Simulator.step`` in this run;
 * ``split-zoh`` / ``direct-lqr`` — :func:`odyssey_sim.closed_loop.runner.run_closed_loop` on
-  scenario ``default`` at the default 2 ms step, and the same two with the runner's plant
-  stepping through the compiled loop (a patch of this benchmark only), whose metrics are
+  scenario ``default`` at the default 2 ms step with ``compiled=False``, and the same two with
+  ``compiled=True`` (direct-lqr's law then runs inside the compiled loop), whose metrics are
   checked equal to the plain runs.
 
 Real-time factor = simulated s / wall s. Ratios (ours / peer, plant / bare) come from the same
@@ -38,9 +38,8 @@ from pathlib import Path
 import mujoco
 import numpy as np
 
-from controllers.base import PlantCommand
+from controllers.base import PlantCommand, UnitCommand
 from controllers.registry import make_controller
-from odyssey_sim.closed_loop import runner
 from odyssey_sim.closed_loop.runner import run_closed_loop
 from odyssey_sim.closed_loop.scenarios import get_scenario
 from odyssey_sim.plant import compiled_step
@@ -73,27 +72,6 @@ def load_peer(path: Path):
     return lib.simulate, vehicles.supply
 
 
-class _CompiledPlant(Simulator):
-    """The runner's plant with :meth:`step` through the compiled loop (benchmark patch)."""
-
-    _stepper = None
-
-    def step(self, nsteps: int = 1, log=None) -> None:
-        if self._stepper is None:
-            self._stepper = compiled_step.CompiledStepper(self)
-        self._stepper.step(nsteps, log)
-
-
-@contextlib.contextmanager
-def compiled_runner():
-    saved = runner.Simulator
-    runner.Simulator = _CompiledPlant
-    try:
-        yield
-    finally:
-        runner.Simulator = saved
-
-
 def main() -> None:
     ap = argparse.ArgumentParser(description=__doc__.splitlines()[0])
     ap.add_argument("--peer", type=Path, default=DEFAULT_PEER)
@@ -114,7 +92,15 @@ def main() -> None:
     n = int(round(args.duration / dt))
     model = load_model()
     data = mujoco.MjData(model)
-    cmd = PlantCommand(vectored_thrust=40.0, assembly_rate=2 * math.pi)
+    # 40 N shared by the unit's thrusters, spinning at 1 rev/s (the split-ZOH cycle's rate)
+    cmd = PlantCommand(
+        units={
+            u.name: UnitCommand(
+                thrust=(40.0 / len(u.thrusters),) * len(u.thrusters), rate=2 * math.pi
+            )
+            for u in sim.vehicle.azimuth_units
+        }
+    )
     sc = get_scenario("default")
 
     def bare() -> None:
@@ -148,18 +134,18 @@ def main() -> None:
         rows.append(("plant compiled (numba)", n * dt, best_of(lambda: plant(stepper.step), 3)))
     for name in ("split-zoh", "direct-lqr"):
 
-        def loop(name=name):
-            return run_closed_loop(make_controller(name), "default", duration=args.duration)
+        def loop(name=name, compiled=False):
+            ctrl = make_controller(name)
+            return run_closed_loop(ctrl, "default", duration=args.duration, compiled=compiled)
 
         rows.append((name, args.duration, best_of(loop, args.repeat)))
         if compiled_step.AVAILABLE:
             plain = loop().metrics
-            with compiled_runner():
-                fast = loop().metrics
-                wall = best_of(loop, args.repeat)
+            fast = loop(compiled=True).metrics
             checks[f"{name}_compiled_metrics_equal"] = json.dumps(plain, sort_keys=True) == (
                 json.dumps(fast, sort_keys=True)
             )
+            wall = best_of(lambda name=name: loop(name, True), args.repeat)
             rows.append((f"{name} + compiled plant", args.duration, wall))
 
     rtf = {label: sim_s / wall for label, sim_s, wall in rows}

@@ -15,6 +15,7 @@ every ``update_period`` seconds.
 from __future__ import annotations
 
 import dataclasses
+import math
 from abc import ABC, abstractmethod
 from collections.abc import Mapping
 from dataclasses import dataclass, field
@@ -31,6 +32,7 @@ from odyssey_sim.vehicles.spec import AzimuthUnit, VehicleSpec
 __all__ = [
     "Controller",
     "ControllerConfig",
+    "LinearFeedback",
     "Measurement",
     "PlantCommand",
     "UnitCommand",
@@ -141,6 +143,12 @@ class Controller(ABC):
     def update(self, measurement: Measurement) -> PlantCommand:
         """Return the actuator commands to hold until the next update."""
 
+    def linear_feedback(self) -> LinearFeedback | None:
+        """The update law as a :class:`LinearFeedback` if it is exactly one (the runner may then
+        evaluate it inside the compiled step loop, with no Python call per step), else
+        ``None`` (the default: the runner calls :meth:`update`)."""
+        return None
+
     def describe(self) -> dict[str, object]:
         """Design parameters for recordings and metrics (JSON-serialisable)."""
         return {
@@ -170,3 +178,45 @@ def equal_split(unit: AzimuthUnit, total: float) -> tuple[float, ...]:
 def control_period(rate_hz: object) -> float:
     """``1 / rate`` (s) of a control rate in Hz, at most 100 kHz."""
     return 1.0 / real_number(rate_hz, "control_rate_hz", low=0.0, low_open=True, high=1e5)
+
+
+# ---- linear-feedback fast path (issue 13) ----------------------------------------------------
+@dataclass(frozen=True)
+class LinearFeedback:
+    """A memoryless update law ``u = sat(-K x)`` on the paper state, sent as ideal wrench.
+
+    ``x = [X, Z, theta, Xdot, Zdot, thetadot]`` (m, rad, m/s, rad/s) from the measurement;
+    ``K`` (r x 6); ``sat`` scales ``u`` down to 2-norm ``limit`` (N) when it is larger
+    (``math.inf``: no limit); ``u[i]`` is component ``axes[i]`` (0..5 = X, Y, Z, K, M, N) of
+    :attr:`PlantCommand.ideal_wrench`, the other components zero. :meth:`evaluate` uses plain
+    float arithmetic in a fixed order (row sums left to right) so that the compiled loop
+    (:class:`odyssey_sim.plant.compiled_step.FeedbackRun`) reproduces it bit for bit.
+    """
+
+    K: tuple[tuple[float, ...], ...]
+    limit: float
+    axes: tuple[int, ...]
+
+    def evaluate(self, state: Any) -> list[float]:
+        """``sat(-K x)`` (N) of one paper state ``x``."""
+        x = [float(v) for v in state]
+        u = []
+        for row in self.K:
+            s = 0.0
+            for k, v in zip(row, x, strict=True):
+                s += k * v
+            u.append(-s)
+        sq = 0.0
+        for v in u:
+            sq += v * v
+        mag = math.sqrt(sq)
+        if mag > self.limit:
+            u = [v * (self.limit / mag) for v in u]
+        return u
+
+    def command(self, state: Any) -> PlantCommand:
+        """The :class:`PlantCommand` of :meth:`evaluate`."""
+        wrench = [0.0] * 6
+        for axis, v in zip(self.axes, self.evaluate(state), strict=True):
+            wrench[axis] = v
+        return PlantCommand(ideal_wrench=tuple(wrench))

@@ -2,12 +2,16 @@
 
 from __future__ import annotations
 
+import dataclasses
+
 import numpy as np
 import pytest
 from odyssey_plant import odyssey_command as PlantCommand
 
+from controllers.direct_lqr import DirectLQR
 from controllers.registry import make_controller
 from odyssey_sim.closed_loop import runner
+from odyssey_sim.closed_loop.scenarios import get_scenario
 from odyssey_sim.interfaces import PlantCommand as KeyedCommand
 from odyssey_sim.interfaces import UnitCommand
 from odyssey_sim.plant import compiled_step
@@ -88,16 +92,73 @@ def test_two_units_bitwise() -> None:
     )
 
 
-@pytest.mark.parametrize("name", ["split-zoh", "direct-lqr"])
-def test_closed_loop_metrics_identical(name, monkeypatch) -> None:
-    """The whole closed loop on the compiled plant gives the same metrics, to the bit."""
-    plain = runner.run_closed_loop(make_controller(name), "default", duration=5.0)
-    monkeypatch.setattr(
-        runner, "Simulator", lambda *a, **k: Simulator(*a, **{**k, "compiled": True})
-    )
-    fast = runner.run_closed_loop(make_controller(name), "default", duration=5.0)
+@pytest.mark.parametrize("name", ["split-zoh", "direct-lqr", "nonlinear-thruster"])
+@pytest.mark.parametrize("scenario", ["default", "current"])
+def test_closed_loop_identical(name, scenario) -> None:
+    """The whole closed loop on the compiled plant (direct-lqr: its law evaluated inside the
+    compiled loop, no Python call per step) gives the same metrics and trajectory, to the bit."""
+    plain = runner.run_closed_loop(make_controller(name), scenario, duration=4.0, compiled=False)
+    fast = runner.run_closed_loop(make_controller(name), scenario, duration=4.0, compiled=True)
     assert fast.metrics == plain.metrics
-    np.testing.assert_array_equal(fast.trajectory.state, plain.trajectory.state)
+    _same_trajectory(fast.trajectory, plain.trajectory)
+
+
+def _same_trajectory(a, b) -> None:
+    for f in dataclasses.fields(a):
+        va, vb = getattr(a, f.name), getattr(b, f.name)
+        if isinstance(va, np.ndarray):
+            np.testing.assert_array_equal(va, vb, err_msg=f.name)
+
+
+def test_fast_path_is_taken_and_saturates() -> None:
+    """A 3 m offset saturates direct LQR's force at its limit: the compiled fast path (which
+    records the commands itself) holds |u| = F_max exactly where the Python law does."""
+    sc = get_scenario("default").replace(initial_state=(3.0, -3.0, 0.3, 0.0, 0.0, 0.0))
+    ctrl = make_controller("direct-lqr")
+    plain = runner.run_closed_loop(ctrl, sc, duration=3.0, compiled=False)
+    fast = runner.run_closed_loop(ctrl, sc, duration=3.0, compiled=True)
+    _same_trajectory(fast.trajectory, plain.trajectory)
+    u = fast.trajectory.ideal_wrench_cmd[:, [0, 2]]
+    mag = np.hypot(u[:, 0], u[:, 1])
+    assert np.isclose(mag.max(), ctrl.force_limit, rtol=1e-12)  # the limit is reached ...
+    assert np.all(mag <= ctrl.force_limit * (1 + 1e-12))  # ... and never exceeded
+
+
+def test_linear_feedback_matches_matrix_form() -> None:
+    """LinearFeedback.evaluate (fixed-order float sums) is -K x, scaled to the limit."""
+    ctrl = make_controller("direct-lqr")
+    fb = ctrl.linear_feedback()
+    rng = np.random.default_rng(3)
+    for _ in range(200):
+        x = rng.normal(size=6) * rng.lognormal(size=6) * 0.3
+        u = -(ctrl.K @ x)
+        mag = float(np.linalg.norm(u))
+        want = u * min(1.0, ctrl.force_limit / mag)
+        np.testing.assert_allclose(fb.evaluate(x), want, rtol=1e-12, atol=1e-9)
+
+
+class _Exploding(DirectLQR):
+    """A gain so large that the first off-hover command overflows to inf (non-finite)."""
+
+    def __init__(self) -> None:
+        super().__init__()
+        self._feedback = dataclasses.replace(
+            self._feedback, K=tuple(tuple(k * 1e305 for k in row) for row in self._feedback.K)
+        )
+
+
+def test_fast_path_divergence_like_python() -> None:
+    """A non-finite command ends the run at the same row on both paths."""
+    plain = runner.run_closed_loop(_Exploding(), "default", duration=1.0, compiled=False)
+    fast = runner.run_closed_loop(_Exploding(), "default", duration=1.0, compiled=True)
+    assert plain.diverged and fast.diverged
+    assert len(fast.trajectory) == len(plain.trajectory)
+    _same_trajectory(fast.trajectory, plain.trajectory)
+
+
+def test_compiled_option_checked() -> None:
+    with pytest.raises(ValueError, match="compiled"):
+        runner.run_closed_loop(make_controller("direct-lqr"), "default", compiled="yes")
 
 
 def test_bad_nsteps_refused() -> None:

@@ -69,6 +69,8 @@ from odyssey_sim.closed_loop.metrics import compute_metrics
 from odyssey_sim.closed_loop.scenarios import Scenario, get_scenario
 from odyssey_sim.closed_loop.trajectory import Trajectory
 from odyssey_sim.errors import DivergenceError, InputError
+from odyssey_sim.plant import compiled_step
+from odyssey_sim.plant.compiled_step import FeedbackRun
 from odyssey_sim.plant.mjcf import IDEAL_ACTUATORS
 from odyssey_sim.plant.simulator import DEFAULT_TIMESTEP, Simulator, StepLog
 from odyssey_sim.plant.state import body_velocities, paper_states, poses
@@ -88,6 +90,11 @@ __all__ = [
 #: Most physics steps in one run: every step is logged for the metrics (~30 floats a row,
 #: 2e6 rows = 0.5 GB), e.g. 4000 s at the 2 ms step.
 MAX_STEPS = 2_000_000
+#: ``compiled=None`` picks the compiled plant for runs of at least this many physics steps
+#: (when numba is installed): loading the cached compiled loop costs ~1 s per process, and it
+#: saves 7-17 ms per simulated second (split-zoh, direct-lqr; benchmarks/bench_peer.py), so it
+#: pays from ~60-150 simulated s. Once loaded in a process, every run uses it.
+AUTO_COMPILED_STEPS = 50_000
 #: Default simulated time (s) between calls of a run's observer (live streaming).
 OBSERVE_EVERY_S = 0.25
 #: Absolute floor (N) of the force magnitude below which an ideal-force azimuth is held.
@@ -195,6 +202,10 @@ class ClosedLoop:
         self._k = 0  # controller calls made
         self._next = 0  # physics step of the next call
         self._first: Measurement | None = None
+        #: Compiled fast path (issue 13): the controller's LinearFeedback evaluated inside the
+        #: compiled step loop every physics step (set by :func:`run_closed_loop`), else None.
+        self.fast: FeedbackRun | None = None
+        self.fast_axes: tuple[int, ...] = ()  # ideal-wrench components of its outputs
 
     def measure(self) -> Measurement:
         """The true state, plus one noise sample when the scenario has noise (or the
@@ -234,6 +245,9 @@ class ClosedLoop:
     def advance(self, until: int) -> None:
         """Step the plant up to physics step ``until`` (counted from :meth:`start`)."""
         sim, ctrl = self.sim, self.controller
+        if self.fast is not None:
+            self._advance_fast(until)
+            return
         while self.steps < until:
             if ctrl is not None and self.steps == self._next:
                 meas = self._first if self.steps == 0 else self.measure()
@@ -244,6 +258,34 @@ class ClosedLoop:
             sim.step(stop - self.steps, self.log)
             self.steps = stop
 
+    # ---- compiled linear-feedback fast path (issue 13) ----
+    def _advance_fast(self, until: int) -> None:
+        """:meth:`advance` for a controller updated every step by a :class:`LinearFeedback`:
+        the first command goes through Python as usual (log row 0, actuator set-up), then the
+        compiled loop evaluates the same law before every step (bitwise the same commands)."""
+        fast, sim = self.fast, self.sim
+        if self.steps == 0 and self.steps < until:
+            self.command(self.controller.update(self._first))
+        if self.steps < until:
+            fast.row = self.steps
+            sim.step_compiled(until - self.steps, self.log, fast)
+            self.steps = until
+            if fast.bad:
+                raise DivergenceError(
+                    f"non-finite actuator command at t = {sim.time:.3f} s", sim.time
+                )
+        self._k = self._next = self.steps
+
+    def _fast_wrench(self, rows: int) -> np.ndarray:
+        """(rows, 6) ideal wrench in force per log row: row j >= 1 holds the command of step
+        ``j - 1`` (the one applied during the step that ended there), row 0 the first."""
+        u = self.fast.out[np.maximum(np.arange(rows) - 1, 0)]
+        wrench = np.zeros((rows, 6))
+        wrench[:, list(self.fast_axes)] = u
+        return wrench
+
+    # ---- end of the fast path ----
+
     def trajectory(self) -> Trajectory:
         """The logged run (needs a ``log``); after a divergence it ends at the last good row."""
         if self.log is None:
@@ -251,6 +293,8 @@ class ClosedLoop:
         if self.log.rows == 0:  # diverged before the first row (non-finite first command)
             self.log.record(self.sim.data)
         commands = self.commands or [(0, PlantCommand(), 0.0)]
+        if self.fast is not None:
+            return _trajectory(self.sim, self.log, commands, self._fast_wrench(self.log.rows))
         return _trajectory(self.sim, self.log, commands)
 
 
@@ -272,6 +316,8 @@ def run_closed_loop(
     estimator: str = "truth",
     observer: Callable[[Trajectory], None] | None = None,
     observe_every: float = OBSERVE_EVERY_S,
+    compiled: bool | None = None,
+    integrator: str = "euler",
 ) -> RunResult:
     """Run ``controller`` against the MuJoCo plant on ``scenario`` and score it.
 
@@ -301,6 +347,15 @@ def run_closed_loop(
         value of the run (the schedule is in physics steps, so any chunking gives the same
         run). The blocks' ``meta`` holds ``vehicle`` and ``held_dofs``.
     observe_every : simulated seconds between observer calls (> 0).
+    compiled : step the plant through the numba-compiled loop
+        (:mod:`odyssey_sim.plant.compiled_step`; bitwise the same run). ``None`` (default):
+        when numba is installed and the run has at least :data:`AUTO_COMPILED_STEPS` physics
+        steps (enough to pay loading the compiled code, ~1 s per process). A controller whose
+        :meth:`~controllers.base.Controller.linear_feedback` is not ``None``, updated every
+        physics step with no noise, estimator or observer, then runs with no Python call per
+        step (the law is evaluated in the compiled loop, same commands bit for bit).
+    integrator : the plant's MuJoCo integrator, ``"euler"`` or ``"implicitfast"``
+        (:class:`~odyssey_sim.plant.simulator.Simulator`; stable at 10-20 ms steps).
 
     Returns
     -------
@@ -331,8 +386,24 @@ def run_closed_loop(
     plant = _plant_vehicle(controller, vehicle, params)
     noise = scenario.noise_generator(seed) if scenario.has_noise else None
 
+    # ---- compiled plant (issue 13) ----
+    if compiled is None:
+        steps_guess = round(total / real_number(timestep, "timestep", low=1e-6, high=1.0))
+        compiled = compiled_step.AVAILABLE and (
+            steps_guess >= AUTO_COMPILED_STEPS or compiled_step.loaded()
+        )
+    elif not isinstance(compiled, bool):
+        raise InputError(f"compiled must be True, False or None, got {compiled!r}", "compiled")
+    elif compiled and not compiled_step.AVAILABLE:
+        raise InputError(
+            "compiled: the compiled plant needs numba (pip install 'odyssey-sim[fast]')",
+            "compiled",
+        )
+    # ---- end of the compiled plant ----
     sim = Simulator(
         plant,
+        compiled=compiled,
+        integrator=integrator,
         timestep=timestep,
         thrust_lag=thrust_lag,
         current=scenario.current,
@@ -378,6 +449,19 @@ def run_closed_loop(
         every = max(1, round(period_s / dt))
     block_meta = {"vehicle": plant.name, "held_dofs": list(held)}
     sent = 0  # log rows already passed to the observer
+    # ---- compiled linear-feedback fast path (issue 13) ----
+    feedback = controller.linear_feedback() if compiled else None
+    if (
+        feedback is not None
+        and noise is None
+        and loop.estimator is None
+        and observer is None
+        and period == dt
+    ):
+        ids = [sim.model.actuator(IDEAL_ACTUATORS[a]).id for a in feedback.axes]
+        loop.fast = FeedbackRun(np.array(feedback.K), feedback.limit, ids, n_steps + 2)
+        loop.fast_axes = tuple(feedback.axes)
+    # ---- end of the fast path ----
     diverged = False
     try:
         loop.start()
@@ -509,12 +593,19 @@ def _thrust_directions(vehicle: VehicleSpec, unit_angle: np.ndarray) -> np.ndarr
 
 
 def _trajectory(
-    sim: Simulator, log: StepLog, commands: list[tuple[int, PlantCommand, float]]
+    sim: Simulator,
+    log: StepLog,
+    commands: list[tuple[int, PlantCommand, float]],
+    wrench: np.ndarray | None = None,
 ) -> Trajectory:
+    """The logged run as a :class:`Trajectory`; ``wrench`` (rows, 6): the ideal wrench in
+    force per row when the commands were not recorded one by one (the compiled fast path)."""
     vehicle, model = sim.vehicle, sim.model
     rows = log.rows
     t, qpos, qvel, force = log.t[:rows], log.qpos[:rows], log.qvel[:rows], log.force[:rows]
     cmd = _command_table(sim, commands, t)
+    if wrench is not None:
+        cmd["wrench"] = wrench
     unit_angle = qpos[:, [u.qpos for u in sim.units]]
     unit_rate = qvel[:, [u.dof for u in sim.units]]
     names = tuple(thr.name for thr in vehicle.all_thrusters)

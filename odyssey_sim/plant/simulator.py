@@ -47,6 +47,11 @@ from odyssey_sim.vehicles.catalog import DEFAULT_VEHICLE, get_vehicle
 from odyssey_sim.vehicles.spec import VehicleSpec
 
 DEFAULT_TIMESTEP = 0.002  # s, see module docstring
+#: MuJoCo integrators the split step supports (RK4 cannot be split: module docstring).
+INTEGRATORS = {
+    "euler": mujoco.mjtIntegrator.mjINT_EULER,
+    "implicitfast": mujoco.mjtIntegrator.mjINT_IMPLICITFAST,
+}
 
 _LOG = logging.getLogger("odyssey_sim.mujoco")
 
@@ -183,6 +188,11 @@ class Simulator:
     hydro : which hydrodynamic terms are on (all by default).
     ideal_wrench : add the ideal body-wrench actuators (for the direct-LQR idealisation).
     mjcf_path : optional MJCF file instead of the generated model.
+    integrator : ``"euler"`` (default, semi-implicit Euler) or ``"implicitfast"`` (MuJoCo's
+        implicit-in-velocity update of the actuator and passive damping: the assembly's
+        velocity servo, the stiffest term, becomes unconditionally stable, so 10-20 ms steps
+        stay stable; the split hydrodynamic step works with either). Convergence of both:
+        ``benchmarks/bench_timestep.py``.
     compiled : run :meth:`step`'s loop compiled (:mod:`odyssey_sim.plant.compiled_step`, needs
         the optional numba; the same trajectory bit for bit, ~3x faster, ~2 s to compile once
         per process).
@@ -199,6 +209,7 @@ class Simulator:
         ideal_wrench: bool = False,
         mjcf_path: str | Path | None = None,
         compiled: bool = False,
+        integrator: str = "euler",
     ) -> None:
         self.vehicle = get_vehicle(vehicle)
         self.model = load_model(
@@ -208,6 +219,12 @@ class Simulator:
             ideal_wrench=ideal_wrench,
             mjcf_path=mjcf_path,
         )
+        if integrator not in INTEGRATORS:
+            raise InputError(
+                f"integrator must be one of {', '.join(INTEGRATORS)}, got {integrator!r}",
+                "integrator",
+            )
+        self.model.opt.integrator = INTEGRATORS[integrator]
         self.data = mujoco.MjData(self.model)
         self._warning_stats = [self.data.warning[w] for w in _BAD_WARNINGS]
         current3 = _current3(current)
@@ -473,6 +490,20 @@ class Simulator:
             self._check_divergence()
         except DivergenceError:
             log.drop_after_reset(first_row)
+            raise
+
+    def step_compiled(self, nsteps: int, log: StepLog | None, feedback) -> int:
+        """:meth:`step` through the compiled loop with a linear state feedback evaluated before
+        every step (:class:`~odyssey_sim.plant.compiled_step.FeedbackRun`); needs
+        ``compiled=True``. Returns the steps done."""
+        if self._compiled is None:
+            raise InputError("step_compiled needs a Simulator built with compiled=True")
+        first_row = None if log is None else log.rows
+        try:
+            return self._compiled.step(nsteps, log, feedback)
+        except DivergenceError:
+            if log is not None:
+                log.drop_after_reset(first_row)
             raise
 
     def _check_divergence(self) -> None:
