@@ -172,10 +172,13 @@ class Case:
     seed: int = 0
     duration_s: float = 30.0
     description: str = ""
+    #: What the controller sees (issue 12): ``"truth"`` or ``"kalman"``.
+    estimator: str = "truth"
 
     def spec(self) -> dict[str, Any]:
-        """The JSON ``case`` object."""
-        return {
+        """The JSON ``case`` object (``estimator`` only when it is not the truth, so the
+        files of the cases before issue 12 are unchanged)."""
+        out: dict[str, Any] = {
             "name": self.name,
             "controller": self.controller,
             "options": dict(self.options),
@@ -184,6 +187,9 @@ class Case:
             "duration_s": self.duration_s,
             "description": self.description,
         }
+        if self.estimator != "truth":
+            out["estimator"] = self.estimator
+        return out
 
 
 def _case(name: str, controller: str, description: str, **kw: Any) -> Case:
@@ -259,6 +265,28 @@ CASES: tuple[Case, ...] = (
         "dp-allocation",
         "vessel LQR + constrained QP allocation on odyssey4 (one assembly)",
         options={"vehicle": "odyssey4"},
+    ),
+    # ---- issue 12: the thrust lag in the design, and the Kalman filter in the loop ----
+    _case(
+        "split-zoh-dt1.0-lag-in-design",
+        "split-zoh",
+        "split-ZOH LQR at Δt = 1.0 s designed with the thrust-lag state (not in the paper)",
+        options={"cycle": 1.0, "lag_in_design": True},
+    ),
+    _case(
+        "split-zoh-lag-kalman-noisy",
+        "split-zoh",
+        "lag-aware split-ZOH LQR on a Kalman estimate of the navigation sensors, seed 0",
+        options={"cycle": 1.0, "lag_in_design": True},
+        scenario="noisy",
+        estimator="kalman",
+    ),
+    _case(
+        "direct-lqr-kalman-noisy",
+        "direct-lqr",
+        "ideal-force LQR on a Kalman estimate of the navigation sensors, seed 0",
+        scenario="noisy",
+        estimator="kalman",
     ),
 )
 
@@ -400,6 +428,8 @@ def _run_job(job: _Job) -> dict[str, Any]:
 
     case = job.case
     kwargs: dict[str, Any] = {"seed": case.seed, "duration": case.duration_s}
+    if case.estimator != "truth":
+        kwargs["estimator"] = case.estimator
     kwargs.update(dict(job.run_kwargs))
     controller = make_controller(case.controller, **dict(case.options))
     result = run_closed_loop(controller, case.scenario, **kwargs)
@@ -472,6 +502,8 @@ def _load_one(file: Path, case: Case) -> dict[str, Any]:
     spec = data["case"]
     expected = case.spec()
     diffs = [k for k in _SPEC_KEYS if spec.get(k, _MISSING) != expected[k]]
+    if spec.get("estimator", "truth") != expected.get("estimator", "truth"):
+        diffs.append("estimator")
     if diffs:
         raise InputError(
             f"{file}: case spec differs from the case matrix in {', '.join(diffs)} "
