@@ -45,6 +45,11 @@ def add_parser(sub: Any) -> None:
         default="noisy",
         help=f"state noise for --estimator truth; one of {', '.join(common.scenario_names())}",
     )
+    p.add_argument(
+        "--lag-in-design",
+        action="store_true",
+        help="split-zoh: the thrust lag as a state of the lifted design model",
+    )
     common.add_seed(p, "disturbance and sensor-noise seed")
     p.add_argument("--json", metavar="PATH", type=common.path_text("--json"), help="JSON output")
     p.add_argument("--figure", metavar="PATH", type=common.path_text("--figure"), help="PNG output")
@@ -67,6 +72,7 @@ def handle(args: argparse.Namespace) -> int:
             duration=args.duration,
             disturbance_std=args.disturbance,
             seed=args.seed,
+            options={"lag_in_design": True} if args.lag_in_design else None,
         )
         if json_out is not None:
             json_out.write_json(result.to_json())
