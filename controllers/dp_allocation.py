@@ -34,21 +34,19 @@ Allocation, every control step ``dt = 1/control_rate_hz``
 from __future__ import annotations
 
 import math
-from dataclasses import dataclass
 from typing import Any
 
 import numpy as np
 
 from controllers.base import (
     Controller,
-    ControllerConfig,
     Measurement,
     PlantCommand,
     UnitCommand,
     control_period,
     equal_split,
-    option,
 )
+from controllers.configs import ALLOCATIONS, DPAllocationConfig
 from controllers.held_state import held_state
 from odyssey_sim.errors import InputError
 from odyssey_sim.linear.allocation import (
@@ -60,18 +58,14 @@ from odyssey_sim.linear.allocation import (
     pseudo_inverse,
 )
 from odyssey_sim.linear.design import LQRResult, lqr
-from odyssey_sim.linear.lifted import HeldModel, held_model
+from odyssey_sim.linear.lifted import HeldModel, held_dofs_option, held_model
 from odyssey_sim.validation import choice, positive_number, weight_matrix
 
-ALLOCATIONS = ("qp", "pinv")
 #: Bryson maxima of the default vessel weights: position (m), angle (rad), rate.
 POSITION_MAX_M = 0.1
 ANGLE_MAX_RAD = math.radians(1.0)
 RATE_MAX = 0.1
 _ANGLES = ("phi", "theta", "psi")
-#: Default control rate (Hz): DP practice runs allocation at 1-10 Hz full scale; 50 Hz keeps the
-#: sampling far faster than either loop on these small vehicles.
-DEFAULT_DP_RATE_HZ = 50.0
 
 
 def bryson_q(dofs: tuple[str, ...]) -> np.ndarray:
@@ -112,22 +106,6 @@ def allocation_problem(
     )
 
 
-@dataclass(frozen=True)
-class DPAllocationConfig(ControllerConfig):
-    """Options of :class:`DPAllocation`."""
-
-    allocation: str = option("qp", "thrust allocation", choices=ALLOCATIONS)
-    solver: str = option("daqp", "QP solver of the constrained allocation", choices=SOLVERS)
-    bandwidth_scale: float = option(1.0, "vessel-loop speed-up s (the input weight r / s^2)")
-    control_rate_hz: float = option(DEFAULT_DP_RATE_HZ, "vessel control and allocation rate (Hz)")
-    Q: tuple[float, ...] | None = option(
-        None, "vessel state weight diagonal (default Bryson)", cli=False
-    )
-    forbidden_sectors: tuple[tuple[str, float, float], ...] = option(
-        (), "(unit, lo, hi) forbidden unit-angle sectors (rad, mod 2pi)", cli=False
-    )
-
-
 class DPAllocation(Controller):
     """Vessel LQR + quasi-static thrust allocation (pseudo-inverse or constrained QP)."""
 
@@ -142,7 +120,7 @@ class DPAllocation(Controller):
         self.solver = choice(c.solver, "solver", SOLVERS)
         scale = positive_number(c.bandwidth_scale, "bandwidth_scale")
         self.update_period = control_period(c.control_rate_hz)
-        self.model = held_model(self.vehicle)
+        self.model = held_model(self.vehicle, held_dofs_option(c.dofs, self.vehicle.held_dofs))
         self.held_dofs = self.model.dofs
         p = 2 * len(self.held_dofs)
         self.problem = allocation_problem(self.model, self.vehicle, tuple(c.forbidden_sectors))

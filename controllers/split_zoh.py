@@ -71,23 +71,29 @@ from __future__ import annotations
 
 import math
 import warnings
-from dataclasses import dataclass
 from typing import Any
 
 import numpy as np
 from numpy.typing import ArrayLike
 
 from controllers.base import (
-    DEFAULT_CONTROL_RATE_HZ,
     Controller,
-    ControllerConfig,
     Measurement,
     PlantCommand,
     UnitCommand,
     control_period,
     equal_split,
-    option,
 )
+from controllers.configs import (
+    DESIGNS,
+    FIG4_Q,
+    MAX_CYCLE_S,
+    MAX_SUBINTERVALS,
+    MAX_WEIGHT,
+    PHASES,
+    SplitZOHConfig,
+)
+from controllers.dp_allocation import bryson_q
 from controllers.held_state import held_state
 from odyssey_sim.errors import InputError
 from odyssey_sim.linear.design import AugmentedDesign, LQRResult, dlqr
@@ -95,6 +101,7 @@ from odyssey_sim.linear.lag import lag_state_update, lagged_rotating_zoh
 from odyssey_sim.linear.lifted import (
     Azimuth,
     HeldModel,
+    held_dofs_option,
     held_model,
     lifted_cycle_model,
     stacked_thrust_change_penalty,
@@ -110,14 +117,6 @@ from odyssey_sim.validation import (
 )
 from odyssey_sim.vehicles.catalog import DEFAULT_VEHICLE, get_vehicle
 from odyssey_sim.vehicles.spec import Thruster, VehicleSpec
-
-#: Fig. 4 state weight: Q_X = Q_Z = 1e4, Q_theta = 1e5, velocities 1e-4.
-FIG4_Q: tuple[float, ...] = (1e4, 1e4, 1e5, 1e-4, 1e-4, 1e-4)
-DESIGNS = ("exact", "quarter")
-#: Most sub-intervals per cycle: a 1 s cycle at the 2 ms physics step holds 500 steps.
-MAX_SUBINTERVALS = 1000
-PHASES = ("centered", "start")
-PENALTY_FORMS = ("literal", "printed")
 
 
 def _validate_n(n: object) -> int:
@@ -178,37 +177,35 @@ def cycle_model(
     return lifted_cycle_model(model.A, model.units, az, n, model.fixed, design=design)
 
 
-@dataclass(frozen=True)
-class SplitZOHConfig(ControllerConfig):
-    """Options of :class:`SplitZOH` (defaults: the paper's Fig. 4)."""
+# ---- issue 11: defaults that depend on the vehicle ------------------------------------------
+#: Fraction of a unit's rate limit the default spin may use: the drive's phase lock adds
+#: ``k_p (α_ref - α)`` on top of ``ω``, and with no headroom it saturates and loses the lock
+#: (CSAD, limit 2 rad/s: at ω/limit = 0.90 the lock error reached 0.8 rad, at 0.79 it stayed
+#: below 1e-4 rad; docs/findings.md "Time-scale separation").
+SPIN_HEADROOM = 0.8
+#: Default cycles are multiples of this (s), so they print exactly.
+CYCLE_STEP_S = 0.5
 
-    cycle: float = option(1.0, "cycle time Δt (s): one assembly turn")
-    n: int = option(4, "sub-intervals (thrust levels) per cycle")
-    Q: tuple[float, ...] = option(FIG4_Q, "state weight diagonal", cli=False)
-    a: float = option(1e-4, "thrust-level weight a (1/N^2)")
-    b: float = option(1e-2, "thrust-change weight b (1/N^2)")
-    design: str = option("exact", "design model", choices=DESIGNS)
-    phase: str = option("centered", "azimuth phase at the sample instants", choices=PHASES)
-    sweep_amplitude: float | None = option(
-        None, "sweep ᾱ cos(2πt/Δt) of amplitude ᾱ (rad) instead of spinning"
-    )
-    penalty_form: str = option("literal", "eq. 8 matrices", choices=PENALTY_FORMS)
-    force_limit: float | None = option(None, "clip of each level (N; default: each unit's total)")
-    lag_compensation: bool = option(
-        False, "lock the spin omega*tau behind the design azimuth (not in the paper)"
-    )
-    lag_in_design: bool = option(
-        False, "thrust lag (a state) in the lifted design model (not in the paper)"
-    )
-    control_rate_hz: float = option(
-        DEFAULT_CONTROL_RATE_HZ, "rate of the angle-reference stream of the sweep (Hz)"
-    )
-    stagger: float | None = option(
-        None, "azimuth phase between consecutive units (rad; default pi/k)"
-    )
-    phases: tuple[float, ...] | None = option(
-        None, "each unit's azimuth phase offset (rad), overrides stagger", cli=False
-    )
+
+def default_cycle(vehicle: VehicleSpec, paper_cycle: float = 1.0) -> float:
+    """The default cycle Δt (s): the paper's 1 s, or the shortest multiple of 0.5 s whose spin
+    ``2π/Δt`` stays within :data:`SPIN_HEADROOM` of every unit's rate limit."""
+    slowest = min(u.rate_limit for u in vehicle.azimuth_units)
+    needed = 2.0 * math.pi / (SPIN_HEADROOM * slowest)
+    return max(paper_cycle, CYCLE_STEP_S * math.ceil(needed / CYCLE_STEP_S - 1e-9))
+
+
+def default_weights(dofs: tuple[str, ...], vehicle: VehicleSpec) -> tuple[Any, float, float]:
+    """``(Q diagonal, a, b)``: Fig. 4's on the paper's vertical plane; on any other DOFs the
+    Bryson state weight of ``dp-allocation`` (:func:`controllers.dp_allocation.bryson_q`, so the
+    two designs weigh the state alike) and ``a = b = 1/F²``, ``F`` the largest unit thrust (N)."""
+    if tuple(dofs) == ("X", "Z", "theta"):
+        return FIG4_Q, 1e-4, 1e-2
+    force = max(u.max_total_thrust for u in vehicle.azimuth_units)
+    return np.diag(bryson_q(tuple(dofs))), 1.0 / force**2, 1.0 / force**2
+
+
+# ---- end issue 11 ---------------------------------------------------------------------------
 
 
 class SplitZOH(Controller):
@@ -262,16 +259,27 @@ class SplitZOH(Controller):
         self.units = self.vehicle.azimuth_units
         #: The first (for the paper's vehicle: the only) unit.
         self.unit = self.units[0]
-        self.cycle = positive_number(c.cycle, "cycle")
+        self.cycle = (
+            default_cycle(self.vehicle)
+            if c.cycle is None
+            else real_number(c.cycle, "cycle", low=0.0, low_open=True, high=MAX_CYCLE_S)
+        )
         self.cycle_s = self.cycle
         lag_compensation = boolean(c.lag_compensation, "lag_compensation")
         sweep_amplitude = c.sweep_amplitude
         if lag_compensation and sweep_amplitude is not None:
             raise InputError("lag_compensation applies to the constant spin, not to the sweep")
         self.n = _validate_n(c.n)
-        self.Q = weight_matrix(c.Q, 6, "Q")
-        self.a = positive_number(c.a, "a")
-        self.b = positive_number(c.b, "b", allow_zero=True)
+        # issue 11: the held DOFs (option dofs) and their weights
+        self.model: HeldModel = held_model(
+            self.vehicle, held_dofs_option(c.dofs, self.vehicle.held_dofs)
+        )
+        Q0, a0, b0 = default_weights(self.model.dofs, self.vehicle)
+        self.Q = weight_matrix(Q0 if c.Q is None else c.Q, 2 * len(self.model.dofs), "Q")
+        self.a = real_number(
+            a0 if c.a is None else c.a, "a", low=0.0, low_open=True, high=MAX_WEIGHT
+        )
+        self.b = real_number(b0 if c.b is None else c.b, "b", low=0.0, high=MAX_WEIGHT)
         if sweep_amplitude is not None:
             sweep_amplitude = positive_number(sweep_amplitude, "sweep_amplitude")
             if sweep_amplitude > math.pi:
@@ -297,7 +305,6 @@ class SplitZOH(Controller):
         #: Azimuth lag of each unit's lock behind its design azimuth (rad), ``omega tau``.
         self.phase_lags = tuple(lag if lag_compensation else 0.0 for lag in lags)
         self.phase_lag = self.phase_lags[0]
-        self.model: HeldModel = held_model(self.vehicle)
         self.held_dofs = self.model.dofs
         self.fixed_names = self.model.fixed_names
         self.azimuths = azimuths(
@@ -523,13 +530,14 @@ class SplitZOH(Controller):
         x = np.asarray(x0, dtype=float).copy()
         if self.lag_states:
             x = np.append(x, np.zeros(self.lag_states))  # thrust at rest at t_0
-        out = [x[:6].copy()]
+        p = self.Q.shape[0]
+        out = [x[:p].copy()]
         delay = np.broadcast_to(np.asarray(delay0, dtype=float), (len(self.units),)).copy()
         for _ in range(int(cycles)):
             u = self.levels(x, delay)
             x = self.Phi @ x + self.Gamma @ u
             delay = self._delays(u)
-            out.append(x[:6].copy())
+            out.append(x[:p].copy())
         return np.array(out)
 
     def describe(self) -> dict[str, Any]:

@@ -24,6 +24,7 @@ COMMANDS = [
     "noise",
     "vehicles",
     "view",
+    "timescale",
 ]
 HEAVY = ("mujoco", "rerun", "matplotlib", "control")
 

@@ -41,6 +41,8 @@ def test_registry_names_exact() -> None:
         "surge-only",
         "pitch-only",
         "station-keeping",
+        "surface-dp",
+        "surface-dp-noisy",
     ]
     assert list(SCENARIOS) == list_scenarios()
     for name, sc in SCENARIOS.items():

@@ -60,6 +60,7 @@ COMMAND_MODULES: tuple[str, ...] = (
     "odyssey_sim.cli.noise",
     "odyssey_sim.cli.vehicles",
     "odyssey_sim.cli.view",
+    "odyssey_sim.cli.timescale",
 )
 
 

@@ -36,6 +36,14 @@ Registered scenarios (:data:`SCENARIOS`, look-up with :func:`get_scenario`)
     ``initial_state`` is the same start's ``(X, Z, theta)`` part. Scenarios with an
     ``initial_pose`` start the plant with :meth:`Simulator.reset(pose=..., velocity=...)
     <odyssey_sim.plant.simulator.Simulator.reset>`.
+``surface-dp``
+    The horizontal start of a surface DP vessel (``csad``, held in ``X, Y, psi``): pose
+    ``eta0 = [0.5 m, 0.3 m, 0, 0, 0, 10 deg]``, at rest, in a steady current ``(0.01, 0.005, 0)
+    m/s`` **[G]** (about 0.09 and 0.05 m/s at full scale by Froude scaling, x sqrt(90): a weak
+    tidal current), no noise, 120 s (about 19 min at full scale).
+``surface-dp-noisy``
+    ``surface-dp`` without current and with the ``noisy`` sensor noise (on the paper-state
+    entries ``X``, ``Z``, ``theta`` of the measured pose, as every scenario's noise).
 
 Measurement noise
 -----------------
@@ -306,6 +314,8 @@ STATION_KEEPING_POSE: tuple[float, ...] = (
     math.radians(5.0),
     math.radians(10.0),
 )
+#: Surface DP start (``surface-dp``): X, Y (m), psi (rad); Z, roll, pitch at equilibrium.
+SURFACE_DP_POSE: tuple[float, ...] = (0.5, 0.3, 0.0, 0.0, 0.0, math.radians(10.0))
 POSE_NAMES: tuple[str, ...] = ("X", "Y", "Z", "phi", "theta", "psi")
 VELOCITY_NAMES: tuple[str, ...] = ("u", "v", "w", "p", "q", "r")
 
@@ -351,6 +361,25 @@ _SCENARIO_LIST = (
         current=(0.05, 0.03, 0.01),
         duration_s=60.0,
         initial_pose=STATION_KEEPING_POSE,
+    ),
+    # issue 11: the surface DP vessel's horizontal start (module docstring)
+    Scenario(
+        "surface-dp",
+        "surface DP: X0 = 0.5 m, Y0 = 0.3 m, psi0 = 10 deg, at rest, [G] current "
+        "(0.01, 0.005) m/s, 120 s",
+        (SURFACE_DP_POSE[0], 0.0, 0.0, 0.0, 0.0, 0.0),
+        current=(0.01, 0.005, 0.0),
+        duration_s=120.0,
+        initial_pose=SURFACE_DP_POSE,
+    ),
+    Scenario(
+        "surface-dp-noisy",
+        "surface-dp start, no current, [G] sensor noise as 'noisy', 120 s",
+        (SURFACE_DP_POSE[0], 0.0, 0.0, 0.0, 0.0, 0.0),
+        current=(0.0, 0.0, 0.0),
+        noise_std=SENSOR_NOISE_STD,
+        duration_s=120.0,
+        initial_pose=SURFACE_DP_POSE,
     ),
 )
 

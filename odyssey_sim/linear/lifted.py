@@ -295,6 +295,34 @@ class HeldModel:
         return self.mass @ np.asarray(column)[d:]
 
 
+# ---- issue 11: a design's held DOFs from an option ------------------------------------------
+#: Every DOF a design may hold, in the 6-DOF pose order ``eta = [X, Y, Z, phi, theta, psi]``.
+ALL_DOFS: tuple[str, ...] = ("X", "Y", "Z", "phi", "theta", "psi")
+
+
+def held_dofs_option(value: str | Sequence[str] | None, default: Sequence[str]) -> tuple[str, ...]:
+    """The DOFs a design holds: ``default`` for ``None``, every DOF for ``"all"``, else the
+    comma-separated (or listed) names of :data:`ALL_DOFS`, put in pose order."""
+    if value is None:
+        return tuple(default)
+    if isinstance(value, str):
+        names = [v.strip() for v in value.split(",") if v.strip()]
+        if names == ["all"]:
+            return ALL_DOFS
+    else:
+        names = list(value)
+    bad = [v for v in names if v not in ALL_DOFS]
+    if bad or not names or len(set(names)) != len(names):
+        raise InputError(
+            f"dofs must be 'all' or distinct names from {','.join(ALL_DOFS)}, got {value!r}",
+            "dofs",
+        )
+    return tuple(d for d in ALL_DOFS if d in names)
+
+
+# ---- end issue 11 ---------------------------------------------------------------------------
+
+
 def held_model(vehicle: VehicleSpec | str, dofs: Sequence[str] | None = None) -> HeldModel:
     """:class:`HeldModel` of ``vehicle`` on ``dofs`` (default its ``held_dofs``).
 
