@@ -31,33 +31,25 @@ match to the paper's (1, 3.6) rad/s would cost in force are in ``docs/findings.m
 
 from __future__ import annotations
 
-from dataclasses import dataclass
 from typing import Any
 
 import numpy as np
 from numpy.typing import ArrayLike
 
 from controllers.base import (
-    LinearFeedback,
-    DEFAULT_CONTROL_RATE_HZ,
     Controller,
-    ControllerConfig,
+    LinearFeedback,
     Measurement,
     PlantCommand,
     control_period,
-    option,
 )
+from controllers.configs import DEFAULT_Q, DEFAULT_R, DirectLQRConfig
 from odyssey_sim.errors import InputError
 from odyssey_sim.linear.design import LQRResult, lqr
 from odyssey_sim.linear.model import hover_linear_model
 from odyssey_sim.validation import positive_number, weight_matrix
 from odyssey_sim.vehicles.catalog import DEFAULT_VEHICLE
 from odyssey_sim.vehicles.spec import VehicleSpec
-
-#: Default state weight (see the module docstring for how it was chosen).
-DEFAULT_Q: tuple[float, ...] = (1e2, 10**2.4, 10**3.5, 1e2, 1e2, 1e2)
-#: Default input weight, ``1 / (200 N)²`` on each of ``u_U``, ``u_V``.
-DEFAULT_R: tuple[float, ...] = (2.5e-5, 2.5e-5)
 
 
 def design_force_lqr(
@@ -76,20 +68,6 @@ def design_force_lqr(
 def total_azimuth_thrust(vehicle: VehicleSpec) -> float:
     """Sum of the thrust limits of every azimuth unit (N): the default force limit."""
     return float(sum(u.max_total_thrust for u in vehicle.azimuth_units))
-
-
-@dataclass(frozen=True)
-class DirectLQRConfig(ControllerConfig):
-    """Options of :class:`DirectLQR`."""
-
-    Q: tuple[float, ...] = option(
-        DEFAULT_Q, "state weight diagonal (X, Z, theta, rates)", cli=False
-    )
-    R: tuple[float, ...] = option(DEFAULT_R, "input weight diagonal (1/N^2)", cli=False)
-    force_limit: float | None = option(
-        None, "magnitude limit of the commanded force (N; default: the units' total thrust)"
-    )
-    control_rate_hz: float = option(DEFAULT_CONTROL_RATE_HZ, "control rate (Hz)")
 
 
 class DirectLQR(Controller):
