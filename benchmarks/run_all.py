@@ -56,6 +56,8 @@ SIZES: dict[str, dict[str, Any]] = {
         "design": ["--reps", "200"],
         "recording": ["--samples", "60000", "--repeats", "3"],
         "sweep": {"controller": "split-zoh", "cycles": "0.6:1.6:0.1", "duration": 60.0},
+        "peer": ["--duration", "30", "--repeat", "3"],
+        "timestep": ["--duration", "30"],
     },
     "smoke": {
         "plant": {"steps": 2_000, "repeats": 1},
@@ -63,6 +65,8 @@ SIZES: dict[str, dict[str, Any]] = {
         "design": ["--reps", "5"],
         "recording": ["--samples", "2000", "--repeats", "1"],
         "sweep": {"controller": "split-zoh", "cycles": "0.8,1.0", "duration": 1.0},
+        "peer": ["--duration", "1", "--repeat", "1", "--peer-duration", "2"],
+        "timestep": ["--duration", "1", "--controllers", "split-zoh"],
     },
 }
 
@@ -138,6 +142,15 @@ def bench_sweep(spec: dict[str, Any]) -> dict[str, Any]:
     }
 
 
+def bench_peer(argv: list[str]) -> dict[str, Any]:
+    """The peer side by side (``bench_peer``); skipped when the peer's source is absent."""
+    import bench_peer as peer
+
+    if not peer.DEFAULT_PEER.is_dir():
+        return {"skipped": f"peer source not found at {peer.DEFAULT_PEER}"}
+    return call_main("bench_peer", argv)
+
+
 def _fmt(value: float) -> str:
     return f"{value:.4g}" if math.isfinite(value) else str(value)
 
@@ -172,6 +185,22 @@ def table_rows(results: dict[str, Any]) -> list[tuple[str, str, str, str]]:
             f"ideal {s['ideal_speedup']:g}; equal results: {s['identical_results']}",
         ),
     ]
+    peer = results.get("peer", {})
+    for key, value in peer.get("ratios", {}).items():
+        note = {"split_zoh_compiled_over_peer": "target >= 1.5"}.get(key, "")
+        note = {"direct_lqr_compiled_over_peer": "target >= 1.0"}.get(key, note)
+        rows.append(("peer", key, _fmt(value), note))
+    if "skipped" in peer:
+        rows.append(("peer", "skipped", "-", peer["skipped"]))
+    for row in results.get("timestep", {}).get("rows", []):
+        rows.append(
+            (
+                "timestep",
+                f"{row['controller']} dt={row['timestep_s']:g} s, max |dx| vs 1 ms",
+                _fmt(row["max_state_error"]),
+                "diverged" if row["diverged"] else "",
+            )
+        )
     return rows
 
 
@@ -193,6 +222,8 @@ def run_suite(smoke: bool = False) -> dict[str, Any]:
         "design": call_main("bench_design", sizes["design"]),
         "recording": call_main("bench_recording", sizes["recording"]),
         "sweep": bench_sweep(sizes["sweep"]),
+        "peer": bench_peer(sizes["peer"]),
+        "timestep": call_main("bench_timestep", sizes["timestep"]),
     }
     results["meta"] = {
         "smoke": smoke,

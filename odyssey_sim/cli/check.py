@@ -50,10 +50,18 @@ def add_parser(sub: Any) -> None:
         "--verbose", action="store_true", help="print every compared metric, not only drifts"
     )
     common.add_workers(parser)
+    parser.add_argument(
+        "--scheduler",
+        metavar="ADDRESS",
+        default=None,
+        help="run on the Dask cluster whose scheduler is at ADDRESS (tcp://host:port), or "
+        "'local' for a Dask LocalCluster here; default: this machine's process pool",
+    )
     parser.set_defaults(handler=handle)
 
 
 def handle(args: argparse.Namespace) -> int:
+    from odyssey_sim.studies.parallel import studies_scheduler
     from odyssey_sim.studies.regression import (
         DEFAULT_BASELINE_DIR,
         format_drift_table,
@@ -65,13 +73,15 @@ def handle(args: argparse.Namespace) -> int:
     cases = select_cases(args.case)
     directory = Path(args.baseline) if args.baseline is not None else DEFAULT_BASELINE_DIR
     if args.update:
-        written, warnings = update_baselines(directory, cases, workers=args.workers)
+        with studies_scheduler(args.scheduler):
+            written, warnings = update_baselines(directory, cases, workers=args.workers)
         for w in warnings:
             print(f"warning: {w}", file=sys.stderr)
         for file in written:
             print(f"baseline written: {file}")
         return 0
-    rows = run_check(directory, cases, workers=args.workers)
+    with studies_scheduler(args.scheduler):
+        rows = run_check(directory, cases, workers=args.workers)
     bad = [r for r in rows if not r.ok]
     shown = rows if args.verbose else bad
     if shown:

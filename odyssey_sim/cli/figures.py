@@ -27,13 +27,22 @@ def add_parser(sub: Any) -> None:
         help="output folder (created if missing; its parent must exist)",
     )
     common.add_workers(fig)
+    fig.add_argument(
+        "--scheduler",
+        metavar="ADDRESS",
+        default=None,
+        help="run on the Dask cluster whose scheduler is at ADDRESS (tcp://host:port), or "
+        "'local' for a Dask LocalCluster here; default: this machine's process pool",
+    )
     fig.set_defaults(handler=handle)
 
 
 def handle(args: argparse.Namespace) -> int:
+    from odyssey_sim.studies.parallel import studies_scheduler
     from odyssey_sim.studies.sweep import make_figures
 
-    written = make_figures(args.out, workers=args.workers, what="--out")
+    with studies_scheduler(args.scheduler):
+        written = make_figures(args.out, workers=args.workers, what="--out")
     for path in written:
         print(path)
     return 0

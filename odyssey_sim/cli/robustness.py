@@ -48,6 +48,13 @@ def add_parser(sub: Any) -> None:
         "--scenario", default="default", help=f"one of {', '.join(common.scenario_names())}"
     )
     common.add_workers(p)
+    p.add_argument(
+        "--scheduler",
+        metavar="ADDRESS",
+        default=None,
+        help="run on the Dask cluster whose scheduler is at ADDRESS (tcp://host:port), or "
+        "'local' for a Dask LocalCluster here; default: this machine's process pool",
+    )
     # the run command's controller flags (e.g. --lag-in-design), each for the controllers
     # that take it
     run_cli.add_controller_flags(p)
@@ -118,6 +125,7 @@ def handle(args: argparse.Namespace) -> int:
             scenario=args.scenario,
             duration=args.duration,
             workers=args.workers,
+            scheduler=args.scheduler,
             progress=True,
             options=controller_options(args, names),
             estimator=args.estimator,

@@ -48,6 +48,13 @@ def add_parser(sub: Any) -> None:
     common.add_seed(sweep, "sensor-noise seed")
     common.add_workers(sweep)
     sweep.add_argument(
+        "--scheduler",
+        metavar="ADDRESS",
+        default=None,
+        help="run on the Dask cluster whose scheduler is at ADDRESS (tcp://host:port), or "
+        "'local' for a Dask LocalCluster here; default: this machine's process pool",
+    )
+    sweep.add_argument(
         "--metrics",
         metavar="PATH",
         type=common.path_text("--metrics"),
@@ -114,6 +121,7 @@ def handle(args: argparse.Namespace) -> int:
             duration=duration,
             seed=args.seed,
             workers=args.workers,
+            scheduler=args.scheduler,
         )
         if metrics is not None:
             metrics.write_json(runs)

@@ -25,11 +25,13 @@ from typing import Any
 import numpy as np
 from scipy.stats import spearmanr
 
+from controllers.base import Controller
 from controllers.registry import list_controllers, make_controller
 from odyssey_sim.closed_loop.metrics import POSE_STATES, acceptable
 from odyssey_sim.closed_loop.runner import run_closed_loop
 from odyssey_sim.closed_loop.scenarios import get_scenario
 from odyssey_sim.errors import InputError
+from odyssey_sim.plant import compiled_step
 from odyssey_sim.studies.margin_prediction import (
     DEFAULT_SCALE,
     DirectLQRPrediction,
@@ -38,7 +40,7 @@ from odyssey_sim.studies.margin_prediction import (
     split_zoh_prediction,
     split_zoh_sensitivity,
 )
-from odyssey_sim.studies.parallel import parallel_map
+from odyssey_sim.studies.parallel import default_workers, parallel_map
 from odyssey_sim.studies.uncertainty import (
     FACTOR_NAMES,
     ParameterSample,
@@ -80,18 +82,50 @@ class MonteCarloJob:
     estimator: str = "truth"
 
 
-def run_job(job: MonteCarloJob) -> dict[str, Any]:
-    """Metrics of one Monte Carlo run (runs in a worker process)."""
-    ctrl = make_controller(job.controller, **dict(job.options))  # nominal design
+def run_job(job: MonteCarloJob, controller: Controller | None = None) -> dict[str, Any]:
+    """Metrics of one Monte Carlo run (runs in a worker process).
+
+    ``controller``: the nominal design of ``job`` already built (a batch shares one; every
+    run starts with its ``reset``, so the run is the same as with a fresh one). The plant is
+    stepped through the compiled loop when numba is installed (bitwise the same run).
+    """
+    if controller is None:
+        controller = make_controller(job.controller, **dict(job.options))  # nominal design
     plant = DEFAULT_PARAMS.replace(**dict(job.changes))
     return run_closed_loop(
-        ctrl,
+        controller,
         job.scenario,
         params=plant,
         duration=job.duration,
         seed=job.seed,
         estimator=job.estimator,
+        compiled=compiled_step.AVAILABLE,
     ).metrics
+
+
+#: Most runs in one batch (a worker's unit of work; the progress bar advances per batch).
+MAX_BATCH = 25
+
+
+def run_batch(jobs: tuple[MonteCarloJob, ...]) -> list[dict[str, Any]]:
+    """Metrics of consecutive runs in one worker call: one nominal design per controller and
+    options for the whole batch, one compiled-loop load per process; each run is exactly
+    :func:`run_job` of its job (``tests/test_batch.py``)."""
+    designs: dict[tuple[str, tuple[tuple[str, Any], ...]], Controller] = {}
+    out = []
+    for job in jobs:
+        key = (job.controller, job.options)
+        if key not in designs:
+            designs[key] = make_controller(job.controller, **dict(job.options))
+        out.append(run_job(job, designs[key]))
+    return out
+
+
+def batches(jobs: Sequence[MonteCarloJob], workers: int) -> list[tuple[MonteCarloJob, ...]]:
+    """``jobs`` cut, in order, into batches of at most :data:`MAX_BATCH`, at least four per
+    worker (so the cores stay balanced when runs differ in length)."""
+    size = max(1, min(MAX_BATCH, math.ceil(len(jobs) / (4 * max(1, workers)))))
+    return [tuple(jobs[i : i + size]) for i in range(0, len(jobs), size)]
 
 
 # ---- summary ------------------------------------------------------------------------------------
@@ -345,10 +379,12 @@ def run_monte_carlo(
     uncertainty: UncertaintyModel | None = None,
     options: Mapping[str, Mapping[str, Any]] | None = None,
     estimator: str = "truth",
+    scheduler: str | None = None,
 ) -> MonteCarloResult:
     """Run every controller (designed once, on nominal parameters) on ``n_samples`` perturbed
     plants drawn by ``uncertainty.sample(n_samples, seed)``, all runs spread over ``workers``
-    processes (:func:`odyssey_sim.studies.parallel.parallel_map`; default all cores), then summarise
+    processes in batches (:func:`run_batch`, :func:`odyssey_sim.studies.parallel.parallel_map`;
+    default all cores; or the Dask cluster at ``scheduler``), then summarise
     and compute the design-time prediction for ``split-zoh`` and ``direct-lqr`` (over the same
     samples, whichever of them is in ``controllers``).
 
@@ -398,7 +434,19 @@ def run_monte_carlo(
     sz_scale = DEFAULT_SCALE
     if sz.get("lag_in_design"):
         sz_scale = DEFAULT_SCALE[:6] + (100.0,) + DEFAULT_SCALE[6:]
-    runs = parallel_map(run_job, jobs, workers=workers, label="robustness", progress=progress)
+    n_workers = default_workers() if workers is None else workers
+    runs = [
+        m
+        for batch in parallel_map(
+            run_batch,
+            batches(jobs, n_workers),
+            workers=workers,
+            label="robustness (batches)",
+            progress=progress,
+            scheduler=scheduler,
+        )
+        for m in batch
+    ]
     metrics = {name: runs[k * n : (k + 1) * n] for k, name in enumerate(names)}
     summaries = {name: summarize(name, metrics[name], samples, duration) for name in names}
     return MonteCarloResult(

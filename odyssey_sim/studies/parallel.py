@@ -45,6 +45,7 @@ from multiprocessing.connection import Connection, wait
 from multiprocessing.context import BaseContext
 from typing import Any, TextIO, TypeVar
 
+from threadpoolctl import threadpool_limits
 from tqdm import tqdm
 
 from odyssey_sim.errors import DivergenceError, InputError
@@ -65,9 +66,19 @@ TERMINATE_GRACE_S = 0.5
 #: How often the main process wakes up while waiting (progress-bar refresh).
 POLL_S = 0.25
 
+#: Dask scheduler every :func:`parallel_map` uses when given none (:func:`studies_scheduler`).
+_SCHEDULER: str | None = None
+
 #: Worker processes alive right now (for :func:`kill_all`).
 _LIVE: dict[int, Any] = {}
 _LIVE_LOCK = threading.Lock()
+
+
+def one_blas_thread() -> Any:
+    """A context in which BLAS/LAPACK use one thread: a study's matrices are 6x6 to 30x30,
+    where a thread pool costs more than it saves and workers already fill the cores
+    (``benchmarks/bench_design.py`` measures the design chain both ways)."""
+    return threadpool_limits(limits=1, user_api="blas")
 
 
 class WorkerError(RuntimeError):
@@ -149,6 +160,18 @@ def progress_bar(
         bar.close(completed)
 
 
+@contextlib.contextmanager
+def studies_scheduler(address: str | None) -> Iterator[None]:
+    """Within this context every :func:`parallel_map` that names no scheduler runs on the Dask
+    cluster at ``address`` (``None``: the local process pool). The CLI's ``--scheduler``."""
+    global _SCHEDULER
+    saved, _SCHEDULER = _SCHEDULER, address
+    try:
+        yield
+    finally:
+        _SCHEDULER = saved
+
+
 def _worker_context() -> BaseContext:
     """``fork`` if this process is single-threaded on a platform that has it, else a
     ``forkserver`` preloaded with :data:`PRELOAD`."""
@@ -196,6 +219,7 @@ def _worker_main(conn: Connection, fn: Callable[[Any], Any], filters: list[Any])
     signal.signal(signal.SIGTERM, signal.SIG_DFL)
     signal.pthread_sigmask(signal.SIG_UNBLOCK, _SIGNALS)
     warnings.filters[:] = filters  # the caller's (the CLI silences RuntimeWarnings)
+    one_blas_thread()  # for the rest of this worker's life (tiny matrices, cores taken)
     while True:
         try:
             message = conn.recv()
@@ -331,13 +355,22 @@ def parallel_map(
     label: str = "",
     progress: bool = True,
     stream: TextIO | None = None,
+    scheduler: str | None = None,
 ) -> list[R]:
     """``[fn(x) for x in items]`` over ``workers`` processes (default: all cores), in order.
 
     ``workers=1`` (or a single job) runs serially in this process (no pickling), which tests
-    use to compare. ``progress`` shows a bar on ``stream`` (default stderr).
+    use to compare. ``progress`` shows a bar on ``stream`` (default stderr). ``scheduler``: run
+    the jobs on a Dask cluster instead (an address, or ``"local"`` for a ``LocalCluster`` of
+    ``workers`` processes; :func:`odyssey_sim.studies.cluster.cluster_map`).
     """
     jobs: Sequence[T] = list(items)
+    scheduler = _SCHEDULER if scheduler is None else scheduler
+    if scheduler is not None:
+        from odyssey_sim.studies.cluster import cluster_map  # distributed: heavy, optional path
+
+        with progress_bar(len(jobs), label, enabled=progress, stream=stream) as bar:
+            return cluster_map(fn, jobs, scheduler=scheduler, workers=workers, bar=bar)
     n_workers = default_workers() if workers is None else max(1, int(workers))
     with progress_bar(len(jobs), label, enabled=progress, stream=stream) as bar:
         if n_workers == 1 or len(jobs) <= 1:

@@ -101,8 +101,10 @@ def parallel_sweep(
     seed: int = 0,
     workers: int | None = None,
     progress: bool = True,
+    scheduler: str | None = None,
 ) -> list[dict[str, Any]]:
-    """Metrics per cycle time (in the order given), the runs spread over ``workers`` cores.
+    """Metrics per cycle time (in the order given), the runs spread over ``workers`` cores
+    (or over the Dask cluster at ``scheduler``: :func:`odyssey_sim.studies.parallel.parallel_map`).
 
     Bad names/options are checked here, in this process, before any worker starts.
     """
@@ -116,7 +118,12 @@ def parallel_sweep(
         make_controller(controller, cycle=cycle, **dict(opts))  # validate every design
     jobs = [SweepJob(controller, float(c), scenario, opts, duration, seed) for c in cycles]
     return parallel_map(
-        run_sweep_job, jobs, workers=workers, label=f"sweep {controller}", progress=progress
+        run_sweep_job,
+        jobs,
+        workers=workers,
+        label=f"sweep {controller}",
+        progress=progress,
+        scheduler=scheduler,
     )
 
 
