@@ -33,17 +33,18 @@ import control
 import numpy as np
 from scipy.optimize import minimize_scalar
 
+from controllers.registry import make_controller
 from odyssey_sim.linear import design, discretize
 from odyssey_sim.linear.model import hover_linear_model
 from odyssey_sim.linear.robustness import sigma_min_on_circle, stability_radius
-from odyssey_sim.vehicles.params import DEFAULT_PARAMS
+from odyssey_sim.vehicles.catalog import get_vehicle
 
 A_WEIGHT, B_WEIGHT = 1e-4, 1e-2  # eq. 8 weights a, b (1/N^2)
 
 
 def vehicle_like_model() -> tuple[np.ndarray, np.ndarray, np.ndarray]:
     """``(A, B_c, B_s)`` of the analytic hover model; thrust ``(cos α, sin α)`` at the assembly."""
-    model = hover_linear_model(DEFAULT_PARAMS)
+    model = hover_linear_model(get_vehicle("odyssey4"))
     return model.A, model.B[:, [0]], model.B[:, [1]]
 
 
@@ -188,6 +189,21 @@ def main() -> None:
         f"  six-unit stages (median ms): split_zoh {st6[0]:.3f}, eq. 8 + dlqr {st6[1]:.3f}, "
         f"stability radius {st6[2]:.3f}"
     )
+    # the real largest lifted system: split-ZOH on csad (six units, n = 4, X, Y, psi held),
+    # the whole controller construction (exact rotating discretization, eq. 8, dlqr, the
+    # exact-model stability check)
+    csad = get_vehicle("csad")
+    csad_times = []
+    for _ in range(max(3, args.reps // 20)):
+        t0 = time.perf_counter()
+        ctrl = make_controller("split-zoh", vehicle=csad, n=4)
+        csad_times.append(time.perf_counter() - t0)
+    med_csad = statistics.median(csad_times) * ms
+    shape = ctrl.K.shape
+    print(
+        f"{f'csad split-ZOH design ({shape[1]} states, {shape[0]} inputs)':44s} "
+        f"{med_csad:10.3f} {min(csad_times) * ms:8.3f}"
+    )
     print(
         f"speed-up {med_before / med:.2f}x; radius now - before: {r - r_before:.2e} "
         f"(six-unit {r6 - r6_before:.2e}); target < 5 ms over {args.reps} reps"
@@ -209,6 +225,12 @@ def main() -> None:
                 "stability_radius": r,
                 "stability_radius_before": r_before,
                 "spectral_radius": float(np.max(np.abs(res.poles))),
+                "csad_split_zoh": {
+                    "states": int(shape[1]),
+                    "inputs": int(shape[0]),
+                    "median_ms": med_csad,
+                    "min_ms": min(csad_times) * ms,
+                },
                 "six_unit": {
                     "units": int(bc6.shape[1]),
                     "subintervals": n6,
