@@ -186,7 +186,12 @@ def main(argv: Sequence[str] | None = None) -> int:
     with _signals() as state:
         try:
             return _main(argv)
-        except (KeyboardInterrupt, Terminated):
+        except BaseException as exc:
+            # After SIGINT/SIGTERM whatever surfaces is the interrupt: the signal can land
+            # inside an extension module's import (``import mujoco``), which then fails with
+            # an ImportError/SystemError of its own instead of our exception.
+            if not isinstance(exc, (KeyboardInterrupt, Terminated)) and state.signum is None:
+                raise
             signum = state.signum if state.signum is not None else signal.SIGINT
             text, code = _message(signum)
             if state.reported.acquire(blocking=False):
