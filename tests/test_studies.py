@@ -79,3 +79,17 @@ def test_sweep_command_writes_metrics(tmp_path):
     runs = json.loads((tmp_path / "m.json").read_text())
     assert [r["cycle_s"] for r in runs] == [1.0]
     assert "split-zoh" in out.stdout
+
+
+def test_open_loop_of_fig4_runs_and_never_actuates():
+    """Fig. 4's dashed open-loop response: a Controller that commands nothing (the plant's
+    thrust stays exactly zero), so the pitch mode rings on its hydrostatics alone."""
+    import numpy as np
+
+    from odyssey_sim.closed_loop.runner import run_closed_loop
+    from odyssey_sim.studies.sweep import OpenLoop
+
+    r = run_closed_loop(OpenLoop(), "default", duration=3.0)
+    assert not r.diverged
+    assert np.all(r.trajectory.thrust_actual == 0.0)
+    assert np.all(r.trajectory.applied_force == 0.0)

@@ -131,7 +131,8 @@ class OpenLoop(Controller):
     """No actuation at all (the dashed open-loop response of the paper's Fig. 4)."""
 
     name = "open-loop"
-    update_period = None
+    #: nothing to compute: one (empty) command a second is enough
+    update_period = 1.0
 
     def reset(self, measurement: Measurement) -> None:
         """Nothing to reset."""
@@ -172,9 +173,12 @@ def make_figures(
             "fig2.png",
             "fig2_direct.rrd",
             "fig2_nonlinear.rrd",
+            "fig2_direct-strip.png",
+            "fig2_nonlinear-strip.png",
             "fig3.png",
             "fig4.png",
             "fig4_split_zoh.rrd",
+            "fig4_split_zoh-strip.png",
             "cycle_sweep.png",
         )
         files = {name: folder.file(name) for name in names}
@@ -188,6 +192,7 @@ def _draw_figures(files: Mapping[str, Any], workers: int | None, bar: Any) -> No
     from controllers.registry import make_controller
     from odyssey_sim.closed_loop.runner import run_closed_loop
     from odyssey_sim.io import plots as figures
+    from odyssey_sim.io.frames import render_strip
     from odyssey_sim.studies.oscillator import run_fig3_study
 
     def save(fig: Any, name: str) -> None:
@@ -202,6 +207,7 @@ def _draw_figures(files: Mapping[str, Any], workers: int | None, bar: Any) -> No
     save(figures.figure2(r_direct.trajectory, r_nl.trajectory, cycle2), "fig2.png")
     for name, res, ctrl in (("direct", r_direct, direct), ("nonlinear", r_nl, nonlinear)):
         _save_run_recording(res, files[f"fig2_{name}.rrd"].staged, ctrl, "default")
+        render_strip(res, files[f"fig2_{name}-strip.png"])
     bar.update(1)
 
     # Fig. 3: the oscillator study.
@@ -229,6 +235,7 @@ def _draw_figures(files: Mapping[str, Any], workers: int | None, bar: Any) -> No
         "fig4.png",
     )
     _save_run_recording(r_split, files["fig4_split_zoh.rrd"].staged, split, "default")
+    render_strip(r_split, files["fig4_split_zoh-strip.png"])
     bar.update(1)
 
     # Cycle-time sweep: nonlinear thruster vs split-ZOH.
