@@ -358,6 +358,12 @@ class SplitZOH(Controller):
         self.steady_unit_rates = {
             u.name: az.rate(0.0) for u, az in zip(self.units, self.azimuths, strict=True)
         }
+        # start on the phase the design wants at t_0 (issue 12: from 0 the drive would first
+        # spin backwards to reach -pi/n)
+        self.steady_unit_angles = {
+            u.name: az.angle(0.0) - lag
+            for u, az, lag in zip(self.units, self.azimuths, self.phase_lags, strict=True)
+        }
         self._reset_state(0.0, {u.name: 0.0 for u in self.units})
 
     # ---- lag in the design and the exact-model check (issue 12) -----------------------------

@@ -116,7 +116,13 @@ def _through_env(controller, duration: float) -> dict:
         control_period=controller.update_period,
         duration=duration,
     )
-    env.reset(seed=0, options={"unit_rates": dict(controller.steady_unit_rates)})
+    env.reset(
+        seed=0,
+        options={
+            "unit_rates": dict(controller.steady_unit_rates),
+            "unit_angles": dict(controller.steady_unit_angles),  # as the runner starts them
+        },
+    )
     controller.reset(env.measurement)
     done = False
     while not done:

@@ -1,9 +1,9 @@
 """Split-ZOH lag compensation (not in the paper): the 68 ms thrust lag turns the force omega*tau
 past the design's azimuth; locking the spin that much behind restores the design's directions.
 
-Measured (default scenario, 30 s, lag on): settling X/Z/theta 10.9/10.6/18.9 s -> 8.9/6.5/14.2 s,
-effort 403 -> 333 N s; RMS model-vs-MuJoCo gap in X over the first 20 cycles 9.1 % -> 1.8 % of
-the offset.
+Measured (default scenario, 30 s, lag on; re-measured for issue 12 with the units started on
+the design's phase): settling X/Z/theta 10.9/10.6/18.9 s -> 8.9/6.6/14.3 s, effort 407 -> 345
+N s; RMS model-vs-MuJoCo gap in X over the first 20 cycles 9.2 % -> 1.8 % of the offset.
 """
 
 from __future__ import annotations

@@ -132,7 +132,7 @@ def test_controller_lagged_model_reduces_to_the_design_model():
 @pytest.mark.slow
 def test_lag_in_design_closes_the_model_gap_on_mujoco():
     """Model vs MuJoCo at the sample instants (RMS over 20 cycles, fraction of the offset):
-    X 9.1 % (lag-free design) -> 1.0 % with the lag in the design (1.8 % for the
+    X 9.2 % (lag-free design) -> 0.9 % with the lag in the design (1.8 % for the
     lag_compensation heuristic); settling X/Z/theta 10.9/10.6/18.9 -> 7.8/6.6/12.9 s."""
     from controllers.registry import make_controller
     from odyssey_sim.closed_loop.runner import run_closed_loop

@@ -12,16 +12,20 @@ Numbers measured on this plant (default scenario: 0.3 m, 0.3 m, 5 deg; 30 s; 2 m
 * Sweep 0.6-1.6 s: nonlinear thruster acceptable only at 0.7 and 1.0 s (theta never settles in
   the 0.1 deg band at 0.6, 0.8, 0.9 s — "unpredictable", but not "reduced for faster cycles"
   as the paper says), unacceptable at every Δt >= 1.1 s; split-ZOH acceptable at all of them.
-* Fig. 4: split-ZOH settles (X, Z, theta: 10.9, 10.6, 19.0 s); mean |u_i - u_{i-1}| 14.2 N
-  with b = 1e-2 vs 50.2 N with b = 0. "b = 0 damps better" reproduces with the thrust lag off
-  (6.0/8.5/8.2 s vs 7.8/8.7/13.0 s) but NOT with the 68 ms lag on for theta (23.5 vs 19.0 s):
-  the uncorrelated levels of b = 0 suffer from the lag.
-* Discrete model vs MuJoCo at t_k (RMS gap over 20 s, fraction of the initial offset, X/Z/theta):
-  phase "centered": exact 0.092/0.034/0.055 (lag on), 0.012/0.027/0.051 (lag off); quarter-axis
-  0.108/0.030/0.067 (on), 0.007/0.038/0.052 (off) — about equal, because centred quarters
+* Fig. 4: split-ZOH settles (X, Z, theta: 10.9, 10.6, 18.9 s); mean |u_i - u_{i-1}| 14.2 N
+  with b = 1e-2. "b = 0 damps better" reproduces with the thrust lag off (X/Z/theta
+  6.1/6.7/8.2 s vs 7.7/6.4/12.9 s); with the 68 ms lag on b = 0 settles X earlier (9.6 vs
+  10.9 s) and theta about equally (18.7 vs 18.9 s). Re-measured for issue 12, which starts the
+  assembly on the design's phase (-pi/4) instead of 0: the 0.1 s backwards spin at the start
+  had made b = 0's pitch settle later (20.3 s) than b = 1e-2's.
+* Discrete model vs MuJoCo at t_k (RMS gap over 20 s, fraction of the initial offset, X/Z/theta;
+  re-measured for issue 12 with the units started on the design's phase):
+  phase "centered": exact 0.094/0.035/0.061 (lag on), 0.006/0.034/0.054 (lag off); quarter-axis
+  0.111/0.031/0.077 (on), 0.007/0.046/0.062 (off) — about equal, because centred quarters
   differ from the truth by a sinc(pi/4) gain only. Phase "start" (the literal eq. 6 reading):
-  exact 0.092/0.030/0.061 vs quarter-axis 1.92/1.85/0.30 (on), 0.40/0.21/0.18 (off), and the
-  quarter-axis design never settles: exact << quarter-axis there. The thrust lag dominates the
+  exact 0.094/0.031/0.066 vs quarter-axis 1.93/1.82/0.31 (on), 0.39/0.21/0.18 (off), and the
+  quarter-axis design never settles (it is unstable on the exact rotating model, spectral
+  radius 1.024, and now warns): exact << quarter-axis there. The thrust lag dominates the
   X gap (0.09 vs 0.01); the theta gap (~5 %) is the assembly's spin-up reaction torque and the
   quadratic drag, absent from the linear model.
 """
@@ -110,16 +114,18 @@ def test_fig4_split_zoh_stabilises_and_levels_change_slowly(fig4):
 
 def test_fig4_b0_damps_better_without_lag_not_in_theta_with_lag(fig4):
     """Paper: "with b = 0 ... the damping performance can be much better". Measured (steady
-    spin at t = 0, 30 s): without lag b = 0 settles X/theta in 6.0/8.1 s vs 7.7/12.9 s for
-    b = 1e-2, Z in 8.54 vs 8.44 s (equal within 2 %); with the 68 ms lag X 9.6 vs 10.9 s but
-    theta 20.3 vs 18.9 s — b = 0 no longer damps pitch better."""
+    spin on the design's phase at t = 0, 30 s): without lag b = 0 settles X/theta in 6.1/8.2 s
+    vs 7.7/12.9 s for b = 1e-2, Z in 6.68 vs 6.44 s (equal within 5 %); with the 68 ms lag X
+    9.6 vs 10.9 s and theta 18.7 vs 18.9 s (equal within 5 %: with the lag b = 0 no longer
+    damps pitch *better*). Before issue 12 the units started at 0 and spun backwards for
+    0.1 s to reach the phase, and theta with b = 0 settled later (20.3 s)."""
     ts = {k: v[1].metrics["settling_time_s"] for k, v in fig4.items()}
     for s in ("X", "theta"):
         assert ts[(False, 0.0)][s] < ts[(False, 1e-2)][s], s
     assert ts[(False, 0.0)]["Z"] == pytest.approx(ts[(False, 1e-2)]["Z"], rel=0.05)
     assert ts[(True, 0.0)]["X"] < ts[(True, 1e-2)]["X"]
-    # does not reproduce with the 68 ms lag: b = 0 settles theta later
-    assert ts[(True, 0.0)]["theta"] > ts[(True, 1e-2)]["theta"]
+    # with the 68 ms lag b = 0 no longer damps pitch better: the same theta settling
+    assert ts[(True, 0.0)]["theta"] == pytest.approx(ts[(True, 1e-2)]["theta"], rel=0.05)
 
 
 def model_gap(design, phase, lag):

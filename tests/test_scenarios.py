@@ -53,7 +53,11 @@ def test_registry_names_exact() -> None:
 def test_default_offset_numbers() -> None:
     sc = get_scenario("default")
     np.testing.assert_array_equal(sc.x0, [0.3, 0.3, 5 * DEG, 0.0, 0.0, 0.0])
-    assert sc.initial_assembly_angle == 0.0
+    # no forced angle: each unit starts on its controller's steady phase (issue 12), else 0
+    assert sc.initial_assembly_angle is None
+    assert sc.unit_angles({"assembly": -0.785}) == {"assembly": -0.785}
+    assert sc.unit_angles() == {}
+    assert get_scenario("assembly-90").unit_angles({"assembly": -0.785}) == math.pi / 2
     assert sc.current == (0.0, 0.0)
     assert sc.noise_std == (0.0,) * 6
     assert not sc.has_noise
@@ -69,14 +73,14 @@ def test_theta0_is_nose_up_positive() -> None:
     ("name", "x0", "alpha0", "current", "noisy"),
     [
         ("assembly-90", [0.3, 0.3, 5 * DEG, 0, 0, 0], math.pi / 2, (0.0, 0.0), False),
-        ("current", [0.3, 0.3, 5 * DEG, 0, 0, 0], 0.0, (0.10, 0.0), False),
-        ("noisy", [0.3, 0.3, 5 * DEG, 0, 0, 0], 0.0, (0.0, 0.0), True),
-        ("surge-only", [0.3, 0, 0, 0, 0, 0], 0.0, (0.0, 0.0), False),
-        ("pitch-only", [0, 0, 5 * DEG, 0, 0, 0], 0.0, (0.0, 0.0), False),
+        ("current", [0.3, 0.3, 5 * DEG, 0, 0, 0], None, (0.10, 0.0), False),
+        ("noisy", [0.3, 0.3, 5 * DEG, 0, 0, 0], None, (0.0, 0.0), True),
+        ("surge-only", [0.3, 0, 0, 0, 0, 0], None, (0.0, 0.0), False),
+        ("pitch-only", [0, 0, 5 * DEG, 0, 0, 0], None, (0.0, 0.0), False),
     ],
 )
 def test_named_scenarios(
-    name: str, x0: list[float], alpha0: float, current: tuple[float, float], noisy: bool
+    name: str, x0: list[float], alpha0: float | None, current: tuple[float, float], noisy: bool
 ) -> None:
     sc = get_scenario(name)
     np.testing.assert_array_equal(sc.x0, x0)

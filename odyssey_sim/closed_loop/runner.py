@@ -426,12 +426,13 @@ def run_closed_loop(
         loop.estimator = make_estimator(estimator, controller, sim.model, period, seed=seed)
     # ---- end of the estimator hook ----
     rates0 = {} if spin_up else dict(controller.steady_unit_rates)
+    angles0 = scenario.unit_angles(getattr(controller, "steady_unit_angles", {}))
     if scenario.initial_pose is None:
-        sim.reset(scenario.x0, scenario.initial_assembly_angle, rates0)
+        sim.reset(scenario.x0, angles0, rates0)
     else:  # a 6-DOF start (issue 11)
         sim.reset(
             None,
-            scenario.initial_assembly_angle,
+            angles0,
             rates0,
             pose=scenario.initial_pose,
             velocity=scenario.initial_velocity,

@@ -12,7 +12,8 @@ Registered scenarios (:data:`SCENARIOS`, look-up with :func:`get_scenario`)
 ``default``
     The kind of displacement the paper's Figs. 2 and 4 show ("a few tenths of a metre in surge
     and heave and a few degrees of pitch"): ``X0 = 0.3 m``, ``Z0 = 0.3 m`` (0.3 m deeper than the
-    set-point), ``theta0 = 5 deg`` nose-up, zero velocities, assembly angle ``alpha0 = 0``
+    set-point), ``theta0 = 5 deg`` nose-up, zero velocities, assembly angle: the
+    controller's steady phase (``alpha0 = 0``, thrust forward, for a controller without one)
     (thrust pointing forward), no current, no noise, 30 s.
 ``assembly-90``
     The ``default`` offset with ``alpha0 = pi/2`` (thrust pointing down): the paper's "the
@@ -65,7 +66,7 @@ from __future__ import annotations
 
 import dataclasses
 import math
-from collections.abc import Sequence
+from collections.abc import Mapping, Sequence
 from dataclasses import dataclass
 
 import numpy as np
@@ -179,8 +180,11 @@ class Scenario:
         One line for humans.
     initial_state : sequence of 6 float
         ``x(0) = [X, Z, theta, Xdot, Zdot, thetadot]`` (m, m, rad, m/s, m/s, rad/s), paper frame.
-    initial_assembly_angle : float
-        ``alpha(0)`` (rad): thrust along ``(cos alpha, sin alpha)`` in body ``(x, z)``.
+    initial_assembly_angle : float or None
+        ``alpha(0)`` (rad) of every unit: thrust along ``(cos alpha, sin alpha)`` in body
+        ``(x, z)``. ``None`` (the default): each unit starts on its controller's
+        ``steady_unit_angles`` (the phase a cyclic design wants at ``t_0``; 0 for a unit or
+        controller without one), see :meth:`unit_angles`.
     current : sequence of 2 or 3 float
         Steady inertial water current, paper-frame ``(X, Z)`` or ``(X, Y, Z)`` components (m/s;
         ``Z`` down).
@@ -202,7 +206,7 @@ class Scenario:
     name: str
     description: str
     initial_state: tuple[float, ...]
-    initial_assembly_angle: float = 0.0
+    initial_assembly_angle: float | None = None
     current: tuple[float, float] = (0.0, 0.0)
     noise_std: tuple[float, ...] = (0.0,) * 6
     duration_s: float = 30.0
@@ -218,11 +222,12 @@ class Scenario:
             )
         set_ = object.__setattr__
         set_(self, "initial_state", _vector(self.initial_state, 6, "initial_state"))
-        set_(
-            self,
-            "initial_assembly_angle",
-            _real(self.initial_assembly_angle, "initial_assembly_angle"),
-        )
+        if self.initial_assembly_angle is not None:
+            set_(
+                self,
+                "initial_assembly_angle",
+                _real(self.initial_assembly_angle, "initial_assembly_angle"),
+            )
         n_current = len(self.current) if isinstance(self.current, (tuple, list)) else 2
         set_(self, "current", _vector(self.current, 3 if n_current == 3 else 2, "current"))
         if self.initial_pose is not None:
@@ -239,6 +244,14 @@ class Scenario:
         if duration <= 0:
             raise InputError(f"scenario field 'duration_s' must be > 0, got {self.duration_s!r}")
         set_(self, "duration_s", duration)
+
+    def unit_angles(self, steady: Mapping[str, float] | None = None) -> float | dict[str, float]:
+        """Start angle of the units (rad): the forced ``initial_assembly_angle`` (one number
+        for every unit), else the controller's ``steady`` angles by unit name (units left out
+        start at 0) — what :meth:`odyssey_sim.plant.simulator.Simulator.reset` takes."""
+        if self.initial_assembly_angle is not None:
+            return self.initial_assembly_angle
+        return dict(steady or {})
 
     @property
     def x0(self) -> np.ndarray:
@@ -322,7 +335,8 @@ VELOCITY_NAMES: tuple[str, ...] = ("u", "v", "w", "p", "q", "r")
 _SCENARIO_LIST = (
     Scenario(
         "default",
-        "X0 = 0.3 m, Z0 = 0.3 m, theta0 = 5 deg nose-up, at rest, alpha0 = 0 (Figs. 2/4 scale)",
+        "X0 = 0.3 m, Z0 = 0.3 m, theta0 = 5 deg nose-up, at rest, units on the controller's "
+        "phase (Figs. 2/4 scale)",
         DEFAULT_OFFSET,
     ),
     Scenario(

@@ -139,7 +139,7 @@ class OdysseyHoverEnv(gym.Env):
         sim = self.sim
         sim.reset(
             self.scenario.x0,
-            options.get("unit_angles", self.scenario.initial_assembly_angle),
+            options.get("unit_angles", self.scenario.unit_angles()),
             options.get("unit_rates", 0.0),
         )
         self.loop = ClosedLoop(sim, None, noise=noise, log=StepLog(sim.model, self.n_steps + 2, 1))

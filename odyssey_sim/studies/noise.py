@@ -243,7 +243,11 @@ def measure(
     period = max(float(controller.update_period), dt)
     lifted = lifted_model_of(controller) is not None
     h = float(controller.cycle_s) if lifted else period
-    sim.reset(np.zeros(6), scenario.initial_assembly_angle, dict(controller.steady_unit_rates))
+    sim.reset(
+        np.zeros(6),
+        scenario.unit_angles(controller.steady_unit_angles),
+        dict(controller.steady_unit_rates),
+    )
     noise = scenario.noise_generator(seed) if scenario.has_noise else None
     est = make_estimator(
         estimator, controller, sim.model, period, seed=seed, noise=noise, suite=suite

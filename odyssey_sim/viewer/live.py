@@ -150,7 +150,8 @@ def view(
     noise = scenario.noise_generator(seed) if scenario.has_noise else None
     loop = ClosedLoop(sim, controller, noise=noise)
     rates0 = {} if spin_up or controller is None else dict(controller.steady_unit_rates)
-    sim.reset(scenario.x0, scenario.initial_assembly_angle, rates0)
+    angles0 = scenario.unit_angles({} if controller is None else controller.steady_unit_angles)
+    sim.reset(scenario.x0, angles0, rates0)
     loop.start()
     if controller is None:
         loop.command(PlantCommand())
