@@ -13,9 +13,8 @@ import time
 import mujoco
 import numpy as np
 
-from controllers.base import PlantCommand
-from odyssey_sim.plant.mjcf import build_odyssey_mjcf
-from odyssey_sim.plant.simulator import Simulator
+from odyssey_sim.interfaces import PlantCommand, UnitCommand
+from odyssey_sim.plant.simulator import Simulator, load_model
 
 
 def _best_rate(run, steps: int, repeats: int) -> float:
@@ -29,10 +28,11 @@ def _best_rate(run, steps: int, repeats: int) -> float:
 
 
 def measure(steps: int = 50_000, repeats: int = 3) -> dict[str, float]:
-    sim = Simulator()
+    sim = Simulator(compiled=False)
     sim.reset(np.array([0.3, 0.3, 0.1, 0.0, 0.0, 0.0]))
-    sim.apply_command(PlantCommand(vectored_thrust=40.0, assembly_rate=2 * np.pi))
-    model = mujoco.MjModel.from_xml_string(build_odyssey_mjcf(timestep=sim.dt))
+    unit = UnitCommand(thrust=(20.0, 20.0), rate=2 * np.pi)
+    sim.apply_command(PlantCommand(units={"assembly": unit}))
+    model = load_model(timestep=sim.dt)
     data = mujoco.MjData(model)
     data.ctrl[:] = sim.data.ctrl
 

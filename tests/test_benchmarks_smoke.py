@@ -29,6 +29,7 @@ POSITIVE = {
     "design": ["median_ms", "min_ms", "stability_radius", "spectral_radius"],
     "recording": ["sim_s", "record_s", "record_ratio", "record_every_sample_ratio", "rrd_bytes"],
     "sweep": ["serial_wall_s", "parallel_wall_s", "speedup", "ideal_speedup", "workers"],
+    "timestep": ["duration_s", "reference_step_s"],
     "meta": ["wall_s"],
 }
 CONTROLLERS = ("direct-lqr", "nonlinear-thruster", "split-zoh")
@@ -58,7 +59,11 @@ def smoke(tmp_path_factory):
 
 def test_json_has_every_part_with_positive_numbers(smoke):
     _, results, _ = smoke
-    assert set(results) == set(POSITIVE)
+    # the peer simulator is timed only where its source is present (../shared/peer here)
+    assert set(results) - {"peer"} == set(POSITIVE)
+    if "peer" in results:
+        ratios = results["peer"]["ratios"]
+        assert ratios and all(_positive(v) for v in ratios.values()), ratios
     for part, keys in POSITIVE.items():
         for key in keys:
             assert _positive(results[part][key]), (part, key, results[part].get(key))
