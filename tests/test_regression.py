@@ -122,7 +122,11 @@ def test_committed_baselines_pass(full_check):
     code, out, err = full_check
     assert code == 0, out + err
     assert "REGRESSION" not in out
-    assert f"all {len(CASES) * 17} metrics of {len(CASES)} cases within tolerance" in out
+    n_metrics = sum(
+        len(flatten_metrics(_load(DEFAULT_BASELINE_DIR / f"{c.name}.json")["metrics"]))
+        for c in CASES
+    )
+    assert f"all {n_metrics} metrics of {len(CASES)} cases within tolerance" in out
 
 
 @pytest.mark.slow
@@ -295,4 +299,5 @@ def test_update_writes_baselines_that_then_pass(tmp_path):
     )
     code, out, err = run_check("--baseline", str(target), "--case", "split-zoh-dt1.0")
     assert code == 0, out + err
-    assert out.splitlines() == [f"all 17 metrics of 1 cases within tolerance ({target})"]
+    n_metrics = len(flatten_metrics(_load(target / "split-zoh-dt1.0.json")["metrics"]))
+    assert out.splitlines() == [f"all {n_metrics} metrics of 1 cases within tolerance ({target})"]

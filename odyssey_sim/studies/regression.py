@@ -288,6 +288,32 @@ CASES: tuple[Case, ...] = (
         scenario="noisy",
         estimator="kalman",
     ),
+    # ---- issue 11: the surface DP vessel and Odyssey IV held in six DOFs ----
+    _case(
+        "split-zoh-csad",
+        "split-zoh",
+        "split-ZOH LQR on csad (six units, X, Y, psi; default 4 s cycle), surface-dp scenario",
+        options={"vehicle": "csad"},
+        scenario="surface-dp",
+        duration_s=60.0,
+    ),
+    _case(
+        "dp-allocation-csad",
+        "dp-allocation",
+        "vessel LQR + constrained QP allocation on csad, surface-dp scenario",
+        options={"vehicle": "csad"},
+        scenario="surface-dp",
+        duration_s=60.0,
+    ),
+    _case(
+        "split-zoh-odyssey4-6dof",
+        "split-zoh",
+        "split-ZOH LQR holding all six DOFs of odyssey4 (cross-body thrusters for sway and "
+        "yaw; roll passive), station-keeping scenario",
+        options={"dofs": "all"},
+        scenario="station-keeping",
+        duration_s=60.0,
+    ),
 )
 
 _CASES_BY_NAME = {c.name: c for c in CASES}
