@@ -14,7 +14,7 @@ from odyssey_sim.vehicles.params import DEFAULT_PARAMS as P
 
 def site_x_axis_body(sim: Simulator, name: str) -> np.ndarray:
     """Thruster site's x axis (its thrust direction) in the Fossen body frame."""
-    sid = mujoco.mj_name2id(sim.model, mujoco.mjtObj.mjOBJ_SITE, name)
+    sid = sim.model.site(name).id
     x_world = sim.data.site_xmat[sid].reshape(3, 3)[:, 0]
     return FLIP @ (sim.rotation().T @ x_world)
 
