@@ -58,3 +58,16 @@ def test_vehicle_flag_designs_for_and_runs_that_vehicle(vehicle, tmp_path):
     argv = ["run", "--vehicle", vehicle, "--duration", "3", "--no-rrd", "--metrics", str(out)]
     assert cli.main(argv) == 0
     assert json.loads(out.read_text())["controller"] == "split-zoh"
+
+
+def test_each_vehicle_runs_its_own_default_scenario(tmp_path):
+    """Without --scenario a vehicle runs its own default (csad: surface-dp, a surface DP
+    offset; Odyssey IV's heave/pitch offsets mean nothing to a surface vessel)."""
+    from odyssey_sim.vehicles.catalog import get_vehicle
+
+    assert get_vehicle("csad").default_scenario == "surface-dp"
+    assert get_vehicle("odyssey4").default_scenario == "default"
+    out = tmp_path / "m.json"
+    argv = ["run", "--vehicle", "csad", "--controller", "dp-allocation", "--duration", "2"]
+    assert cli.main([*argv, "--no-rrd", "--metrics", str(out)]) == 0
+    assert set(json.loads(out.read_text())["settling_time_s"]) == {"X", "Y", "psi"}

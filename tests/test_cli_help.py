@@ -102,7 +102,7 @@ def test_run_help_lists_names_and_defaults(capsys):
         assert name in text.replace("- ", "-"), name
     for default in (
         "(default: split-zoh)",
-        "(default: default)",
+        "(default: the vehicle's",
         "(default: 0)",
         "(default: 0.002)",
         "(default: 1)",

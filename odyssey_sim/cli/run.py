@@ -325,7 +325,11 @@ def add_parser(sub: Any) -> None:
         type=common.number("--duration", low=0.0, low_open=True),
         help="run length (s; default: the scenario's, 30 s for the built-in ones)",
     )
-    run.add_argument("--scenario", default="default", help=f"one of {scenarios}")
+    run.add_argument(
+        "--scenario",
+        help=f"one of {scenarios} (default: the vehicle's, see `odyssey-sim vehicles`: "
+        "default for odyssey4 and odyssey4-twin, surface-dp for csad)",
+    )
     common.add_seed(run, "sensor-noise seed")
     run.add_argument(
         "--metrics",
@@ -380,7 +384,10 @@ def add_parser(sub: Any) -> None:
 
 def _duration(args: argparse.Namespace) -> float:
     from odyssey_sim.closed_loop.scenarios import get_scenario
+    from odyssey_sim.vehicles.catalog import get_vehicle
 
+    if args.scenario is None:  # the vehicle's own default (a surface vessel's is surface-dp)
+        args.scenario = get_vehicle(args.vehicle).default_scenario
     common.check_scenario(args.scenario)
     return args.duration if args.duration is not None else get_scenario(args.scenario).duration_s
 

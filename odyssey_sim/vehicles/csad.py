@@ -329,6 +329,7 @@ def csad(params: CSADParams = DEFAULT_CSAD_PARAMS) -> VehicleSpec:
         azimuth_units=units,
         ideal_wrench=ideal,
         held_dofs=("X", "Y", "psi"),
+        default_scenario="surface-dp",
         description="NTNU C/S Arctic Drillship, 1:90 lab model: surface DP vessel with six "
         "azimuth thrusters (MCSimPython data)",
         parameters=params,

@@ -326,6 +326,7 @@ class VehicleSpec:
     ideal_wrench : the direct-LQR idealisation (``None``: the vehicle offers none).
     held_dofs : the DOFs its controllers hold (metrics score these), from :data:`DOF_NAMES`.
     description : one line for ``odyssey-sim vehicles``.
+    default_scenario : the registered scenario its commands use when none is given.
     parameters : the source parameter set the description was built from (e.g. a
         :class:`~odyssey_sim.vehicles.params.VehicleParams`), kept for perturbation studies.
     """
@@ -337,6 +338,8 @@ class VehicleSpec:
     ideal_wrench: IdealWrench | None = None
     held_dofs: tuple[str, ...] = ("X", "Z", "theta")
     description: str = ""
+    #: the scenario ``odyssey-sim run --vehicle NAME`` uses when none is given
+    default_scenario: str = "default"
     parameters: object = field(default=None, compare=False)
 
     def __post_init__(self) -> None:
@@ -376,6 +379,7 @@ class VehicleSpec:
             "name": self.name,
             "description": self.description,
             "held_dofs": list(self.held_dofs),
+            "default_scenario": self.default_scenario,
             "azimuth_units": [
                 {
                     "name": u.name,
