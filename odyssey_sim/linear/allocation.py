@@ -216,7 +216,14 @@ def solve_box_lsq(
             raise InputError(f"daqp did not solve the allocation QP (exit flag {exitflag})")
         return np.asarray(x, dtype=float)
     if solver == "osqp":
-        import osqp  # optional heavy import
+        try:
+            import osqp  # optional back-end: pip install "odyssey-sim[qp]"
+        except ImportError:
+            raise InputError(
+                'solver osqp is not installed (pip install "odyssey-sim[qp]"); the default '
+                "solver daqp is",
+                "solver",
+            ) from None
         import scipy.sparse as sp
 
         prob = osqp.OSQP()
