@@ -75,8 +75,8 @@ class SplitZOHConfig(ControllerConfig):
         high=MAX_WEIGHT,
     )
     dofs: str | None = option(
-        None, "held DOFs, comma-separated from X,Y,Z,phi,theta,psi, or 'all' (default the "
-        "vehicle's)"
+        None,
+        "held DOFs, comma-separated from X,Y,Z,phi,theta,psi, or 'all' (default the vehicle's)",
     )
     # ---- end issue 11 ----
     design: str = option("exact", "design model", choices=DESIGNS)
@@ -115,8 +115,8 @@ class DPAllocationConfig(ControllerConfig):
         None, "vessel state weight diagonal (default Bryson)", cli=False
     )
     dofs: str | None = option(  # issue 11
-        None, "held DOFs, comma-separated from X,Y,Z,phi,theta,psi, or 'all' (default the "
-        "vehicle's)"
+        None,
+        "held DOFs, comma-separated from X,Y,Z,phi,theta,psi, or 'all' (default the vehicle's)",
     )
     forbidden_sectors: tuple[tuple[str, float, float], ...] = option(
         (), "(unit, lo, hi) forbidden unit-angle sectors (rad, mod 2pi)", cli=False
