@@ -1,7 +1,7 @@
 """Hardening: bad input (CLI and API), property-based input tests, divergence, SIGINT.
 
-CLI contract (DESIGN.md): bad input -> exactly one line on stderr, exit status 2, no traceback,
-nothing written (not even the default ``odyssey-run.rrd``); divergence -> exit 1.
+CLI contract (docs/design.md §11): bad input -> exactly one line on stderr, exit status 2, no
+traceback, nothing written (not even the default ``odyssey-run.rrd``); divergence -> exit 1.
 
 Cost: a ``python -m odyssey_sim.cli`` process spends ~2 s importing python-control, MuJoCo and
 Rerun before it can reject anything, so ~45 subprocesses would take over a minute on 2 cores.

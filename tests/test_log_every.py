@@ -1,4 +1,4 @@
-"""``run --log-every N`` must not change the metrics (DESIGN.md: metrics are computed on the
+"""``run --log-every N`` must not change the metrics (docs/design.md §9: metrics are computed on the
 full-rate trajectory whatever is logged). Written as a strict xfail for the lead engineer
 (who owns the runner); the runner of "Vehicles as data" computes the metrics on every physics
 step, so it passes and is a plain test."""

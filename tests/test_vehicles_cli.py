@@ -1,5 +1,5 @@
-"""``odyssey-sim vehicles`` (JSON contract of DESIGN.md, table, --help), the station-keeping
-scenario's 6-DOF start and the controller-held DOFs the runner scores."""
+"""``odyssey-sim vehicles`` (JSON contract of docs/design.md §11, table, --help), the
+station-keeping scenario's 6-DOF start and the controller-held DOFs the runner scores."""
 
 from __future__ import annotations
 

@@ -3,8 +3,9 @@
 What is compared, and why
 -------------------------
 A small matrix of closed-loop runs (:data:`CASES`) is re-simulated and its metrics dict
-(:func:`odyssey_sim.closed_loop.metrics.compute_metrics`, the DESIGN.md keys) is compared, metric by
-metric, with the committed golden baseline ``tests/baselines/<case>.json``. The metrics are
+(:func:`odyssey_sim.closed_loop.metrics.compute_metrics`, the keys of docs/design.md §9) is
+compared, metric by metric, with the committed golden baseline
+``odyssey_sim/studies/baselines/<case>.json``. The metrics are
 what the paper's claims are stated in (settling, overshoot, thrust, azimuth travel), so a change
 in the plant, a controller design, the runner's timing or the metrics code that moves them shows
 up here as a named drift instead of passing silently.
