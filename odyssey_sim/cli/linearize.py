@@ -7,6 +7,8 @@ import argparse
 import json
 from typing import Any
 
+from odyssey_sim.cli import run as run_cli
+
 
 def add_parser(sub: Any) -> None:
     lin = sub.add_parser(
@@ -16,6 +18,7 @@ def add_parser(sub: Any) -> None:
         "differences of the MuJoCo plant with our hydrodynamics.",
     )
     lin.add_argument("--json", action="store_true", help="print one JSON object")
+    run_cli.add_vehicle_flag(lin)
     lin.set_defaults(handler=handle)
 
 
@@ -23,14 +26,35 @@ def handle(args: argparse.Namespace) -> int:
     import numpy as np
 
     from odyssey_sim.conventions import INPUT_NAMES, STATE_NAMES
-    from odyssey_sim.linear.model import hover_linear_model, transmission_zeros
-    from odyssey_sim.plant.identification import linearize_mujoco, max_relative_difference
+    from odyssey_sim.linear.model import (
+        dof_linear_model,
+        dof_thruster_input,
+        hover_linear_model,
+        transmission_zeros,
+    )
+    from odyssey_sim.plant.identification import (
+        linearize_mujoco,
+        linearize_mujoco_dofs,
+        max_relative_difference,
+    )
+    from odyssey_sim.vehicles.catalog import get_vehicle
 
-    analytic = hover_linear_model()
-    identified = linearize_mujoco()
+    vehicle = get_vehicle(args.vehicle)
+    paper = tuple(vehicle.held_dofs) == ("X", "Z", "theta") and vehicle.ideal_wrench is not None
+    if paper:  # the paper's model: the ideal force (u_U, u_V) at the assembly as inputs
+        analytic, identified = hover_linear_model(vehicle), linearize_mujoco(vehicle)
+        states, inputs = list(STATE_NAMES), list(INPUT_NAMES)
+    else:  # the held DOFs (a surface vessel's X, Y, psi), every thruster at angle 0 as inputs
+        model = dof_linear_model(vehicle)
+        analytic = type(model)(A=model.A, B=dof_thruster_input(vehicle))
+        identified = linearize_mujoco_dofs(vehicle)
+        dofs = list(vehicle.held_dofs)
+        states = dofs + [f"{d}dot" for d in dofs]
+        inputs = [t.name for t in vehicle.all_thrusters]
     result = {
-        "state": list(STATE_NAMES),
-        "inputs": list(INPUT_NAMES),
+        "vehicle": vehicle.name,
+        "state": states,
+        "inputs": inputs,
         "analytic": {"A": analytic.A.tolist(), "B": analytic.B.tolist()},
         "mujoco": {"A": identified.A.tolist(), "B": identified.B.tolist()},
         "max_rel_diff": {
@@ -42,7 +66,7 @@ def handle(args: argparse.Namespace) -> int:
         print(json.dumps(result))
         return 0
     np.set_printoptions(precision=5, suppress=True, linewidth=120)
-    print("state:", ", ".join(STATE_NAMES), "| inputs:", ", ".join(INPUT_NAMES))
+    print("state:", ", ".join(states), "| inputs:", ", ".join(inputs))
     print("analytic A =\n", analytic.A, "\nanalytic B =\n", analytic.B)
     print("MuJoCo   A =\n", identified.A, "\nMuJoCo   B =\n", identified.B)
     print(
@@ -50,5 +74,7 @@ def handle(args: argparse.Namespace) -> int:
         f"B {result['max_rel_diff']['B']:.2e}"
     )
     print("open-loop poles:", np.round(np.linalg.eigvals(analytic.A), 4))
-    print("transmission zeros [u_U,u_V] -> [X,Z]:", np.round(transmission_zeros(analytic), 4))
+    if paper:
+        zeros = np.round(transmission_zeros(analytic), 4)
+        print("transmission zeros [u_U,u_V] -> [X,Z]:", zeros)
     return 0
