@@ -125,7 +125,8 @@ def test_cli_linearize_json():
         check=True,
     )
     data = json.loads(out.stdout)
-    assert set(data) == {"state", "inputs", "analytic", "mujoco", "max_rel_diff"}
+    assert set(data) >= {"state", "inputs", "analytic", "mujoco", "max_rel_diff"}
+    assert data["vehicle"] == "odyssey4"  # the default
     assert data["state"] == ["X", "Z", "theta", "Xdot", "Zdot", "thetadot"]
     assert data["inputs"] == ["u_U", "u_V"]
     assert np.array(data["analytic"]["A"]).shape == (6, 6)
