@@ -10,11 +10,18 @@ from odyssey_sim.cli import app as cli
 
 @pytest.fixture
 def no_work(monkeypatch):
+    # imported first, so that a module importing parallel_map by name binds the real one (a
+    # first import while it is patched would keep the patch after the test)
+    import odyssey_sim.studies.montecarlo
+    import odyssey_sim.studies.timescale  # noqa: F401
+
     def boom(*a, **k):
         raise AssertionError("work started")
 
     monkeypatch.setattr("odyssey_sim.closed_loop.runner.run_closed_loop", boom)
     monkeypatch.setattr("odyssey_sim.studies.parallel.parallel_map", boom)
+    monkeypatch.setattr("odyssey_sim.studies.montecarlo.parallel_map", boom)
+    monkeypatch.setattr("odyssey_sim.studies.timescale.parallel_map", boom)
 
 
 @pytest.mark.parametrize(
@@ -59,3 +66,16 @@ def test_message_names_the_flag_and_range(argv, message, no_work, capsys, tmp_pa
     assert message in err, err
     assert "Phi" not in err and "'n'" not in err
     assert list(tmp_path.iterdir()) == []
+
+
+def test_a_design_unstable_on_the_exact_model_warns_in_one_line(tmp_path, capsys):
+    """``--design quarter --phase start`` is unstable on the exact rotating model (spectral
+    radius 1.024): the run goes on, with one warning line naming it (issue 12, fix d)."""
+    from odyssey_sim.cli import app as cli
+
+    argv = ["run", "--design", "quarter", "--phase", "start", "--duration", "1", "--no-rrd"]
+    cli.main(argv)
+    err = capsys.readouterr().err
+    lines = [line for line in err.splitlines() if line.strip()]
+    assert len(lines) == 1 and lines[0].startswith("odyssey-sim: warning: split-zoh")
+    assert "unstable on the exact rotating model" in lines[0] and "1.024" in lines[0]

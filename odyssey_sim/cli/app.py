@@ -180,6 +180,11 @@ def _error(text: str) -> None:
     print(f"odyssey-sim: error: {text}", file=sys.stderr)
 
 
+def _one_line_warning(message: Warning | str, *args: Any, **kwargs: Any) -> None:
+    """A warning (the command goes on) as one line on stderr, like the errors."""
+    print(f"odyssey-sim: warning: {message}", file=sys.stderr)
+
+
 def main(argv: Sequence[str] | None = None) -> int:
     """Run the command line ``argv`` (default ``sys.argv[1:]``); return the exit status."""
     _safe_streams()
@@ -213,6 +218,7 @@ def _main(argv: Sequence[str] | None) -> int:
             # numerical libraries' RuntimeWarnings (overflow in a rejected design, ...) would
             # break the one-line error contract; real failures surface as exceptions
             warnings.simplefilter("ignore", RuntimeWarning)
+            warnings.showwarning = _one_line_warning  # e.g. a design unstable on the plant
             return int(args.handler(args))
     except InputError as exc:
         _error(str(exc))
