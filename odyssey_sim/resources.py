@@ -2,8 +2,10 @@
 
 Every path the code reads is found here, inside the installed package (``importlib.resources``),
 never through the repository's folders, so a plain ``pip install .`` works from any folder.
-The repository's top-level ``mjcf/`` is installed as the package-data package
-``odyssey_sim.mjcf`` (``pyproject.toml``, ``[tool.setuptools.package-dir]``).
+``odyssey_sim/mjcf`` is a symlink to the repository's top-level ``mjcf/`` folder; setuptools
+copies its files into the wheel as package data (``pyproject.toml``,
+``[tool.setuptools.package-data]``), so an installed package holds the real files.
+``.ci/run`` checks this with a non-editable wheel run from an unrelated folder.
 """
 
 from __future__ import annotations

@@ -1,8 +1,9 @@
 """Golden-baseline regression check (``odyssey-sim check``, :mod:`odyssey_sim.studies.regression`).
 
-* The committed ``tests/baselines/*.json`` cover the issue-6 case matrix, their tolerances are
-  exactly ``max(3 x recorded variation, floor)`` (not hand-tuned), and recomputing every case
-  today stays within them (this is the regression test CI runs).
+* The committed ``odyssey_sim/studies/baselines/*.json`` (package data) cover the case
+  matrix, their tolerances are exactly ``max(3 x recorded variation, floor)`` (not
+  hand-tuned), and recomputing every case today stays within them (the regression test CI
+  runs).
 * The check can fail: a baseline copy moved beyond a tolerance, or with a flipped status
   (settled -> never settled), exits 1 and names the case and metric; a move inside the
   tolerance still passes.
