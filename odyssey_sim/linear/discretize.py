@@ -190,19 +190,32 @@ def split_zoh(
     mats = [_input_matrix(B, p, f"Bs[{i}]") for i, B in enumerate(Bs_list)]
     w = _widths(widths, dt, n=len(mats))
     holds = [_van_loan_hold(A, B, wi) for B, wi in zip(mats, w, strict=True)]
-    blocks: list[FloatArray] = [np.empty((p, 0))] * len(mats)
-    after = np.eye(p)  # e^{A (Δt - t_i)}, built from the back
-    with np.errstate(over="ignore", invalid="ignore"):
-        for i in range(len(mats) - 1, -1, -1):
-            F_i, G_i = holds[i]
-            blocks[i] = after @ G_i
-            after = after @ F_i
-    Gamma = np.hstack(blocks)
+    after, Gamma = chain_subintervals(holds)
     if not (np.all(np.isfinite(after)) and np.all(np.isfinite(Gamma))):
         raise InputError(
             "A times the cycle time is too large: e^(A dt) overflows (non-finite Phi/Gamma)"
         )
     return after, Gamma
+
+
+def chain_subintervals(
+    maps: Sequence[tuple[FloatArray, FloatArray]],
+) -> tuple[FloatArray, FloatArray]:
+    """One cycle from its sub-interval maps ``z ↦ F_i z + G_i u_i`` (in time order):
+    ``Φ = F_n ⋯ F_1`` and ``Γ = [F_n ⋯ F_2 G_1, …, F_n G_{n-1}, G_n]``.
+
+    The products are built from the back; overflow gives non-finite entries (the callers
+    check), not a warning.
+    """
+    q = maps[0][0].shape[0]
+    blocks: list[FloatArray] = [np.empty((q, 0))] * len(maps)
+    after = np.eye(q)  # F_n ... F_{i+1}
+    with np.errstate(over="ignore", invalid="ignore"):
+        for i in range(len(maps) - 1, -1, -1):
+            F_i, G_i = maps[i]
+            blocks[i] = after @ G_i
+            after = after @ F_i
+    return after, np.hstack(blocks)
 
 
 # ---- thrust direction rotating within the sub-intervals ---------------------------------------
@@ -272,13 +285,7 @@ def rotating_zoh_constant_rate(
         E = expm(M * wi)
         a0 = float(alpha0) + omega * t0
         local.append((E[:p, :p], E[:p, p : p + q] * math.cos(a0) + E[:p, p + q :] * math.sin(a0)))
-    blocks: list[FloatArray] = [np.empty((p, 0))] * len(w)
-    after = np.eye(p)
-    for i in range(len(w) - 1, -1, -1):
-        F_i, G_i = local[i]
-        blocks[i] = after @ G_i
-        after = after @ F_i
-    return after, np.hstack(blocks)
+    return chain_subintervals(local)
 
 
 def rotating_zoh(

@@ -53,22 +53,15 @@ from numpy.typing import ArrayLike, NDArray
 from scipy.linalg import expm
 
 from odyssey_sim.errors import InputError
-from odyssey_sim.linear.discretize import _direction_columns, _square, _widths
+from odyssey_sim.linear.discretize import (
+    _direction_columns,
+    _square,
+    _widths,
+    chain_subintervals,
+)
 from odyssey_sim.validation import finite_matrix, positive_number
 
 FloatArray = NDArray[np.float64]
-
-
-def _chain(maps: Sequence[tuple[FloatArray, FloatArray]]) -> tuple[FloatArray, FloatArray]:
-    """Lift sub-interval maps ``z ↦ F_i z + G_i u_i`` to ``(Φ_z, Γ_z)`` of the whole cycle."""
-    q = maps[0][0].shape[0]
-    blocks: list[FloatArray] = [np.empty((q, 0))] * len(maps)
-    after = np.eye(q)  # F_n ... F_{i+1}, built from the back
-    for i in range(len(maps) - 1, -1, -1):
-        F_i, G_i = maps[i]
-        blocks[i] = after @ G_i
-        after = after @ F_i
-    return after, np.hstack(blocks)
 
 
 def lagged_rotating_zoh(
@@ -130,7 +123,7 @@ def lagged_rotating_zoh(
         G[:p, 0] = E[:p, p + 2 :] @ d0
         G[p, 0] = d1 @ E[p : p + 2, p + 2 :] @ d0
         maps.append((F, G))
-    return _chain(maps)
+    return chain_subintervals(maps)
 
 
 def lagged_split_zoh(
@@ -158,7 +151,7 @@ def lagged_split_zoh(
         M[p, p + 1] = 1.0 / tau
         E = expm(M * wi)
         maps.append((E[: p + 1, : p + 1], E[: p + 1, p + 1 :]))
-    return _chain(maps)
+    return chain_subintervals(maps)
 
 
 def lag_state_update(Phi_z: ArrayLike, Gamma_z: ArrayLike) -> tuple[float, FloatArray]:
