@@ -24,7 +24,6 @@ from __future__ import annotations
 
 from collections.abc import Mapping, Sequence
 
-import mujoco
 import numpy as np
 
 from odyssey_sim.conventions import FLIP
@@ -101,15 +100,9 @@ def dof_derivative(
     nu[idx] = state[n:]
     m, d = sim.model, sim.data
     sim.reset(None, angles or 0.0, 0.0, pose=eta, velocity=nu)
-    d.ctrl[:] = 0.0
-    for thruster, value in zip(sim.vehicle.all_thrusters, thrust, strict=True):
-        i = m.actuator(thruster.name).id
-        d.ctrl[i] = value
-        adr = m.actuator_actadr[i]
-        if adr >= 0:
-            d.act[adr] = value
-    mujoco.mj_forward(m, d)
-    qacc, _ = sim.hydro.solve(d, lock_assembly=True)
+    thrusters = sim.vehicle.all_thrusters
+    ids = [m.actuator(t.name).id for t in thrusters]
+    qacc = sim.locked_acceleration(dict(zip(ids, thrust, strict=True)))
     rot = sim.rotation()
     v_body = rot.T @ d.qvel[:3]
     lin = FLIP @ (rot.T @ qacc[:3] - np.cross(d.qvel[3:6], v_body))

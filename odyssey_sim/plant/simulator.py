@@ -526,6 +526,20 @@ class Simulator:
             raise DivergenceError(f"non-finite state at t = {d.time:.3f} s", float(d.time))
 
     # ---- continuous-time derivative (for linearization) ---------------------------------------
+    def locked_acceleration(self, commands: Mapping[int, float]) -> np.ndarray:
+        """``qacc`` of the current state with actuator ``id -> value`` commands (others 0),
+        the thrust lag bypassed (activation = command) and the units locked to the hull:
+        MuJoCo's forward dynamics plus the hydrodynamic solve every step uses."""
+        m, d = self.model, self.data
+        d.ctrl[:] = 0.0
+        for i, value in commands.items():
+            d.ctrl[i] = value
+            adr = m.actuator_actadr[i]
+            if adr >= 0:
+                d.act[adr] = value
+        mujoco.mj_forward(m, d)
+        return self.hydro.solve(d, lock_assembly=True)[0]
+
     def derivative(self, state: np.ndarray, inputs: np.ndarray) -> np.ndarray:
         """``d/dt [X, Z, theta, Xdot, Zdot, thetadot]`` at ``state`` with ideal force ``inputs``.
 
@@ -538,17 +552,9 @@ class Simulator:
         """
         if not self.has_ideal_wrench:
             raise InputError("derivative() needs a plant built with ideal_wrench=True")
-        m, d = self.model, self.data
         self.reset(state)
-        d.ctrl[:] = 0.0
         ids = (self._ideal[0], self._ideal[2])  # X (surge) and Z (heave) force axes
-        for i, value in zip(ids, inputs, strict=True):
-            d.ctrl[i] = value
-            adr = m.actuator_actadr[i]
-            if adr >= 0:
-                d.act[adr] = value
-        mujoco.mj_forward(m, d)
-        qacc, _ = self.hydro.solve(d, lock_assembly=True)
+        qacc = self.locked_acceleration(dict(zip(ids, inputs, strict=True)))
         # Paper-state derivative for pure longitudinal motion: position rates from qvel, and
         # accelerations from qacc (world-frame translation, body-frame rotation).
         x = self.paper_state()
