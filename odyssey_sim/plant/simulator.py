@@ -235,6 +235,10 @@ class Simulator:
         self.units = tuple(_Unit(self.model, u) for u in self.vehicle.azimuth_units)
         self._unit_by_name = {u.name: u for u in self.units}
         self._fixed = {t.name: self.model.actuator(t.name).id for t in self.vehicle.fixed_thrusters}
+        #: actuator id of every thruster by name (all_thrusters order)
+        self._thruster_ids = {
+            t.name: self.model.actuator(t.name).id for t in self.vehicle.all_thrusters
+        }
         self.has_ideal_wrench = bool(ideal_wrench)
         self._ideal = (
             tuple(self.model.actuator(n).id for n in IDEAL_ACTUATORS) if ideal_wrench else ()
@@ -352,11 +356,12 @@ class Simulator:
         return float(self.data.qvel[self.units[0].dof])
 
     def measurement(self) -> Measurement:
-        """Noise-free measurement of the true state."""
+        """Noise-free measurement of the true state (one evaluation of the pose formulas: the
+        paper state is the pose's X, Z, theta and their rates)."""
         pose, rate = pose_and_rate(self.data.qpos, self.data.qvel)
         return Measurement(
             t=self.time,
-            state=self.paper_state(),
+            state=np.concatenate((pose[[0, 2, 4]], rate[[0, 2, 4]])),
             unit_angles=self.unit_angles(),
             unit_rates=self.unit_rates(),
             pose=pose,
@@ -366,9 +371,7 @@ class Simulator:
     def thruster_forces(self) -> dict[str, float]:
         """Delivered (lagged, clipped) thrust of every thruster by name (N)."""
         f = self.data.actuator_force
-        return {
-            t.name: float(f[self.model.actuator(t.name).id]) for t in self.vehicle.all_thrusters
-        }
+        return {name: float(f[i]) for name, i in self._thruster_ids.items()}
 
     # ---- commands ---------------------------------------------------------------------------
     def apply_command(self, cmd: PlantCommand) -> None:
