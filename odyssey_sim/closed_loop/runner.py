@@ -76,7 +76,7 @@ from odyssey_sim.plant.simulator import DEFAULT_TIMESTEP, Simulator, StepLog
 from odyssey_sim.plant.state import body_velocities, paper_states, poses
 from odyssey_sim.validation import integer, real_number
 from odyssey_sim.vehicles.catalog import get_vehicle, rebuild
-from odyssey_sim.vehicles.spec import VehicleSpec
+from odyssey_sim.vehicles.spec import VehicleSpec, rotate_about
 
 __all__ = [
     "RunResult",
@@ -582,12 +582,8 @@ def _thrust_directions(vehicle: VehicleSpec, unit_angle: np.ndarray) -> np.ndarr
     n = unit_angle.shape[0]
     out = []
     for k, unit in enumerate(vehicle.azimuth_units):
-        axis = np.asarray(unit.axis)
-        c, s = np.cos(unit_angle[:, k])[:, None], np.sin(unit_angle[:, k])[:, None]
         for thr in unit.thrusters:
-            d0 = np.asarray(thr.direction)
-            # Rodrigues, vectorised over the samples (rotate_about for one angle)
-            out.append(d0 * c + np.cross(axis, d0) * s + axis * (axis @ d0) * (1.0 - c))
+            out.append(rotate_about(unit.axis, unit_angle[:, k], thr.direction))
     for thr in vehicle.fixed_thrusters:
         out.append(np.tile(thr.direction, (n, 1)))
     return np.stack(out, axis=1) if out else np.zeros((n, 0, 3))

@@ -412,9 +412,13 @@ def _check_name(name: object, what: str) -> None:
         raise InputError(f"{what} must be a non-empty name of letters, digits, '_' or '-'")
 
 
-def rotate_about(axis: Vector3, angle: float, vector: Vector3) -> np.ndarray:
-    """``vector`` rotated by ``angle`` (rad, right hand) about the unit ``axis`` (Rodrigues)."""
+def rotate_about(axis: Vector3, angle: float | np.ndarray, vector: Vector3) -> np.ndarray:
+    """``vector`` rotated by ``angle`` (rad, right hand) about the unit ``axis`` (Rodrigues):
+    shape (3,) for one angle, (N, 3) for an (N,) array of angles."""
     k = np.asarray(axis, dtype=float)
     v = np.asarray(vector, dtype=float)
-    c, s = math.cos(angle), math.sin(angle)
+    if np.ndim(angle) == 0:
+        c, s = math.cos(angle), math.sin(angle)
+    else:
+        c, s = np.cos(angle)[:, None], np.sin(angle)[:, None]
     return v * c + np.cross(k, v) * s + k * (k @ v) * (1.0 - c)
