@@ -159,15 +159,6 @@ def controller_options(name: str) -> list[OptionSpec]:
     return out
 
 
-def all_controller_options() -> dict[str, list[str]]:
-    """Option name -> the registered controllers that have it (for the CLI's flag table)."""
-    table: dict[str, list[str]] = {}
-    for name in CONTROLLERS:
-        for spec in controller_options(name):
-            table.setdefault(spec.name, []).append(name)
-    return table
-
-
 def _check_finite(key: str, value: object) -> None:
     if value is None or isinstance(value, str):
         return

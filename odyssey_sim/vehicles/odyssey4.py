@@ -164,9 +164,4 @@ def odyssey4_twin(params: VehicleParams = DEFAULT_PARAMS) -> VehicleSpec:
     )
 
 
-def assembly_time_constant(unit: AzimuthUnit) -> float:
-    """The drive's velocity-loop time constant ``I_axial / k_v`` (s)."""
-    return unit.inertia_axial / unit.servo_kv
-
-
-__all__ = ["odyssey4", "odyssey4_twin", "hull_of", "assembly_time_constant"]
+__all__ = ["odyssey4", "odyssey4_twin", "hull_of"]
