@@ -548,12 +548,11 @@ def _command_table(
     n = t.shape[0]
     starts = np.array([c[0] for c in commands])
     which = np.maximum(np.searchsorted(starts, np.arange(n), side="right") - 1, 0)
-    zero_unit = None
     thrust_rows, angle_rows, rate_rows, wrench_rows, subs = [], [], [], [], []
     for _, cmd, _ in commands:
         thrusts, angles, rates = [], [], []
         for unit in vehicle.azimuth_units:
-            uc = cmd.units.get(unit.name, zero_unit)
+            uc = cmd.units.get(unit.name)
             thrusts += list(uc.thrust) if uc is not None else [0.0] * len(unit.thrusters)
             angles.append(np.nan if uc is None or uc.angle is None else uc.angle)
             rates.append(0.0 if uc is None else uc.rate)
