@@ -21,8 +21,9 @@ frame ``b`` at the CG (x forward, y starboard, z down), NED inertial frame, unit
 * ``D(nu_r) = D_L + diag(d_q |nu_r|)``.
 * ``g(eta) = -[f_g + f_b; r_b x f_b]``, ``f_g = R^T [0, 0, W]``, ``f_b = -R^T [0, 0, B]``,
   ``r_b = (0, 0, -BG)`` (Fossen eq. 4.6 with ``r_g = 0``).
-* Fin lift at ``r_f = (x_f, 0, 0)``: ``Z_f = -1/2 rho S C_La |u_r| (w_r - x_f q)``,
-  ``M_f = -x_f Z_f``.
+* Fin lift and cross-flow drag at ``r_f = (x_f, 0, 0)``: with ``w_f = w_r - x_f q``,
+  ``Z_f = -1/2 rho S (C_La |u_r| + C_D |w_f|) w_f``, ``M_f = -x_f Z_f`` (the drag part is
+  damping: off with ``damping``).
 * ``tau``: a body-frame force ``f_a`` at the assembly point ``r_a`` (the ideal actuator,
   moment ``r_a x f_a``) plus a body wrench at the CG.
 
@@ -105,6 +106,7 @@ class Numbers:
     r_b: np.ndarray
     r_a: np.ndarray
     fin_gain: float = 0.0
+    fin_drag: float = 0.0
     fin_x: float = 0.0
     restoring: np.ndarray | None = None
 
@@ -124,7 +126,8 @@ def numbers_of(params: VehicleParams | CSADParams) -> Numbers:
         g = np.zeros((6, 6))
         g[2, 2], g[3, 3], g[4, 4] = c.g33, c.g44, c.g55
         g[2, 4] = g[4, 2] = c.g35
-        # damping: 1/2 rho C_D A, describing-function floor 8/(3 pi) d a, 2 zeta sqrt(G M)
+        # damping: 1/2 rho C_D A; laminar Stokes-layer shear rho sqrt(omega nu / 2) on the
+        # wetted box L (B + 2T) (yaw: times L^2 / 12); vertical 2 zeta sqrt(G M)
         d_q = np.array(
             [
                 0.5 * c.rho * c.cd_surge * c.beam * c.draft,
@@ -136,15 +139,16 @@ def numbers_of(params: VehicleParams | CSADParams) -> Numbers:
             ]
         )
         mt = np.array([c.mass] * 3 + [c.ixx, c.iyy, c.izz]) + np.diag(m_a)
-        f = 8 / (3 * np.pi)
+        skin = c.rho * np.sqrt(c.skin_friction_frequency * c.kinematic_viscosity / 2)
+        skin *= c.length * (c.beam + 2 * c.draft)
         d_l = np.diag(
             [
-                f * d_q[0] * c.amplitude_speed,
-                f * d_q[1] * c.amplitude_speed,
+                skin,
+                skin,
                 2 * c.zeta_heave * np.sqrt(c.g33 * mt[2]),
                 2 * c.zeta_roll * np.sqrt(c.g44 * mt[3]),
                 2 * c.zeta_pitch * np.sqrt(c.g55 * mt[4]),
-                f * d_q[5] * c.amplitude_yaw_rate,
+                skin * c.length**2 / 12,
             ]
         )
         return Numbers(
@@ -177,6 +181,7 @@ def numbers_of(params: VehicleParams | CSADParams) -> Numbers:
         r_b=np.array([0.0, 0.0, -p.bg]),
         r_a=np.array([p.assembly_x, 0.0, p.assembly_z]),
         fin_gain=0.5 * p.rho * p.fin_area * p.fin_lift_slope,
+        fin_drag=0.5 * p.rho * p.fin_area * p.fin_drag_coefficient,
         fin_x=p.fin_x,
     )
 
@@ -224,6 +229,7 @@ class FossenReference:
         self.r_b = n.r_b
         self.r_a = n.r_a
         self.fin_gain = n.fin_gain if self.fin_lift else 0.0
+        self.fin_drag = n.fin_drag if self.damping else 0.0
 
     # ---- matrices ----------------------------------------------------------------------
     def c_rb(self, nu: np.ndarray) -> np.ndarray:
@@ -281,8 +287,9 @@ class FossenReference:
             rhs -= self.restoring[:, 2:5] @ np.array([depth, phi, theta])
         if self.damping:
             rhs -= self.d(nu_r) @ nu_r
-        if self.fin_gain:
-            z_f = -self.fin_gain * abs(nu_r[0]) * (nu_r[2] - self.n.fin_x * nu_r[4])
+        if self.fin_gain or self.fin_drag:
+            w_f = nu_r[2] - self.n.fin_x * nu_r[4]
+            z_f = -(self.fin_gain * abs(nu_r[0]) + self.fin_drag * abs(w_f)) * w_f
             rhs[2] += z_f
             rhs[4] += -self.n.fin_x * z_f
         if self.coriolis != "none" and self.coriolis != "naive":

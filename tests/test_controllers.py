@@ -148,16 +148,31 @@ def test_nonlinear_mapping_direction_magnitude_rate():
 
 
 # ---- split ZOH -----------------------------------------------------------------------------
-def test_split_zoh_n1_is_accepted_but_has_no_stabilising_design():
-    """n = 1 is a valid option, but with one thrust level held over a whole turn the force
-    direction averages out (net impulse zero to first order) and python-control's DARE reports
-    eigenvalues on the unit circle for the default weights: the design raises InputError rather
-    than returning a useless gain. (n >= 2 works, below.)"""
+@pytest.mark.parametrize("n", [1, 2])
+def test_split_zoh_n_below_3_is_accepted_but_has_no_stabilising_design(n):
+    """n = 1 and 2 are valid options, but not stabilisable: one level held over a whole turn
+    averages its direction out, and two half-turn levels push along one axis, in opposite
+    senses. The drift modes (eigenvalue 1) fail the PBH test: ``[Phi - I, Gamma]`` has
+    ``sigma_min / sigma_max`` ~ 1e-17 for both, 2e-4 for n = 3. The design raises InputError
+    rather than returning a gain that leaves a pole on the unit circle (what the Riccati
+    solver returned for n = 1, |z| = 1 - 2e-16, or for n = 2 before the damping changed)."""
     with pytest.raises(InputError, match="no stabilising solution"):
-        SplitZOH(n=1)
+        SplitZOH(n=n)
 
 
-@pytest.mark.parametrize("n", [2, 3, 4, 6])
+def test_lqr_designs_refuse_a_model_that_is_not_stabilisable():
+    """A pure integrator no input reaches: continuous and discrete LQR both raise, naming why."""
+    from odyssey_sim.linear.design import dlqr, lqr
+
+    a = np.array([[0.0, 0.0], [0.0, -1.0]])
+    b = np.array([[0.0], [1.0]])
+    with pytest.raises(InputError, match="not stabilisable|no stabilising"):
+        lqr(a, b, np.eye(2), np.eye(1))
+    with pytest.raises(InputError, match="not stabilisable|no stabilising"):
+        dlqr(np.array([[1.0, 0.0], [0.0, 0.5]]), b, np.eye(2), np.eye(1))
+
+
+@pytest.mark.parametrize("n", [3, 4, 6])
 def test_split_zoh_design_stabilises_any_n(n):
     c = SplitZOH(n=n)
     assert c.K.shape == (n, 7)

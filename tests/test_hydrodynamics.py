@@ -280,12 +280,32 @@ def test_pitch_oscillates_at_hydrostatic_frequency():
 
 
 def test_pitch_decays_with_damping():
+    """Released at 10 deg the pitch decays monotonically, between two linear envelopes: faster
+    than the skin friction alone would make it (the quadratic drag acts) and slower than the
+    drag's describing function at the *initial* amplitude (its effective damping falls as the
+    amplitude does)."""
     sim = odyssey_simulator()
     t, ang = run_attitude(sim, pitch_quat_mj(np.radians(10.0)), 30.0)
-    pk = peaks(ang[:, 1])
+    theta = ang[:, 1]
+    pk_idx = [i for i in range(1, len(theta) - 1) if theta[i - 1] < theta[i] >= theta[i + 1]]
+    pk = theta[pk_idx]
     assert np.all(np.diff(pk) < 0)
-    assert pk[-1] < 0.3 * np.radians(10.0)
-    assert abs(ang[-1, 1]) < np.radians(3.0)
+    omega = 1.53
+    inertia = P.iyy - P.m_qdot
+    zeta_skin = -P.m_q / (2 * inertia * omega)
+    # describing function of the hull's d |q| q and the fins' d_f |x_f q| x_f q (arm x_f) at
+    # the pitch-rate amplitude omega * 10 deg
+    d_pitch = -P.m_qq + P.fin_drag * abs(P.fin_x) ** 3
+    d_eq = -P.m_q + 8 / (3 * np.pi) * d_pitch * omega * np.radians(10.0)
+    zeta_initial = d_eq / (2 * inertia * omega)
+    t_last = t[pk_idx[-1]]
+    slow = np.radians(10.0) * np.exp(-zeta_skin * omega * t_last)
+    fast = np.radians(10.0) * np.exp(-zeta_initial * omega * t_last)
+    print(
+        f"last peak {np.degrees(pk[-1]):.2f} deg in ({np.degrees(fast):.2f}, "
+        f"{np.degrees(slow):.2f})"
+    )
+    assert fast < pk[-1] < slow
 
 
 def test_roll_oscillates_at_hydrostatic_frequency():

@@ -1,9 +1,10 @@
 """Split-ZOH lag compensation (not in the paper): the 68 ms thrust lag turns the force omega*tau
 past the design's azimuth; locking the spin that much behind restores the design's directions.
 
-Measured (default scenario, 30 s, lag on; re-measured for issue 12 with the units started on
-the design's phase): settling X/Z/theta 10.9/10.6/18.9 s -> 8.9/6.6/14.3 s, effort 407 -> 345
-N s; RMS model-vs-MuJoCo gap in X over the first 20 cycles 9.2 % -> 1.8 % of the offset.
+Measured (default scenario, 30 s, lag on, units started on the design's phase, the plant's
+damping no longer counted twice): settling X/Z/theta 13.5/10.7/24.5 s -> 8.5/11.7/16.4 s,
+effort 456 -> 344 N s; RMS model-vs-MuJoCo gap in X over the first 20 cycles 9.8 % -> 1.6 % of
+the offset. Heave settles 1 s later: the restored directions trade a little Z for X and theta.
 """
 
 from __future__ import annotations
@@ -34,8 +35,10 @@ def test_compensation_restores_the_design_directions():
     plain, gap_plain = _run(False)
     comp, gap_comp = _run(True)
     assert gap_comp[0] < gap_plain[0] / 3, (gap_plain, gap_comp)
-    for s in ("X", "Z", "theta"):
-        assert comp["settling_time_s"][s] < plain["settling_time_s"][s], s
+    for s in ("X", "theta"):
+        assert comp["settling_time_s"][s] < 0.8 * plain["settling_time_s"][s], s
+    # heave: 11.7 vs 10.7 s, slower but within 15 %
+    assert comp["settling_time_s"]["Z"] < 1.15 * plain["settling_time_s"]["Z"]
     assert comp["thrust_effort_Ns"] < plain["thrust_effort_Ns"]
 
 

@@ -23,7 +23,7 @@ from odyssey_sim.vehicles.params import DEFAULT_PARAMS
 
 @pytest.fixture(scope="module")
 def models():
-    return hover_linear_model(), linearize_mujoco()
+    return hover_linear_model(damping="plant"), linearize_mujoco()  # both: the plant at rest
 
 
 def test_analytic_matches_mujoco_entrywise(models):
@@ -75,11 +75,12 @@ def test_transmission_zeros_reported():
     sv = np.linalg.svd(rosenbrock, compute_uv=False)
     assert sv[-1] < 1e-9 * sv[0]
     # Closed form with the forces at the CG: holding X = Z = 0 leaves the pitch equation
-    # (I_yy - M_qdot) s^2 - M_q s + W BG = 0 as the zero dynamics (the heave input absorbs
-    # the heave-pitch coupling).
+    # (I_yy - M_qdot) s^2 + D_qq s + W BG = 0 as the zero dynamics (the heave input absorbs
+    # the heave-pitch coupling), D_qq the design model's pitch damping.
     p = DEFAULT_PARAMS
     at_cg = hover_linear_model(odyssey4(p.replace(assembly_x=0.0, assembly_z=0.0)))
-    expected = np.roots([p.iyy - p.m_qdot, -p.m_q, p.restoring_stiffness_pitch()])
+    d_qq = p.design_damping_matrix()[4, 4]
+    expected = np.roots([p.iyy - p.m_qdot, d_qq, p.restoring_stiffness_pitch()])
     zeros_cg = transmission_zeros(at_cg)
     np.testing.assert_allclose(
         zeros_cg[np.argsort(zeros_cg.imag)], expected[np.argsort(expected.imag)], rtol=1e-9

@@ -114,18 +114,18 @@ def test_fig4_split_zoh_stabilises_and_levels_change_slowly(fig4):
 
 def test_fig4_b0_damps_better_without_lag_not_in_theta_with_lag(fig4):
     """Paper: "with b = 0 ... the damping performance can be much better". Measured (steady
-    spin on the design's phase at t = 0, 30 s): without lag b = 0 settles X/theta in 6.1/8.2 s
-    vs 7.7/12.9 s for b = 1e-2, Z in 6.68 vs 6.44 s (equal within 5 %); with the 68 ms lag X
-    9.6 vs 10.9 s and theta 18.7 vs 18.9 s (equal within 5 %: with the lag b = 0 no longer
-    damps pitch *better*). Before issue 12 the units started at 0 and spun backwards for
-    0.1 s to reach the phase, and theta with b = 0 settled later (20.3 s)."""
+    spin on the design's phase at t = 0, 30 s; X/Z/theta): without lag b = 0 settles in
+    6.0/9.0/10.6 s vs 7.6/11.1/14.7 s for b = 1e-2, better in all three; with the 68 ms lag
+    9.2/9.4/28.2 vs 13.5/10.7/24.5 s: b = 0 still settles X and Z earlier but pitch *later*.
+    (Before the plant stopped counting its damping twice: without lag Z equal within 5 %, with
+    lag theta equal within 5 %.)"""
     ts = {k: v[1].metrics["settling_time_s"] for k, v in fig4.items()}
-    for s in ("X", "theta"):
+    for s in ("X", "Z", "theta"):
         assert ts[(False, 0.0)][s] < ts[(False, 1e-2)][s], s
-    assert ts[(False, 0.0)]["Z"] == pytest.approx(ts[(False, 1e-2)]["Z"], rel=0.05)
-    assert ts[(True, 0.0)]["X"] < ts[(True, 1e-2)]["X"]
-    # with the 68 ms lag b = 0 no longer damps pitch better: the same theta settling
-    assert ts[(True, 0.0)]["theta"] == pytest.approx(ts[(True, 1e-2)]["theta"], rel=0.05)
+    for s in ("X", "Z"):
+        assert ts[(True, 0.0)][s] < ts[(True, 1e-2)][s], s
+    # with the lag b = 0 no longer damps pitch better
+    assert ts[(True, 0.0)]["theta"] > ts[(True, 1e-2)]["theta"]
 
 
 def model_gap(design, phase, lag):
@@ -141,13 +141,18 @@ def model_gap(design, phase, lag):
 def test_fig4_discrete_model_vs_mujoco(lag):
     exact, r_exact = model_gap("exact", "start", lag)
     quarter, r_quarter = model_gap("quarter", "start", lag)
-    assert np.all(exact < 0.1), exact  # within 10 % of the offset (RMS over the samples)
+    # RMS over the samples, fraction of the offset: measured 0.101/0.023/0.089 (lag on),
+    # 0.008/0.015/0.049 (off); the lag makes the X gap, the plant's smaller damping at small
+    # amplitude (the design model's is the drag's describing function at 5 deg) the theta one
+    assert np.all(exact < (0.12 if lag else 0.06)), exact
     assert np.all(quarter > 2 * exact), (exact, quarter)
-    assert acceptable(r_exact.metrics, max_settling_s=20.0) or not lag
+    # without the lag the exact design settles within the 20 s run (X/Z/theta 7.4/10.9/14.6
+    # s); with it pitch needs 24.5 s (the 30 s Fig. 4 run above)
+    assert acceptable(r_exact.metrics, max_settling_s=20.0) or lag
     assert not acceptable(r_quarter.metrics)
     centred_exact, _ = model_gap("exact", "centered", lag)
     centred_quarter, _ = model_gap("quarter", "centered", lag)
-    assert np.all(centred_quarter < 0.15) and np.all(centred_exact < 0.1)
+    assert np.all(centred_quarter < 0.15) and np.all(centred_exact < (0.12 if lag else 0.06))
     if not lag:  # the lag dominates the surge gap
         assert exact[0] < 0.02
 
@@ -157,7 +162,15 @@ def test_cycle_time_sweep():
     sz = sweep_cycle_times("split-zoh", CYCLES)
     ok_nl = {c: acceptable(m) for c, m in zip(CYCLES, nl, strict=True)}
     ok_sz = {c: acceptable(m) for c, m in zip(CYCLES, sz, strict=True)}
-    assert all(ok_sz.values()), ok_sz
-    assert ok_nl[1.0] and not any(ok_nl[c] for c in CYCLES if c >= 1.1), ok_nl
+    # split-ZOH settles at every cycle time from 0.7 s; at 0.6 s pitch does not settle into
+    # its 0.1 deg band within the 30 s run (X/Z 20.0/17.4 s)
+    assert all(ok_sz[c] for c in CYCLES if c >= 0.7) and not ok_sz[0.6], ok_sz
+    # nonlinear thruster: acceptable at 1.0 s, not at 1.1 s (Fig. 2); past that it settles
+    # at best in the last seconds of the run (1.2 and 1.5 s: every DOF after 27 s), so the
+    # paper's "degrades for slower cycles" is carried by the effort, 3.0x from 1.1 s on
+    assert ok_nl[1.0] and not ok_nl[1.1], ok_nl
+    for c, m in zip(CYCLES, nl, strict=True):
+        if c >= 1.1 and ok_nl[c]:
+            assert min(m["settling_time_s"].values()) > 27.0, (c, m["settling_time_s"])
     eff = {c: m["thrust_effort_Ns"] for c, m in zip(CYCLES, nl, strict=True)}
-    assert max(eff[c] for c in CYCLES if c <= 1.0) < min(eff[c] for c in CYCLES if c >= 1.1)
+    assert 2.5 * max(eff[c] for c in CYCLES if c <= 1.0) < min(eff[c] for c in CYCLES if c >= 1.1)

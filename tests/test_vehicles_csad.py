@@ -229,7 +229,7 @@ def test_csad_heave_pitch_natural_frequencies():
 )
 def test_analytic_linearization_matches_mujoco_within_1_percent(name, dofs, angles):
     ident = linearize_mujoco_dofs(name, dofs, angles)
-    model = dof_linear_model(name, dofs)
+    model = dof_linear_model(name, dofs, damping="plant")  # the plant's derivative at rest
     b = dof_thruster_input(name, dofs, angles)
     da, db = max_relative_difference(model.A, ident.A), max_relative_difference(b, ident.B)
     print(f"{name} {dofs}: A {da:.2e}, B {db:.2e}")

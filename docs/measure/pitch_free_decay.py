@@ -1,7 +1,8 @@
-"""Section 13 numbers: pitch free decay from 5 deg with the plant's damping terms switched.
+"""Section 13 numbers: pitch free decay with the plant's damping terms switched.
 
-The plant (no control) is released at theta = 5 deg; the damping ratio comes from the log
-decrement over the first three periods. Compared with the analytic design model's zeta.
+The plant (no control) is released at theta0; the damping ratio comes from the log decrement
+over the first three periods. Compared with the analytic design model's zeta (the drag's
+describing function at 5 deg) and the plant's own zeta at rest (skin friction only).
 """
 
 import math
@@ -14,10 +15,10 @@ from odyssey_sim.vehicles.catalog import get_vehicle, rebuild
 from odyssey_sim.vehicles.params import DEFAULT_PARAMS
 
 LINEAR = ("x_u", "y_v", "z_w", "k_p", "m_q", "n_r", "z_q", "m_w")
-QUADRATIC = ("x_uu", "y_vv", "z_ww", "k_pp", "m_qq", "n_rr")
+QUADRATIC = ("x_uu", "y_vv", "z_ww", "k_pp", "m_qq", "n_rr", "fin_drag_coefficient")
 
 
-def free_decay(params, theta0_deg=5.0, duration=40.0):
+def free_decay(params, theta0_deg, duration=60.0):
     sim = Simulator(rebuild(get_vehicle("odyssey4"), params))
     sim.reset(np.array([0.0, 0.0, math.radians(theta0_deg), 0.0, 0.0, 0.0]))
     theta = []
@@ -31,18 +32,22 @@ def free_decay(params, theta0_deg=5.0, duration=40.0):
     return delta / math.sqrt(4 * math.pi**2 + delta**2), np.degrees(a[:4])
 
 
-def design_zeta(params):
-    eig = np.linalg.eigvals(hover_linear_model(rebuild(get_vehicle("odyssey4"), params)).A)
+def model_zeta(params, damping):
+    model = hover_linear_model(rebuild(get_vehicle("odyssey4"), params), damping=damping)
+    eig = np.linalg.eigvals(model.A)
     p = eig[np.abs(eig.imag) > 0.1][0]
     return -p.real / abs(p)
 
 
 p = DEFAULT_PARAMS
-print(f"design model zeta {design_zeta(p):.4f}")
-for label, params in (
-    ("linear floor + quadratic (plant)", p),
-    ("linear floor only", p.replace(**dict.fromkeys(QUADRATIC, 0.0))),
-    ("quadratic only", p.replace(**dict.fromkeys(LINEAR, 0.0))),
-):
-    zeta, peaks = free_decay(params)
-    print(f"{label:<34} zeta {zeta:.4f}  peaks (deg) {np.round(peaks, 2)}")
+print(
+    f"design model zeta {model_zeta(p, 'design'):.4f}, plant at rest {model_zeta(p, 'plant'):.4f}"
+)
+for theta0 in (5.0, 1.0, 0.2):
+    for label, params in (
+        ("skin friction + quadratic (plant)", p),
+        ("skin friction only", p.replace(**dict.fromkeys(QUADRATIC, 0.0))),
+        ("quadratic only", p.replace(**dict.fromkeys(LINEAR, 0.0))),
+    ):
+        zeta, peaks = free_decay(params, theta0)
+        print(f"{theta0:>4} deg  {label:<34} zeta {zeta:.4f}  peaks (deg) {np.round(peaks, 3)}")

@@ -129,6 +129,12 @@ def _unpack(args: tuple, discrete: bool) -> tuple[tuple, float | None]:
 
 
 # ---- regulators ----------------------------------------------------------------------
+#: A closed-loop pole closer than this to the stability boundary (relative: ``|z| >= 1 - m``,
+#: ``Re(s) >= -m max(1, |A|_max)``) means the regulator did not stabilise it: the sign of a
+#: mode that no input reaches, which a Riccati solver leaves in place.
+_STABILITY_MARGIN = 1e-9
+
+
 def lqr(*args: ArrayLike | control.StateSpace, N: ArrayLike | None = None) -> LQRResult:
     """Continuous LQR: ``lqr(A, B, Q, R[, N])`` or ``lqr(sys, Q, R[, N])``.
 
@@ -150,7 +156,15 @@ def lqr(*args: ArrayLike | control.StateSpace, N: ArrayLike | None = None) -> LQ
             f"LQR has no stabilising solution for these (A, B, Q, R, N): {exc}"
         ) from exc
     K = np.asarray(K, dtype=float)
-    return LQRResult(K, np.asarray(S, dtype=float), np.asarray(E), A - B @ K, dt)
+    E = np.asarray(E)
+    # A Riccati solver can return a "solution" for a model that is not stabilisable (a mode
+    # on the imaginary axis that no input reaches); its gain leaves that mode where it is.
+    if np.max(E.real) >= -_STABILITY_MARGIN * max(1.0, float(np.abs(A).max())):
+        raise InputError(
+            "LQR has no stabilising solution for these (A, B, Q, R, N): the closed loop keeps "
+            f"a pole at Re = {np.max(E.real):.3g} (the model is not stabilisable)"
+        )
+    return LQRResult(K, np.asarray(S, dtype=float), E, A - B @ K, dt)
 
 
 def dlqr(*args: ArrayLike | control.StateSpace, N: ArrayLike | None = None) -> LQRResult:
@@ -177,7 +191,15 @@ def dlqr(*args: ArrayLike | control.StateSpace, N: ArrayLike | None = None) -> L
             f"DLQR has no stabilising solution for these (Phi, Gamma, Q, R, N): {exc}"
         ) from exc
     Acl = A - B @ K
-    return LQRResult(K, S, scipy.linalg.eigvals(Acl), Acl, dt)
+    poles = scipy.linalg.eigvals(Acl)
+    # as in lqr: a mode on the unit circle that no input reaches stays there
+    radius = float(np.max(np.abs(poles)))
+    if radius >= 1.0 - _STABILITY_MARGIN:
+        raise InputError(
+            "DLQR has no stabilising solution for these (Phi, Gamma, Q, R, N): the closed loop "
+            f"keeps a pole at |z| = {radius:.12g} (the model is not stabilisable)"
+        )
+    return LQRResult(K, S, poles, Acl, dt)
 
 
 # ---- eq. 8: thrust-change penalty -------------------------------------------------------------

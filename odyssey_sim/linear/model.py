@@ -15,7 +15,7 @@ Coriolis/Munk terms and the fin lift are all second order there and drop out)::
 
     M3 = (M_RB + M_A)[u,w,q]   = [[m - X_udot, 0, 0], [0, m - Z_wdot, -Z_qdot],
                                    [0, -M_wdot, I_yy - M_qdot]]
-    D3 = D_L[u,w,q]            = [[-X_u, 0, 0], [0, -Z_w, -Z_q], [0, -M_w, -M_q]]
+    D3 = D[u,w,q]              = [[-X_u, 0, 0], [0, -Z_w, -Z_q], [0, -M_w, -M_q]]  (see below)
     G3 = diag(0, 0, B BG)      (hydrostatic pitch stiffness, buoyancy B at the CB a height BG
                                 above the CG; none in surge or heave)
     T  = [[1, 0], [0, 1], [z_a, -x_a]]   (moment r_a x F about y for F = (u_U, 0, u_V) applied
@@ -23,6 +23,14 @@ Coriolis/Munk terms and the fin lift are all second order there and drop out)::
 
 so ``A = [[0, I], [-M3^-1 G3, -M3^-1 D3]]`` and ``B = [[0], [M3^-1 T]]``. The thrust of the
 vectored pair at assembly angle ``alpha`` enters as ``B @ [cos alpha, sin alpha] * u_t``.
+
+Damping: the derivative at rest sees only the plant's physical linear damping ``D_L`` (the
+quadratic drag is second order), which is what a finite-difference identification of the plant
+measures (``damping="plant"``). A linear design model that dropped the drag would be nearly
+undamped, so by default (``damping="design"``) ``D_L`` is replaced by the hull's
+``design_damping``: ``D_L`` plus the describing-function equivalent of the drag at the
+vehicle's working amplitudes (:mod:`odyssey_sim.vehicles.drag`; the paper's "representative"
+model, its lightly damped pitch mode). Controllers, estimators and predictions use that one.
 
 Every coefficient comes from the vehicle description
 (:class:`~odyssey_sim.vehicles.spec.VehicleSpec`). This module needs no MuJoCo: controllers
@@ -62,9 +70,30 @@ def mass_matrix_3dof(vehicle: VehicleSpec | str = DEFAULT_VEHICLE) -> np.ndarray
     return m6[np.ix_(_LONGITUDINAL, _LONGITUDINAL)]
 
 
-def damping_matrix_3dof(vehicle: VehicleSpec | str = DEFAULT_VEHICLE) -> np.ndarray:
-    """``D3`` (3x3): the linear damping in (surge, heave, pitch)."""
-    return get_vehicle(vehicle).hull.linear_damping_matrix()[np.ix_(_LONGITUDINAL, _LONGITUDINAL)]
+#: The two linear dampings a model can be built with (module docstring).
+DAMPING_CHOICES = ("design", "plant")
+
+
+def damping_matrix_6dof(
+    vehicle: VehicleSpec | str = DEFAULT_VEHICLE, damping: str = "design"
+) -> np.ndarray:
+    """The 6x6 linear damping: the hull's ``design_damping`` (``"design"``) or the plant's
+    ``D_L``, its derivative at rest (``"plant"``)."""
+    hull = get_vehicle(vehicle).hull
+    if damping == "design":
+        return hull.design_damping_matrix()
+    if damping == "plant":
+        return hull.linear_damping_matrix()
+    raise InputError(
+        f"damping must be one of {', '.join(DAMPING_CHOICES)}, got {damping!r}", "damping"
+    )
+
+
+def damping_matrix_3dof(
+    vehicle: VehicleSpec | str = DEFAULT_VEHICLE, damping: str = "design"
+) -> np.ndarray:
+    """``D3`` (3x3): the linear damping in (surge, heave, pitch), as :func:`damping_matrix_6dof`."""
+    return damping_matrix_6dof(vehicle, damping)[np.ix_(_LONGITUDINAL, _LONGITUDINAL)]
 
 
 def pitch_stiffness(vehicle: VehicleSpec | str = DEFAULT_VEHICLE) -> float:
@@ -94,11 +123,14 @@ def force_map_3dof(
 
 
 def hover_linear_model(
-    vehicle: VehicleSpec | str = DEFAULT_VEHICLE, point: tuple[float, float, float] | None = None
+    vehicle: VehicleSpec | str = DEFAULT_VEHICLE,
+    point: tuple[float, float, float] | None = None,
+    damping: str = "design",
 ) -> LinearModel:
-    """The analytic linear model about hover (see the module docstring for the derivation)."""
+    """The analytic linear model about hover (see the module docstring for the derivation and
+    for ``damping``)."""
     m3 = mass_matrix_3dof(vehicle)
-    d3 = damping_matrix_3dof(vehicle)
+    d3 = damping_matrix_3dof(vehicle, damping)
     g3 = np.diag([0.0, 0.0, pitch_stiffness(vehicle)])
     m_inv = np.linalg.inv(m3)
     a = np.zeros((6, 6))
@@ -173,7 +205,9 @@ def restoring_matrix_6dof(vehicle: VehicleSpec | str = DEFAULT_VEHICLE) -> np.nd
     return g
 
 
-def six_dof_linear_model(vehicle: VehicleSpec | str = DEFAULT_VEHICLE) -> LinearModel:
+def six_dof_linear_model(
+    vehicle: VehicleSpec | str = DEFAULT_VEHICLE, damping: str = "design"
+) -> LinearModel:
     """The 12-state linear model about the equilibrium (hover, or floating at the design draft).
 
     ``x = [eta; eta_dot]`` with ``eta = [X, Y, Z, phi, theta, psi]``, inputs the generalized
@@ -182,15 +216,16 @@ def six_dof_linear_model(vehicle: VehicleSpec | str = DEFAULT_VEHICLE) -> Linear
 
         M eta_ddot + D_L eta_dot + G eta = tau,    M = M_RB + M_A (6x6, every coupling kept)
 
-    ``A = [[0, I], [-M^-1 G, -M^-1 D_L]]``, ``B = [[0], [M^-1]]``, ``G`` from
-    :func:`restoring_matrix_6dof`.
+    ``A = [[0, I], [-M^-1 G, -M^-1 D]]``, ``B = [[0], [M^-1]]``, ``G`` from
+    :func:`restoring_matrix_6dof`, ``D`` from :func:`damping_matrix_6dof` (``D_L`` itself for
+    ``damping="plant"``).
     """
     hull = get_vehicle(vehicle).hull
     m_inv = np.linalg.inv(hull.rigid_body_mass_matrix() + hull.added_mass_matrix())
     a = np.zeros((12, 12))
     a[:6, 6:] = np.eye(6)
     a[6:, :6] = -m_inv @ restoring_matrix_6dof(vehicle)
-    a[6:, 6:] = -m_inv @ hull.linear_damping_matrix()
+    a[6:, 6:] = -m_inv @ damping_matrix_6dof(vehicle, damping)
     b = np.zeros((12, 6))
     b[6:, :] = m_inv
     names = DOF_NAMES + tuple(f"{d}dot" for d in DOF_NAMES)
@@ -198,23 +233,26 @@ def six_dof_linear_model(vehicle: VehicleSpec | str = DEFAULT_VEHICLE) -> Linear
 
 
 def dof_linear_model(
-    vehicle: VehicleSpec | str = DEFAULT_VEHICLE, dofs: Sequence[str] | None = None
+    vehicle: VehicleSpec | str = DEFAULT_VEHICLE,
+    dofs: Sequence[str] | None = None,
+    damping: str = "design",
 ) -> LinearModel:
     """The linear model of the held DOFs ``dofs`` (default the vehicle's ``held_dofs``).
 
     The rows and columns of :func:`six_dof_linear_model` for ``x = [q; q_dot]``,
     ``q = eta[dofs]``, and inputs the generalized forces of those DOFs. It is the exact
     derivative at the equilibrium with the other DOFs *free and at rest* (``M^-1`` is the
-    full 6x6 inverse, then restricted), which is what a finite-difference identification of
-    the plant measures; it neglects the other DOFs' later motion (for a surface vessel roll
-    is coupled to sway through ``M_A``: a 0.05 % effect for CSAD). For Odyssey IV's
+    full 6x6 inverse, then restricted), which with ``damping="plant"`` is what a
+    finite-difference identification of the plant measures; it neglects the other DOFs' later
+    motion (for a surface vessel roll is coupled to sway through ``M_A``: a 0.05 % effect for
+    CSAD). For Odyssey IV's
     ``(X, Z, theta)`` it equals :func:`hover_linear_model`'s state part, since ``M_A`` does
     not couple the longitudinal DOFs to the lateral ones.
     """
     spec = get_vehicle(vehicle)
     dofs = tuple(spec.held_dofs if dofs is None else dofs)
     idx = _dof_indices(dofs)
-    full = six_dof_linear_model(spec)
+    full = six_dof_linear_model(spec, damping)
     states = idx + [6 + i for i in idx]
     a = full.A[np.ix_(states, states)]
     b = full.B[np.ix_(states, idx)]
@@ -222,12 +260,14 @@ def dof_linear_model(
     return LinearModel(A=a, B=b, state_names=names, input_names=tuple(FORCE_NAMES[d] for d in dofs))
 
 
-def horizontal_linear_model(vehicle: VehicleSpec | str = "csad") -> LinearModel:
+def horizontal_linear_model(
+    vehicle: VehicleSpec | str = "csad", damping: str = "design"
+) -> LinearModel:
     """The horizontal (surge, sway, yaw) model of a surface vessel: ``dofs = (X, Y, psi)``.
 
     ``x = [X, Y, psi, Xdot, Ydot, psidot]``, inputs ``[X, Y, N]`` (N, N, N m) at the CG.
     """
-    return dof_linear_model(vehicle, ("X", "Y", "psi"))
+    return dof_linear_model(vehicle, ("X", "Y", "psi"), damping)
 
 
 def unit_angles_tuple(

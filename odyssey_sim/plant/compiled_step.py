@@ -90,7 +90,7 @@ def hydro_coefficients(hydro) -> dict[str, np.ndarray]:
     """The coefficient arrays of a :class:`~odyssey_sim.plant.hydrodynamics.Hydrodynamics`,
     in the form the compiled loop takes (MuJoCo body frame)."""
     sw = hydro.switches
-    fins = np.array(hydro.fins if sw.fin_lift else (), dtype=float).reshape(-1, 2)
+    fins = np.array(hydro.fins, dtype=float).reshape(-1, 3)
     restoring = sw.buoyancy and hydro.restoring_mj is not None
     flags = np.array(
         [sw.added_mass, sw.damping, len(fins) > 0, sw.buoyancy, restoring], dtype=np.int64

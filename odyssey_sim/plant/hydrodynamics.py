@@ -15,11 +15,13 @@ Equations (Fossen 2021, eqs. 6.1, 10.3), body frame at the CG, relative velocity
 
   plus ``M_A`` times the frame-rotation part of ``d/dt(nu_r)`` (``-w x v_r`` for the linear
   part), which MuJoCo's world-frame translational coordinates do not contain.
-* Damping ``D(nu_r) nu_r = D_L nu_r + diag(d_q) |nu_r| nu_r`` (6-DOF, with the fin heave/pitch
-  cross terms ``Z_q``, ``M_w`` in ``D_L``).
-* Fin lift of the horizontal fin pair at ``x_f``: ``Z_f = -1/2 rho S C_La |u_r| w_f`` with the
-  local heave velocity ``w_f = w_r - x_f q``; its moment is ``M_f = -x_f Z_f``. It vanishes at
-  hover (no axial flow) and couples heave and pitch in a current.
+* Damping ``D(nu_r) nu_r = D_L nu_r + diag(d_q) |nu_r| nu_r`` (6-DOF): ``D_L`` is the hull's
+  physical linear part (skin friction), *not* the design models' describing-function
+  equivalent (``Hull.design_damping``), which stands for the quadratic term already here.
+* Fins: the horizontal fin pair at ``x_f`` sees the local heave velocity ``w_f = w_r - x_f q``
+  and makes ``Z_f = -1/2 rho S (C_La |u_r| + C_D |w_f|) w_f``, its moment ``M_f = -x_f Z_f``.
+  The lift vanishes at hover (no axial flow) and couples heave and pitch in a current; the
+  plates' cross-flow drag couples them at hover.
 * Buoyancy ``B`` acts upward at the centre of buoyancy (``BG`` above the CG): with gravity
   (applied by MuJoCo at the CG) it gives the restoring moment ``W BG sin(theta)``.
 * Waterplane restoring of a surface vessel (a hull with a restoring matrix ``G``, Fossen
@@ -114,9 +116,16 @@ class Hydrodynamics:
         self.m_added = m_a
         self.d_linear = FLIP6 @ hull.linear_damping_matrix() @ FLIP6
         self.d_quadratic = np.array(hull.quadratic_damping)  # diagonal: unchanged by the flip
-        #: ``(1/2 rho S C_La, x_f)`` of each fin pair.
+        #: ``(1/2 rho S C_La, 1/2 rho S C_D, x_f)`` of each fin pair, the lift gain 0 with
+        #: ``fin_lift`` off and the drag gain 0 with ``damping`` off.
         self.fins = tuple(
-            (0.5 * hull.rho * f.area * f.lift_slope, f.x) for f in hull.fins if f.area > 0
+            (
+                0.5 * hull.rho * f.area * f.lift_slope * switches.fin_lift,
+                0.5 * hull.rho * f.area * f.drag_coefficient * switches.damping,
+                f.x,
+            )
+            for f in hull.fins
+            if f.area > 0 and (switches.fin_lift or switches.damping)
         )
         self.buoyancy_force = hull.buoyancy
         self.cb_mj = FLIP @ np.array(hull.center_of_buoyancy)
@@ -178,10 +187,10 @@ class Hydrodynamics:
             g += self.m_added[:, :3] @ np.cross(w_body, v_r)
         if sw.damping:
             g -= self.d_linear @ nu_r + self.d_quadratic * np.abs(nu_r) * nu_r
-        for fin_gain, fin_x in self.fins if sw.fin_lift else ():
+        for lift_gain, drag_gain, fin_x in self.fins:
             # MuJoCo z up: local fin heave velocity w_f = v_z + (w x r_f)_z = v_z - x_f w_y
             w_f = v_r[2] - fin_x * w_body[1]
-            f_z = -fin_gain * abs(v_r[0]) * w_f
+            f_z = -(lift_gain * abs(v_r[0]) + drag_gain * abs(w_f)) * w_f
             g[2] += f_z
             g[4] += -fin_x * f_z
         if sw.buoyancy:
@@ -285,9 +294,10 @@ def _compile_apply(h: Hydrodynamics):
             lines.append(
                 f"    g{i} -= {_lin(h.d_linear, i, nu)} + ({dq!r}) * abs({nu[i]}) * {nu[i]}"
             )
-    for fin_gain, fin_x in h.fins if sw.fin_lift else ():
+    for lift_gain, drag_gain, fin_x in h.fins:
         lines += [
-            f"    fz = -({fin_gain!r}) * abs(ur) * (wr - ({fin_x!r}) * wy)",
+            f"    wf = wr - ({fin_x!r}) * wy",
+            f"    fz = -(({lift_gain!r}) * abs(ur) + ({drag_gain!r}) * abs(wf)) * wf",
             "    g2 += fz",
             f"    g4 -= ({fin_x!r}) * fz",
         ]

@@ -18,6 +18,10 @@ which cancels the ``d h`` term exactly (``2 d h/2 - d h = 0``) and leaves the sm
 ``O(h^2)`` error (``-c h^2 / 2``). ``B`` is a plain central difference (the thrust enters
 linearly). The assembly is locked to the hull (its servo is stiff: 10 ms velocity-loop time
 constant), as in the analytic model's composite inertia.
+
+What is identified is the plant's derivative at rest: its damping is the hull's physical
+linear part ``D_L`` alone, the drag being second order. Its analytic counterpart is therefore
+the model with ``damping="plant"``, not the design model (:mod:`odyssey_sim.linear.model`).
 """
 
 from __future__ import annotations
@@ -44,7 +48,8 @@ def linearize_mujoco(
     (``A`` with the Richardson step of the module docstring; ``state_step`` is its ``h``).
 
     The inputs are the ideal force ``(u_U, u_V)`` at the vehicle's ideal-wrench point (the
-    analytic model's inputs), so the plant is built with the ideal-wrench actuators.
+    analytic model's inputs), so the plant is built with the ideal-wrench actuators. The
+    analytic counterpart is ``hover_linear_model(v, damping="plant")``.
     """
     sim = simulator or Simulator(vehicle, ideal_wrench=True)
     x0 = np.zeros(6)
@@ -123,7 +128,7 @@ def linearize_mujoco_dofs(
     equilibrium, with the thrusters (``all_thrusters`` order, units at ``angles``) as inputs.
 
     ``A`` by the Richardson central difference of the module docstring, ``B`` by a plain one.
-    The analytic counterpart is ``dof_linear_model(v, dofs)`` with inputs
+    The analytic counterpart is ``dof_linear_model(v, dofs, damping="plant")`` with inputs
     ``B @ thruster_input_matrix(v, dofs, angles)`` (:mod:`odyssey_sim.linear.model`).
     """
     sim = simulator or Simulator(vehicle)

@@ -200,9 +200,9 @@ def run(  # noqa: PLR0913 - one flat signature for the compiled loop
                 g[i] -= s + dq[i] * abs(nu_r[i]) * nu_r[i]
         if fin:
             for k in range(fins.shape[0]):
-                fin_gain = fins[k, 0]
-                fin_x = fins[k, 1]
-                fz = -fin_gain * abs(ur) * (wr - fin_x * wy)
+                fin_x = fins[k, 2]
+                wf = wr - fin_x * wy
+                fz = -(fins[k, 0] * abs(ur) + fins[k, 1] * abs(wf)) * wf
                 g[2] += fz
                 g[4] -= fin_x * fz
         if buoy:

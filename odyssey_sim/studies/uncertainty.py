@@ -13,9 +13,9 @@ factor                   fields scaled       range        distribution / reasoni
 ``m_qdot``               M_qdot              1 ± 0.25     ±25 % is the usual spread of such
 ``added_mass_cross``     Z_qdot and M_wdot   1 ± 0.25     estimates against tests. One common
                                                           factor keeps ``M_A`` symmetric.
-``x_u``, ``z_w``,        linear damping      1 ± 0.40     uniform. [G] describing-function
-``m_q``                                                   "hover floor" and drag coefficients are
-``damping_cross``        Z_q and M_w         1 ± 0.40     the least known numbers (±40 %).
+``x_u``, ``z_w``,        linear damping      1 ± 0.40     uniform. [G] the Stokes-layer skin
+``m_q``                  (skin friction)                  friction and the drag coefficients are
+``fin_drag``             fin C_D             1 ± 0.40     the least known numbers (±40 %).
 ``x_uu``, ``z_ww``,      quadratic drag      1 ± 0.40
 ``m_qq``
 ``bg``                   BG                  1 ± 0.20     uniform. [G] ballast / payload changes.
@@ -71,7 +71,7 @@ FACTOR_FIELDS: dict[str, tuple[str, ...]] = {
     "x_u": ("x_u",),
     "z_w": ("z_w",),
     "m_q": ("m_q",),
-    "damping_cross": ("z_q", "m_w"),
+    "fin_drag": ("fin_drag_coefficient",),
     "x_uu": ("x_uu",),
     "z_ww": ("z_ww",),
     "m_qq": ("m_qq",),
@@ -79,7 +79,7 @@ FACTOR_FIELDS: dict[str, tuple[str, ...]] = {
 }
 FACTOR_NAMES: tuple[str, ...] = tuple(FACTOR_FIELDS)
 _ADDED_MASS = ("x_udot", "z_wdot", "m_qdot", "added_mass_cross")
-_DAMPING = ("x_u", "z_w", "m_q", "damping_cross", "x_uu", "z_ww", "m_qq")
+_DAMPING = ("x_u", "z_w", "m_q", "fin_drag", "x_uu", "z_ww", "m_qq")
 
 
 def check_count(value: object, name: str) -> int:

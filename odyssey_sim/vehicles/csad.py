@@ -49,6 +49,7 @@ from dataclasses import dataclass
 
 import numpy as np
 
+from odyssey_sim.vehicles.drag import describing_function_damping, stokes_shear_coefficient
 from odyssey_sim.vehicles.spec import AzimuthUnit, Hull, IdealWrench, Thruster, VehicleSpec
 
 #: Names of the six thrusters, bow to stern (MCSimPython's numbering 1..6).
@@ -113,12 +114,19 @@ class CSADParams:
     # T L^4 / 32 of the same cross-flow drag.
     cd_surge: float = 0.5  # [G]
     cd_sway: float = 1.0  # [G]
-    # Linear "station-keeping floor": describing-function equivalents 8/(3 pi) d a of the
-    # quadratic terms at [G] amplitudes 0.05 m/s (surge, sway; a model-scale DP drift) and
-    # 0.05 rad/s (yaw) [F]. Potential (radiation) damping is negligible at these frequencies
-    # (it vanishes as omega -> 0).
+    # Design model only: the "station-keeping floor", describing-function equivalents
+    # 8/(3 pi) d a of the quadratic terms at [G] amplitudes 0.05 m/s (surge, sway; a
+    # model-scale DP drift) and 0.05 rad/s (yaw) [F], on top of the plant's linear part.
+    # Potential (radiation) damping is negligible at these frequencies (it vanishes as
+    # omega -> 0).
     amplitude_speed: float = 0.05  # m/s [G]
     amplitude_yaw_rate: float = 0.05  # rad/s [G]
+    # Plant, horizontal linear part: laminar Stokes-layer shear rho sqrt(omega nu / 2)
+    # (odyssey_sim.vehicles.drag) on the wetted box L (B + 2T) [F] for surge and sway, and
+    # its moment, the same shear times int x^2 dS = S L^2 / 12, for yaw [F]; at [G] a DP
+    # closed-loop frequency of 0.5 rad/s, in the basin's fresh water at 15 C [S].
+    kinematic_viscosity: float = 1.14e-6  # m^2/s [S] fresh water at 15 C (ITTC 2011)
+    skin_friction_frequency: float = 0.5  # rad/s [G]
     # Heave, roll, pitch: linear damping from a damping ratio zeta of the hydrostatic mode,
     # d = 2 zeta sqrt(G_ii (M_ii + A_ii)) [F] on [G] ratios: heave and pitch 0.2 (radiation
     # damping of a ship near its heave/pitch resonance is strong), roll 0.05 (ships roll with
@@ -164,7 +172,7 @@ class CSADParams:
             "rho gravity mass ixx iyy izz a11 a22 a33 a44 a55 a66 g33 g44 g55 length beam "
             "draft cd_surge cd_sway amplitude_speed amplitude_yaw_rate max_thrust "
             "azimuth_rate_limit propeller_accel_limit pod_mass pod_inertia "
-            "servo_time_constant servo_kp"
+            "servo_time_constant servo_kp kinematic_viscosity skin_friction_frequency"
         ).split()
         for name in positive:
             if getattr(self, name) <= 0:
@@ -226,23 +234,37 @@ class CSADParams:
         return np.array([d_u, d_v, 0.0, 0.0, 0.0, d_r])
 
     def linear_damping_matrix(self) -> np.ndarray:
-        """``D_L`` (6x6) [F]: horizontal describing-function floor, vertical damping ratios."""
-        df = 8.0 / (3.0 * math.pi)
-        d_q = self.quadratic_damping()
+        """The plant's ``D_L`` (6x6) [F]: horizontal Stokes-layer skin friction, vertical
+        damping ratios."""
         m = self.rigid_body_mass_matrix() + self.added_mass_matrix()
         g = self.restoring_matrix()
 
         def modal(i: int, zeta: float) -> float:
             return 2.0 * zeta * math.sqrt(g[i, i] * m[i, i])
 
+        shear = stokes_shear_coefficient(
+            self.rho, self.kinematic_viscosity, self.skin_friction_frequency
+        )
+        wetted = self.length * (self.beam + 2.0 * self.draft)
         return np.diag(
             [
-                df * d_q[0] * self.amplitude_speed,
-                df * d_q[1] * self.amplitude_speed,
+                shear * wetted,
+                shear * wetted,
                 modal(2, self.zeta_heave),
                 modal(3, self.zeta_roll),
                 modal(4, self.zeta_pitch),
-                df * d_q[5] * self.amplitude_yaw_rate,
+                shear * wetted * self.length**2 / 12.0,
+            ]
+        )
+
+    def design_damping_matrix(self) -> np.ndarray:
+        """The design models' damping (6x6) [F]: ``D_L`` plus the describing-function floor
+        ``8/(3 pi) d a`` of the horizontal quadratic drag."""
+        amplitudes = np.array([self.amplitude_speed] * 3 + [self.amplitude_yaw_rate] * 3)
+        return self.linear_damping_matrix() + np.diag(
+            [
+                describing_function_damping(d, a)
+                for d, a in zip(self.quadratic_damping(), amplitudes, strict=True)
             ]
         )
 
@@ -276,6 +298,7 @@ def csad_hull(params: CSADParams = DEFAULT_CSAD_PARAMS) -> Hull:
         added_mass=params.added_mass_matrix(),
         linear_damping=params.linear_damping_matrix(),
         quadratic_damping=tuple(params.quadratic_damping()),
+        design_damping=params.design_damping_matrix(),
         buoyancy=params.weight,
         center_of_buoyancy=(0.0, 0.0, 0.0),
         length=params.length,

@@ -24,13 +24,15 @@ STARBOARD = (0.0, 1.0, 0.0)
 
 
 def hull_of(params: VehicleParams) -> Hull:
-    """The :class:`Hull` of ``params`` (mass, inertia, ``M_A``, ``D_L``, drag, buoyancy, fins)."""
+    """The :class:`Hull` of ``params``: mass, inertia, ``M_A``, plant and design damping, drag,
+    buoyancy, fins."""
     return Hull(
         mass=params.mass,
         inertia=(params.ixx, params.iyy, params.izz),
         added_mass=params.added_mass_matrix(),
         linear_damping=params.linear_damping_matrix(),
         quadratic_damping=tuple(params.quadratic_damping()),
+        design_damping=params.design_damping_matrix(),
         buoyancy=params.buoyancy,
         center_of_buoyancy=tuple(params.center_of_buoyancy),
         length=params.length,
@@ -41,6 +43,7 @@ def hull_of(params: VehicleParams) -> Hull:
                 area=params.fin_area,
                 lift_slope=params.fin_lift_slope,
                 aspect_ratio=params.fin_aspect_ratio,
+                drag_coefficient=params.fin_drag_coefficient,
             ),
         ),
         rho=params.rho,

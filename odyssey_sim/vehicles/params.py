@@ -23,6 +23,8 @@ from dataclasses import dataclass, field
 
 import numpy as np
 
+from odyssey_sim.vehicles.drag import DESCRIBING_FUNCTION_QUADRATIC, describing_function_damping
+
 RHO_SEAWATER = 1025.0  # kg/m^3 [S] standard seawater
 GRAVITY = 9.81  # m/s^2 [S]
 
@@ -75,26 +77,35 @@ class VehicleParams:
     m_wdot: float = -38.5  # kg m [F]
 
     # ---- damping ------------------------------------------------------------------------
-    # Linear "hover floor": describing-function equivalents 8/(3 pi) * d * amplitude of the
-    # quadratic terms below at amplitudes [G] 0.1 m/s and 5 deg at 1.53 rad/s [F]. They are
-    # what the paper's representative linear model needs (pitch mode damping ratio ~0.02) and
-    # the plant keeps them, so analytic and identified linear models describe the same plant.
-    x_u: float = -4.3  # N s/m [F]
-    y_v: float = -44.2  # N s/m [F] 8/(3pi) * 520.9 * 0.1 (hull cross-flow only)
-    z_w: float = -48.3  # N s/m [F]
-    k_p: float = -1.0  # N m s [G] skin friction in roll, small
-    m_q: float = -12.6  # N m s [F]
-    n_r: float = -10.0  # N m s [F] 8/(3pi) * 88.5 * 0.1335 (hull only)
-    z_q: float = -3.2  # N s [F] fin cross term
-    m_w: float = -3.2  # N s [F] fin cross term
+    # The plant's linear damping is the laminar Stokes-layer friction of the hull at hover
+    # amplitudes, :mod:`odyssey_sim.vehicles.drag` [F] on the [S] viscosity below at the
+    # pitch mode's omega = 1.53 rad/s [S] (paper); the fins' own Stokes layer (0.14 N s/m) is
+    # neglected. It is linear in velocity; the quadratic drag below is added to it, and the
+    # design model uses their describing-function equivalent (:meth:`design_damping_matrix`).
+    kinematic_viscosity: float = 1.19e-6  # m^2/s [S] seawater at 15 C (ITTC 2011)
+    x_u: float = -3.25  # N s/m [F] tangential shear on the 3.32 m^2 wetted area
+    y_v: float = -6.24  # N s/m [F] Stokes-Wang cross-flow, c_w pi D L / 4
+    z_w: float = -6.24  # N s/m [F] as y_v
+    k_p: float = -0.245  # N m s [F] tangential shear, slender-body strip
+    m_q: float = -1.56  # N m s [F] c_w pi D (L/2)^3 / 8
+    n_r: float = -1.56  # N m s [F] as m_q
+    z_q: float = 0.0  # N s [F] c_w int D(x) x dx = 0: the spheroid is fore-aft symmetric
+    m_w: float = 0.0  # N s [F]
     # Quadratic drag, 1/2 rho C_D A [F] on [G] coefficients: axial C_D 0.3 on the frontal
-    # area, hull cross-flow C_D 1.0 on the planform pi L D / 4, fin plate C_D 1.2 on 0.072 m^2.
+    # area, hull cross-flow C_D 1.0 on the planform pi L D / 4 (hull only: the fins' drag acts
+    # at their station, ``fin_drag_coefficient``).
     x_uu: float = -50.6  # N s^2/m^2 [F]
-    y_vv: float = -520.9  # N s^2/m^2 [F] hull only
-    z_ww: float = -565.5  # N s^2/m^2 [F] hull 520.9 + fins 44.3
+    y_vv: float = -520.9  # N s^2/m^2 [F]
+    z_ww: float = -520.9  # N s^2/m^2 [F]
     k_pp: float = -2.0  # N m s^2 [G]
-    m_qq: float = -111.2  # N m s^2 [F] strip integral of the cross-flow drag times |x|^3
-    n_rr: float = -88.5  # N m s^2 [F] hull only
+    m_qq: float = -88.4  # N m s^2 [F] strip integral of the cross-flow drag times |x|^3
+    n_rr: float = -88.4  # N m s^2 [F] as m_qq
+    # Describing-function amplitudes of the design model ("hover floor") [G]: 0.1 m/s (surge,
+    # sway, heave, and the fins' local cross-flow) and the pitch rate of a 5 deg oscillation
+    # [G] at 1.53 rad/s [S] (roll and yaw rates too). They make the paper's "lightly damped
+    # mode" (pitch damping ratio ~0.03).
+    hover_speed_amplitude: float = 0.1  # m/s [G]
+    hover_rate_amplitude: float = 0.1335  # rad/s [F] 0.0873 rad x 1.53 rad/s
 
     # ---- horizontal fin pair -------------------------------------------------------------
     fin_area: float = 0.072  # m^2, both fins [G]
@@ -103,6 +114,9 @@ class VehicleParams:
     # Lift slope, Helmbold/Prandtl low-aspect-ratio formula:
     # C_La = pi AR / (1 + sqrt(1 + (AR/2)^2)) [F] -> 2.41 /rad for AR = 1.8.
     fin_lift_slope: float = 2.41  # 1/rad [F]
+    # Cross-flow drag of the fin plates, 1/2 rho C_D S |w_f| w_f at the fin station [G]: a
+    # flat plate normal to the flow, C_D 1.2 (Hoerner 1965, ch. 3).
+    fin_drag_coefficient: float = 1.2  # [G]
 
     # ---- actuators ------------------------------------------------------------------------
     # Pitching assembly axis ("near the centre of the body", paper Fig. 1) [G]: shaft at CB
@@ -161,7 +175,11 @@ class VehicleParams:
         for name in positive:
             if getattr(self, name) <= 0:
                 raise ValueError(f"parameter {name!r} must be > 0, got {getattr(self, name)!r}")
-        nonneg = "fin_area fin_lift_slope thrust_time_constant thruster_half_spacing".split()
+        nonneg = (
+            "fin_area fin_lift_slope fin_drag_coefficient thrust_time_constant "
+            "thruster_half_spacing kinematic_viscosity hover_speed_amplitude "
+            "hover_rate_amplitude"
+        ).split()
         for name in nonneg:
             if getattr(self, name) < 0:
                 raise ValueError(f"parameter {name!r} must be >= 0, got {getattr(self, name)!r}")
@@ -253,6 +271,30 @@ class VehicleParams:
     def quadratic_damping(self) -> np.ndarray:
         """Diagonal quadratic drag coefficients d_i (6,), force_i = ``-d_i |nu_i| nu_i``."""
         return -np.array([self.x_uu, self.y_vv, self.z_ww, self.k_pp, self.m_qq, self.n_rr])
+
+    @property
+    def fin_drag(self) -> float:
+        """Fin-pair cross-flow drag ``d_f = 1/2 rho C_D S`` (N s^2/m^2) on ``|w_f| w_f``."""
+        return 0.5 * self.rho * self.fin_drag_coefficient * self.fin_area
+
+    def design_damping_matrix(self) -> np.ndarray:
+        """Design-model linear damping (6x6): ``D_L`` plus the describing-function equivalent
+        ``8/(3 pi) d a`` of every quadratic term at the hover amplitudes.
+
+        The hull's diagonal terms use ``hover_speed_amplitude`` (u, v, w) and
+        ``hover_rate_amplitude`` (p, q, r). The fins' drag ``d_f |w_f| w_f`` on the local
+        cross-flow ``w_f = w - x_f q`` becomes ``k_f w_f`` with ``k_f = 8/(3 pi) d_f a``, i.e.
+        ``k_f [[1, -x_f], [-x_f, x_f^2]]`` in the (w, q) rows and columns (force ``-k_f w_f``,
+        its pitch moment ``-x_f`` times that): the heave/pitch coupling of the fin area.
+        """
+        amplitudes = np.array([self.hover_speed_amplitude] * 3 + [self.hover_rate_amplitude] * 3)
+        d = self.linear_damping_matrix() + np.diag(
+            DESCRIBING_FUNCTION_QUADRATIC * self.quadratic_damping() * amplitudes
+        )
+        k_f = describing_function_damping(self.fin_drag, self.hover_speed_amplitude)
+        x_f = self.fin_x
+        d[np.ix_([2, 4], [2, 4])] += k_f * np.array([[1.0, -x_f], [-x_f, x_f * x_f]])
+        return d
 
     def restoring_stiffness_pitch(self) -> float:
         """W * BG (N m / rad): the hydrostatic pitch (and roll) stiffness at neutral buoyancy."""

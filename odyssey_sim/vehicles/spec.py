@@ -168,18 +168,26 @@ class IdealWrench:
 
 @dataclass(frozen=True)
 class FinPair:
-    """A horizontal fin pair at ``x`` (m): lift ``-1/2 rho S C_La |u_r| w_f`` (heave/pitch)."""
+    """A horizontal fin pair at ``x`` (m) of planform ``area`` S (m^2, both fins).
+
+    On the local cross-flow ``w_f = w_r - x q`` it makes the heave force ``-1/2 rho S (C_La
+    |u_r| + C_D |w_f|) w_f``: lift (zero at hover, no axial flow) plus the plates' cross-flow
+    drag ``drag_coefficient`` ``C_D`` (default 0: none), both acting at the fin station, so
+    their pitch moment is ``-x`` times the force.
+    """
 
     x: float
     area: float
     lift_slope: float
     aspect_ratio: float
+    drag_coefficient: float = 0.0
 
     def __post_init__(self) -> None:
         real_number(self.x, "fin.x")
         positive_number(self.area, "fin.area", allow_zero=True)
         positive_number(self.lift_slope, "fin.lift_slope", allow_zero=True)
         positive_number(self.aspect_ratio, "fin.aspect_ratio")
+        positive_number(self.drag_coefficient, "fin.drag_coefficient", allow_zero=True)
 
 
 @dataclass(frozen=True)
@@ -190,6 +198,13 @@ class Hull:
     ``added_mass`` ``M_A`` and ``linear_damping`` ``D_L`` are 6x6; ``quadratic_damping`` the
     diagonal ``d`` of ``diag(d)|nu|nu``; ``buoyancy`` ``B`` (N) acts up at
     ``center_of_buoyancy``; ``length``/``diameter`` give the visual ellipsoid.
+
+    Damping: the plant applies ``D_L nu_r + diag(d)|nu_r|nu_r`` (and the fins' drag), so
+    ``D_L`` is the physical linear part only (skin friction, radiation) — the derivative at
+    rest. ``design_damping`` (6x6, default ``D_L``) is what linear *design* models use instead:
+    ``D_L`` plus the describing-function equivalent of the quadratic terms at the amplitudes
+    the vehicle works at (:mod:`odyssey_sim.vehicles.drag`). Keeping the two apart stops the
+    plant from counting its drag twice.
 
     Surface vessels
     ---------------
@@ -221,6 +236,7 @@ class Hull:
     length: float
     diameter: float
     fins: tuple[FinPair, ...] = ()
+    design_damping: Matrix6 | None = None
     rho: float = 1025.0
     gravity: float = 9.81
     restoring: Matrix6 | None = None
@@ -253,9 +269,19 @@ class Hull:
         m_total = self.rigid_body_mass_matrix() + self.added_mass_matrix()
         if not np.allclose(m_total, m_total.T) or np.linalg.eigvalsh(m_total).min() <= 0:
             raise InputError("hull: M_RB + M_A is not symmetric positive definite")
-        d_lin = self.linear_damping_matrix()
-        if np.linalg.eigvalsh(0.5 * (d_lin + d_lin.T)).min() < -1e-12:
-            raise InputError("hull: linear damping is not positive semidefinite (creates energy)")
+        if self.design_damping is not None:
+            object.__setattr__(
+                self, "design_damping", _matrix6(self.design_damping, "hull.design_damping")
+            )
+        for attr, d_lin in (
+            ("linear_damping", self.linear_damping_matrix()),
+            ("design_damping", self.design_damping_matrix()),
+        ):
+            if np.linalg.eigvalsh(0.5 * (d_lin + d_lin.T)).min() < -1e-12:
+                raise InputError(
+                    f"hull.{attr} is not positive semidefinite (it would create energy)",
+                    f"hull.{attr}",
+                )
         for attr in ("beam", "draft"):
             if getattr(self, attr) is not None:
                 positive_number(getattr(self, attr), f"hull.{attr}")
@@ -291,8 +317,14 @@ class Hull:
         return np.array(self.added_mass)
 
     def linear_damping_matrix(self) -> np.ndarray:
-        """``D_L`` (6x6)."""
+        """``D_L`` (6x6): the plant's linear damping."""
         return np.array(self.linear_damping)
+
+    def design_damping_matrix(self) -> np.ndarray:
+        """The design models' linear damping (6x6): ``design_damping``, else ``D_L``."""
+        if self.design_damping is None:
+            return self.linear_damping_matrix()
+        return np.array(self.design_damping)
 
     def restoring_matrix(self) -> np.ndarray:
         """``G`` (6x6) of a floating hull, zeros for a submerged one (module: Surface vessels)."""
