@@ -21,6 +21,8 @@ hull = Hull(
     added_mass=np.diag([4.0, 50.0, 50.0, 0.1, 3.0, 3.0]),  # M_A [G]
     linear_damping=np.diag([3.0, 20.0, 20.0, 0.5, 3.0, 3.0]),  # D_L [G]
     quadratic_damping=(10.0, 80.0, 80.0, 0.5, 8.0, 8.0),  # [G]
+    # design_damping (what the linear designs use) defaults to D_L; Odyssey IV's adds the
+    # drag's describing function, odyssey_sim.vehicles.drag.describing_function_damping
     buoyancy=mass * 9.81,  # neutral
     center_of_buoyancy=(0.0, 0.0, -0.03),  # CB 3 cm above the CG (z down) [G]
     length=1.2,

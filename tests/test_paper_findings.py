@@ -1,33 +1,30 @@
 """The paper's findings (Figs. 2 and 4, the cycle-time sweep) reproduced on our MuJoCo plant.
 
-Numbers measured on this plant (default scenario: 0.3 m, 0.3 m, 5 deg; 30 s; 2 ms step; lag on):
+Numbers measured on this plant (default scenario: 0.3 m, 0.3 m, 5 deg; 30 s; 2 ms step; lag on;
+the plant's damping counted once, docs/findings.md section 13, where the numbers before that
+are kept too):
 
-* Fig. 2, direct LQR vs nonlinear thruster at Δt = 1.0 s: X zero crossings 0 vs 3, effort
-  236 vs 643 N s (2.7x), force-direction travel 4.1 vs 164 rad, theta settles at 6.2 vs 23.8 s.
-  Peak thrust ratio 1.06 (188 vs 200 N): the paper's "up to four times" does NOT reproduce
-  because our 200 N limit caps the nonlinear controller and the direct LQR was chosen to peak
-  just under it; the effort ratio (2.7x at 1.0 s, 13.8x at 1.1 s) carries the claim instead.
-* Δt = 1.1 s: theta never settles (unacceptable); Δt = 1.0 s: settles. Initial assembly angle
-  0 vs pi/2: theta settling 23.8 vs 8.3 s.
-* Sweep 0.6-1.6 s: nonlinear thruster acceptable only at 0.7 and 1.0 s (theta never settles in
-  the 0.1 deg band at 0.6, 0.8, 0.9 s — "unpredictable", but not "reduced for faster cycles"
-  as the paper says), unacceptable at every Δt >= 1.1 s; split-ZOH acceptable at all of them.
-* Fig. 4: split-ZOH settles (X, Z, theta: 10.9, 10.6, 18.9 s); mean |u_i - u_{i-1}| 14.2 N
+* Fig. 2, direct LQR vs nonlinear thruster at Δt = 1.0 s: X zero crossings 0 vs 4, effort
+  247 vs 935 N s (3.8x), force-direction travel 4.6 vs 154 rad, theta settles at 6.0 vs 29.3 s.
+  Peak thrust ratio 1.57 (200 vs 128 N): the paper's "up to four times" does NOT reproduce
+  because our 200 N limit caps the nonlinear controller; the effort ratio (3.8x at 1.0 s,
+  13x at 1.1 s) carries the claim instead.
+* Δt = 1.1 s: theta never settles (unacceptable); Δt = 1.0 s: settles, barely (every DOF after
+  26 s). Initial assembly angle 0 vs pi/2: theta settling 29.3 vs 7.7 s.
+* Sweep 0.6-1.6 s: split-ZOH acceptable from 0.7 s on (at 0.6 s theta misses its band within
+  the run); the nonlinear thruster's effort jumps 3.0x from 1.1 s on, and where it still
+  counts as acceptable past 1.0 s it enters its bands only after 27 s.
+* Fig. 4: split-ZOH settles (X, Z, theta: 13.5, 10.7, 24.5 s); mean |u_i - u_{i-1}| 16.2 N
   with b = 1e-2. "b = 0 damps better" reproduces with the thrust lag off (X/Z/theta
-  6.1/6.7/8.2 s vs 7.7/6.4/12.9 s); with the 68 ms lag on b = 0 settles X earlier (9.6 vs
-  10.9 s) and theta about equally (18.7 vs 18.9 s). Re-measured for issue 12, which starts the
-  assembly on the design's phase (-pi/4) instead of 0: the 0.1 s backwards spin at the start
-  had made b = 0's pitch settle later (20.3 s) than b = 1e-2's.
-* Discrete model vs MuJoCo at t_k (RMS gap over 20 s, fraction of the initial offset, X/Z/theta;
-  re-measured for issue 12 with the units started on the design's phase):
-  phase "centered": exact 0.094/0.035/0.061 (lag on), 0.006/0.034/0.054 (lag off); quarter-axis
-  0.111/0.031/0.077 (on), 0.007/0.046/0.062 (off) — about equal, because centred quarters
-  differ from the truth by a sinc(pi/4) gain only. Phase "start" (the literal eq. 6 reading):
-  exact 0.094/0.031/0.066 vs quarter-axis 1.93/1.82/0.31 (on), 0.39/0.21/0.18 (off), and the
-  quarter-axis design never settles (it is unstable on the exact rotating model, spectral
-  radius 1.024, and now warns): exact << quarter-axis there. The thrust lag dominates the
-  X gap (0.09 vs 0.01); the theta gap (~5 %) is the assembly's spin-up reaction torque and the
-  quadratic drag, absent from the linear model.
+  6.0/9.0/10.6 s vs 7.6/11.1/14.7 s); with the 68 ms lag on b = 0 settles X and Z earlier
+  (9.2/9.4 vs 13.5/10.7 s) and theta later (28.2 vs 24.5 s).
+* Discrete model vs MuJoCo at t_k (RMS gap over 20 s, fraction of the initial offset,
+  X/Z/theta): phase "start" exact 0.101/0.023/0.089 (lag on), 0.008/0.015/0.049 (lag off);
+  quarter-axis 1.82/2.37/0.36 (on), 0.60/0.33/0.20 (off), and the quarter-axis design never
+  settles (spectral radius 1.021 on the exact rotating model; it warns). Centred quarters are
+  about equal to the exact model (a sinc(pi/4) gain apart). The thrust lag dominates the X gap;
+  the theta gap is the plant's amplitude-dependent damping against the design model's 5 deg
+  describing function, and the assembly's spin-up reaction torque.
 """
 
 from __future__ import annotations
@@ -68,7 +65,7 @@ def test_fig2_nonlinear_mapping_degrades_surge_and_uses_more_thrust(fig2):
     effort = nl.metrics["thrust_effort_Ns"] / lqr.metrics["thrust_effort_Ns"]
     assert effort > 2.0, effort
     assert nl.metrics["azimuth_travel_rad"] > 10 * lqr.metrics["azimuth_travel_rad"]
-    # Peak thrust: the paper saw "up to four times"; measured 199.8 N vs 125.3 N = 1.59x (the
+    # Peak thrust: the paper saw "up to four times"; measured 199.8 N vs 127.6 N = 1.57x (the
     # nonlinear mapping sits at the 200 N limit; the lagged ideal force of the direct LQR peaks
     # lower). More thrust, but not 4x.
     peak = nl.metrics["peak_thrust_N"] / lqr.metrics["peak_thrust_N"]
