@@ -91,3 +91,25 @@ def test_runner_scores_the_controllers_held_dofs():
     ctrl.held_dofs = ("X", "Z", "theta", "phi")
     result = run_closed_loop(ctrl, "station-keeping", duration=0.5)
     assert set(result.metrics["settling_time_s"]) == {"X", "Z", "theta", "phi"}
+
+
+def test_every_command_defaults_to_the_vehicles_own_scenario(tmp_path):
+    """run, sweep and view pick the vehicle's default scenario when --scenario is not given (a
+    surface vessel's is surface-dp: Odyssey's 'default' offsets Z and theta of a ship that
+    floats at its waterline); an explicit one is checked and kept."""
+    from odyssey_sim.cli import common
+
+    assert common.scenario_or_vehicle_default(None, "csad") == "surface-dp"
+    assert common.scenario_or_vehicle_default(None, "odyssey4") == "default"
+    assert common.scenario_or_vehicle_default("current", "csad") == "current"
+    with pytest.raises(InputError, match="--scenario"):
+        common.scenario_or_vehicle_default("nope", "csad")
+    # the sweep on csad without --scenario runs surface-dp: its held DOFs are X, Y, psi
+    out = tmp_path / "sweep.json"
+    cmd = [sys.executable, "-m", "odyssey_sim.cli", "sweep", "--controller", "split-zoh"]
+    cmd += ["--vehicle", "csad", "--cycle", "4", "--duration", "8", "--workers", "1"]
+    proc = subprocess.run([*cmd, "--metrics", str(out)], capture_output=True, text=True)
+    assert proc.returncode == 0, proc.stderr
+    runs = json.loads(out.read_text())
+    assert set(runs[0]["settling_time_s"]) == {"X", "Y", "psi"}
+    assert "every held DOF settles" in proc.stdout

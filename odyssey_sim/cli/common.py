@@ -15,6 +15,7 @@ from __future__ import annotations
 import argparse
 import math
 from collections.abc import Callable
+from typing import Any
 
 from odyssey_sim import validation
 from odyssey_sim.errors import InputError
@@ -168,6 +169,17 @@ def scenario_names() -> tuple[str, ...]:
 def check_scenario(name: str, flag: str = "--scenario") -> None:
     """A registered scenario name, else InputError naming ``flag`` and the choices."""
     validation.choice(name, flag, scenario_names())
+
+
+def scenario_or_vehicle_default(scenario: str | None, vehicle: Any) -> str:
+    """``scenario`` checked, or when ``None`` the vehicle's own default scenario (a surface
+    vessel's is ``surface-dp``): every command that runs a vehicle picks the same one."""
+    if scenario is None:
+        from odyssey_sim.vehicles.catalog import get_vehicle
+
+        scenario = get_vehicle(vehicle).default_scenario
+    check_scenario(scenario)
+    return scenario
 
 
 def check_controller(name: str, flag: str = "--controller") -> None:

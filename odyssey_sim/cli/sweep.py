@@ -35,7 +35,10 @@ def add_parser(sub: Any) -> None:
         f"(0, {common.MAX_CYCLE_S:g}], at most {MAX_SWEEP_POINTS} of them",
     )
     sweep.add_argument(
-        "--scenario", default="default", help=f"one of {', '.join(common.scenario_names())}"
+        "--scenario",
+        default=None,
+        help=f"one of {', '.join(common.scenario_names())} (default: the vehicle's, see "
+        "`odyssey-sim vehicles`: default for odyssey4, surface-dp for csad)",
     )
     sweep.add_argument(
         "--duration",
@@ -70,7 +73,7 @@ def preflight(args: argparse.Namespace) -> tuple[list[float], float]:
     from odyssey_sim.studies.sweep import parse_cycle_range
 
     common.check_controller(args.controller)
-    common.check_scenario(args.scenario)
+    args.scenario = common.scenario_or_vehicle_default(args.scenario, args.vehicle)
     cycles = parse_cycle_range(args.cycle, name="--cycle")
     duration = (
         args.duration if args.duration is not None else get_scenario(args.scenario).duration_s
@@ -128,7 +131,7 @@ def handle(args: argparse.Namespace) -> int:
         outputs.commit()
     print(format_metrics_table(runs))
     ok = [c for c, m in zip(cycles, runs, strict=True) if acceptable(m)]
-    print(f"acceptable (all of X, Z, theta settle, no divergence) at Δt = {ok or 'none'}")
+    print(f"acceptable (every held DOF settles, no divergence) at Δt = {ok or 'none'}")
     if metrics is not None:
         print(f"metrics written to {metrics.target}")
     return 1 if any(m["diverged"] for m in runs) else 0

@@ -37,7 +37,11 @@ def add_parser(sub: Any) -> None:
         "(default: none, open loop)",
     )
     p.add_argument("--vehicle", help="vehicle name (default: the controller's, or odyssey4)")
-    p.add_argument("--scenario", default="default", help=f"one of {scenarios}")
+    p.add_argument(
+        "--scenario",
+        default=None,
+        help=f"one of {scenarios} (default: the vehicle's, as for run)",
+    )
     p.add_argument(
         "--speed",
         type=common.number("--speed", low=0.0, low_open=True, high=MAX_SPEED),
@@ -67,7 +71,8 @@ def add_parser(sub: Any) -> None:
 
 
 def handle(args: argparse.Namespace) -> int:
-    common.check_scenario(args.scenario)
+    if args.scenario is not None:
+        common.check_scenario(args.scenario)
     options = run_cli.controller_options(args)
     if args.controller is None and options:
         flag = next(f for f, o in run_cli.CONTROLLER_FLAGS.items() if o in options)
@@ -93,6 +98,8 @@ def handle(args: argparse.Namespace) -> int:
         if args.duration is not None:
             run_cli.check_cycle_fits(options, args.duration)
         controller = run_cli.build_controller(args.controller, options)
+    shown = vehicle or (controller.vehicle if controller is not None else get_vehicle())
+    args.scenario = common.scenario_or_vehicle_default(args.scenario, shown)
     if not os.environ.get("DISPLAY") and not os.environ.get("WAYLAND_DISPLAY"):
         raise InputError("the viewer needs a display (DISPLAY is not set)", "DISPLAY")
     result = view(
