@@ -167,8 +167,9 @@ def single_unit(vehicle: VehicleSpec, controller: str) -> AzimuthUnit:
     """The vehicle's one azimuth unit, for the one-unit designs of the paper."""
     if len(vehicle.azimuth_units) != 1:
         raise InputError(
-            f"controller {controller!r} is the paper's one-unit design; vehicle "
-            f"{vehicle.name!r} has {len(vehicle.azimuth_units)} azimuth units"
+            f"vehicle {vehicle.name!r} has {len(vehicle.azimuth_units)} azimuth units; "
+            f"controller {controller!r} is the paper's one-unit design",
+            "vehicle",
         )
     return vehicle.azimuth_units[0]
 

@@ -53,6 +53,15 @@ def no_work(monkeypatch):
         (["run", "--scenario", "moon"], "--scenario must be one of default, "),
         (["run", "--controller", "pid"], "--controller must be one of direct-lqr, "),
         (["robustness", "--controllers", "pid"], "--controllers must be one of direct-lqr, "),
+        (["robustness", "--vehicle", "csad"], "--vehicle must be one of odyssey4, odyssey4-twin"),
+        (
+            ["robustness", "--vehicle", "odyssey4-twin"],
+            "--vehicle 'odyssey4-twin' has 2 azimuth units; controller 'nonlinear-thruster'",
+        ),
+        (
+            ["run", "--controller", "nonlinear-thruster", "--vehicle", "odyssey4-twin"],
+            "--vehicle 'odyssey4-twin' has 2 azimuth units",
+        ),
         (["sweep", "--cycle", "0.001:1000:0.000001"], "limit"),
         (["figures", "--out", ""], "--out must name a file or folder, got ''"),
         (["check", "--case", "nope"], "--case must be one of direct-lqr, "),

@@ -434,3 +434,32 @@ def test_registered_in_odyssey_sim_cli(argv, monkeypatch, capsys):
     assert status == 2
     err = capsys.readouterr().err
     assert err.count("\n") == 1 and "error" in err
+
+
+# ---- other vehicles ------------------------------------------------------------------------------
+def test_monte_carlo_on_the_twin_designs_and_perturbs_the_twin():
+    """``vehicle="odyssey4-twin"``: every controller is designed for the twin and every plant is
+    the twin rebuilt from the sample; the split-ZOH loop has one delay state per unit, so its
+    scaled radius uses 8 magnitudes, and the thrust gain scales only the model rows."""
+    res = mc.run_monte_carlo(
+        ["split-zoh", "direct-lqr"], 2, 0, duration=3.0, workers=1, progress=False,
+        vehicle="odyssey4-twin",
+    )  # fmt: skip
+    assert res.vehicle == "odyssey4-twin" and res.to_json()["vehicle"] == "odyssey4-twin"
+    assert len(res.split_zoh.scale) == 8 and res.split_zoh.scale[6:] == (100.0, 100.0)
+    assert "vehicle 'odyssey4-twin'" in format_summary(res)
+    # the same sample on the twin is a different plant from the same sample on odyssey4
+    single = mc.run_monte_carlo(["split-zoh"], 2, 0, duration=3.0, workers=1, progress=False)
+    assert res.metrics["split-zoh"][0] != single.metrics["split-zoh"][0]
+    ctrl = make_controller("split-zoh", vehicle="odyssey4-twin")
+    g = mp.perturbed_split_zoh_loop(ctrl, DEFAULT_PARAMS.replace(thrust_gain=1.2))
+    g1 = mp.perturbed_split_zoh_loop(ctrl, DEFAULT_PARAMS)
+    # the delay rows (the commanded levels of both units) do not see the delivered gain
+    np.testing.assert_allclose(g[6:], g1[6:], rtol=0, atol=1e-15)
+    assert np.abs(g[:6] - g1[:6]).max() > 1e-3
+
+
+def test_monte_carlo_refuses_a_vehicle_its_uncertainty_model_does_not_describe():
+    with pytest.raises(InputError, match="not built from them") as info:
+        mc.run_monte_carlo(["direct-lqr"], 2, 0, duration=1.0, workers=1, vehicle="csad")
+    assert info.value.parameter == "vehicle"

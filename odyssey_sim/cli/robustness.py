@@ -55,6 +55,12 @@ def add_parser(sub: Any) -> None:
         help="run on the Dask cluster whose scheduler is at ADDRESS (tcp://host:port), or "
         "'local' for a Dask LocalCluster here; default: this machine's process pool",
     )
+    p.add_argument(
+        "--vehicle",
+        default="odyssey4",
+        help="odyssey4 or odyssey4-twin: a vehicle built from the Odyssey IV parameters the "
+        "uncertainty model perturbs (default: odyssey4)",
+    )
     # the run command's controller flags (e.g. --lag-in-design), each for the controllers
     # that take it
     run_cli.add_controller_flags(p)
@@ -89,10 +95,30 @@ def preflight(args: argparse.Namespace) -> list[str]:
             f"--controllers must not repeat a name, got {args.controllers!r}", "--controllers"
         )
     common.check_scenario(args.scenario)
-    controller_options(args, names)  # a flag no listed controller takes is refused here
+    check_vehicle(args.vehicle)
+    options = controller_options(args, names)  # a flag no listed controller takes: refused
+    for name in names:  # a controller that cannot be designed for the vehicle: refused here
+        run_cli.build_controller(name, options[name], vehicle=args.vehicle)
     steps = common.run_steps(args.duration, common.DEFAULT_TIMESTEP)
     common.study_steps(args.samples * len(names), steps, "robustness --samples x --duration")
     return names
+
+
+def check_vehicle(name: str) -> None:
+    """A registered vehicle built from :class:`~odyssey_sim.vehicles.params.VehicleParams`
+    (what the uncertainty model perturbs), else InputError naming ``--vehicle``."""
+    from odyssey_sim.vehicles.catalog import default_parameters, vehicle_names
+    from odyssey_sim.vehicles.params import VehicleParams
+
+    names = vehicle_names()
+    fits = [n for n in names if isinstance(default_parameters(n), VehicleParams)]
+    if name not in fits:
+        why = "is not a registered vehicle" if name not in names else "is not built from them"
+        raise InputError(
+            f"--vehicle must be one of {', '.join(fits)} (the uncertainty model perturbs Odyssey "
+            f"IV's parameters); {name!r} {why}",
+            "--vehicle",
+        )
 
 
 def controller_options(args: argparse.Namespace, names: list[str]) -> dict[str, dict[str, Any]]:
@@ -129,6 +155,7 @@ def handle(args: argparse.Namespace) -> int:
             progress=True,
             options=controller_options(args, names),
             estimator=args.estimator,
+            vehicle=args.vehicle,
         )
         if target is not None:
             target.write_json(result.to_json())

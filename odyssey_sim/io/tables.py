@@ -29,7 +29,8 @@ def format_summary(result: MonteCarloResult) -> str:
     """The text summary printed by ``odyssey-sim robustness``."""
     lines = [
         f"Monte Carlo: {result.n_samples} samples x {len(result.controllers)} controllers, "
-        f"scenario {result.scenario!r}, {result.duration:g} s, seed {result.seed}",
+        f"vehicle {result.vehicle!r}, scenario {result.scenario!r}, {result.duration:g} s, "
+        f"seed {result.seed}",
         "settling time (s) over settled runs: median [p10, p90] (n settled)",
         f"{'controller':<20} {'ok':>6} {'div':>6}  "
         + "  ".join(f"{'Ts_' + s:<24}" for s in POSE_STATES)
@@ -62,7 +63,8 @@ def format_summary(result: MonteCarloResult) -> str:
     if "split-zoh" in comp:
         c = comp["split-zoh"]
         lines += [
-            "split-zoh design-time prediction (G = Phi_a - Gamma_a K, 7x7 with delay state):",
+            f"split-zoh design-time prediction (G = Phi_a - Gamma_a K, {len(c['scale'])}x"
+            f"{len(c['scale'])}: the pose, then delay and force-lag states):",
             f"  stability radius raw r = {c['radius_raw']:.3e}, scaled r~ = "
             f"{c['radius_scaled']:.3f} (S = diag(1/s), s = "
             + ", ".join(f"{v:.3g}" for v in c["scale"])

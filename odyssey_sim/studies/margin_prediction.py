@@ -63,6 +63,8 @@ from odyssey_sim.vehicles.spec import VehicleSpec
 
 __all__ = [
     "DEFAULT_SCALE",
+    "FORCE_STATE_SCALE",
+    "default_scale",
     "DirectLQRPrediction",
     "SplitZOHPrediction",
     "destabilizing_perturbation",
@@ -78,6 +80,14 @@ __all__ = [
 #: rad/s, N) for the scaled radius: the default offset (0.3 m, 5 deg), velocities seen in the
 #: nominal runs (~0.1 m/s, ~0.05 rad/s) and half the 200 N thrust limit for the delay state.
 DEFAULT_SCALE: tuple[float, ...] = (0.3, 0.3, math.radians(5.0), 0.1, 0.1, 0.05, 100.0)
+#: Scale of every design state past the six of the pose (N): a unit's delay state, a force lag.
+FORCE_STATE_SCALE = 100.0
+
+
+def default_scale(states: int) -> tuple[float, ...]:
+    """:data:`DEFAULT_SCALE`'s six pose magnitudes and :data:`FORCE_STATE_SCALE` for every
+    further state (one delay state per azimuth unit, the force lag of a lag-aware design)."""
+    return DEFAULT_SCALE[:6] + (FORCE_STATE_SCALE,) * (states - 6)
 
 
 def scaled(G: np.ndarray, scale: Sequence[float]) -> np.ndarray:
@@ -118,7 +128,7 @@ def _spectral_radius(M: np.ndarray) -> float:
 
 
 def _nominal_loop(ctrl: SplitZOH) -> np.ndarray:
-    """``G = Φ_a - Γ_a K`` of a split-ZOH design (7×7 with the delay state)."""
+    """``G = Φ_a - Γ_a K`` of a split-ZOH design (7×7 with one unit's delay state)."""
     return ctrl.augmented.Phi - ctrl.augmented.Gamma @ ctrl.K
 
 
@@ -157,9 +167,9 @@ class SplitZOHPrediction:
         return self.spectral_radius < 1.0
 
 
-def vehicle_of(params: VehicleParams) -> VehicleSpec:
-    """The study's vehicle (Odyssey IV, the paper's) built from ``params``."""
-    return rebuild(get_vehicle(DEFAULT_VEHICLE), params)
+def vehicle_of(params: VehicleParams, vehicle: str = DEFAULT_VEHICLE) -> VehicleSpec:
+    """The study's vehicle (default Odyssey IV, the paper's) built from ``params``."""
+    return rebuild(get_vehicle(vehicle), params)
 
 
 def redesign_split_zoh(ctrl: SplitZOH, params: VehicleParams) -> SplitZOH:
@@ -173,23 +183,27 @@ def perturbed_split_zoh_loop(ctrl: SplitZOH, params: VehicleParams) -> np.ndarra
     p_ctrl = redesign_split_zoh(ctrl, params)
     Phi_a = p_ctrl.augmented.Phi
     Gam_a = p_ctrl.augmented.Gamma.copy()
-    Gam_a[:-1] *= params.thrust_gain
+    # the model's rows (pose, and a lag-aware design's force state) see the delivered thrust;
+    # the delay states after them (one per unit) store the commanded level
+    Gam_a[: p_ctrl.Phi.shape[0]] *= params.thrust_gain
     return Phi_a - Gam_a @ ctrl.K
 
 
 def split_zoh_prediction(
     samples: Sequence[ParameterSample],
     *,
-    scale: Sequence[float] = DEFAULT_SCALE,
+    scale: Sequence[float] | None = None,
     nominal: VehicleParams = DEFAULT_PARAMS,
+    vehicle: str = DEFAULT_VEHICLE,
     **options: Any,
 ) -> SplitZOHPrediction:
     """Stability radius (raw and scaled) of the nominal split-ZOH loop and, per sample, the
     size of ``ΔG = G_p - G`` and whether ``G_p`` is Schur stable (``options`` go to the
-    controller, default: the registry's default design)."""
-    ctrl = make_controller("split-zoh", vehicle=vehicle_of(nominal), **options)
+    controller, default: the registry's default design; ``scale`` default
+    :func:`default_scale` of the loop's size)."""
+    ctrl = make_controller("split-zoh", vehicle=vehicle_of(nominal, vehicle), **options)
     G = _nominal_loop(ctrl)
-    sc = tuple(float(s) for s in scale)
+    sc = tuple(float(s) for s in (default_scale(G.shape[0]) if scale is None else scale))
     if len(sc) != G.shape[0] or not all(math.isfinite(s) and s > 0 for s in sc):
         raise InputError(f"scale must be {G.shape[0]} finite numbers > 0, got {scale!r}", "scale")
     Gs = scaled(G, sc)
@@ -217,7 +231,8 @@ def split_zoh_prediction(
 def split_zoh_sensitivity(
     uncertainty: UncertaintyModel | None = None,
     *,
-    scale: Sequence[float] = DEFAULT_SCALE,
+    scale: Sequence[float] | None = None,
+    vehicle: str = DEFAULT_VEHICLE,
     **options: Any,
 ) -> dict[str, dict[str, dict[str, float]]]:
     """One parameter at a time at each end of its range (others nominal): the scaled
@@ -230,8 +245,9 @@ def split_zoh_sensitivity(
     """
     unc = UncertaintyModel() if uncertainty is None else uncertainty
     nominal = unc.nominal
-    ctrl = make_controller("split-zoh", vehicle=vehicle_of(nominal), **options)
+    ctrl = make_controller("split-zoh", vehicle=vehicle_of(nominal, vehicle), **options)
     G = _nominal_loop(ctrl)
+    scale = default_scale(G.shape[0]) if scale is None else scale
     ends: dict[str, tuple[float, float]] = {n: unc.factor_range(n) for n in FACTOR_NAMES}
     ends["thrust_gain"] = unc.thrust_gain_range
     out: dict[str, dict[str, dict[str, float]]] = {}
@@ -269,15 +285,18 @@ class DirectLQRPrediction:
 
 
 def direct_lqr_prediction(
-    samples: Sequence[ParameterSample], *, nominal: VehicleParams = DEFAULT_PARAMS
+    samples: Sequence[ParameterSample],
+    *,
+    nominal: VehicleParams = DEFAULT_PARAMS,
+    vehicle: str = DEFAULT_VEHICLE,
 ) -> DirectLQRPrediction:
     """Loop margins of ``(A, B, K)`` at the plant input and Hurwitz test of each sample."""
-    ctrl = make_controller("direct-lqr", vehicle=vehicle_of(nominal))
+    ctrl = make_controller("direct-lqr", vehicle=vehicle_of(nominal, vehicle))
     model = hover_linear_model(ctrl.vehicle)
     K = ctrl.K
     out = []
     for smp in samples:
-        mp = hover_linear_model(vehicle_of(smp.params(nominal)))
+        mp = hover_linear_model(vehicle_of(smp.params(nominal), vehicle))
         # the delivered-force gain scales the ideal actuator as it does the thrusters
         out.append(float(np.max(np.linalg.eigvals(mp.A - smp.thrust_gain * mp.B @ K).real)))
     return DirectLQRPrediction(

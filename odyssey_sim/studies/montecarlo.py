@@ -49,7 +49,8 @@ from odyssey_sim.studies.uncertainty import (
     check_seed,
 )
 from odyssey_sim.validation import real_number
-from odyssey_sim.vehicles.params import DEFAULT_PARAMS
+from odyssey_sim.vehicles.catalog import DEFAULT_VEHICLE, default_parameters
+from odyssey_sim.vehicles.params import DEFAULT_PARAMS, VehicleParams
 
 __all__ = [
     "DEFAULT_CONTROLLERS",
@@ -239,6 +240,7 @@ class MonteCarloResult:
     split_zoh: SplitZOHPrediction | None
     direct_lqr: DirectLQRPrediction | None
     split_zoh_sensitivity: dict[str, Any] | None = None
+    vehicle: str = DEFAULT_VEHICLE
 
     def acceptable(self, controller: str) -> np.ndarray:
         return np.array([acceptable(m) for m in self.metrics[controller]])
@@ -299,6 +301,7 @@ class MonteCarloResult:
         """A JSON-ready dict (no NaN/inf: non-finite numbers become ``None``)."""
         payload = {
             "controllers": list(self.controllers),
+            "vehicle": self.vehicle,
             "n_samples": self.n_samples,
             "seed": self.seed,
             "scenario": self.scenario,
@@ -380,6 +383,7 @@ def run_monte_carlo(
     options: Mapping[str, Mapping[str, Any]] | None = None,
     estimator: str = "truth",
     scheduler: str | None = None,
+    vehicle: str = DEFAULT_VEHICLE,
 ) -> MonteCarloResult:
     """Run every controller (designed once, on nominal parameters) on ``n_samples`` perturbed
     plants drawn by ``uncertainty.sample(n_samples, seed)``, all runs spread over ``workers``
@@ -391,8 +395,11 @@ def run_monte_carlo(
     ``seed`` also seeds the scenario's sensor noise (the same noise in every run). ``duration``
     in s. ``options[name]`` are controller ``name``'s options (its design and the design-time
     prediction both use them; a lag-aware split-ZOH's scaled radius takes 100 N for its force
-    state, as for the delay state). All input is checked (:class:`InputError`) before any run
-    starts. The result is the
+    state, as for the delay state). ``vehicle``: a registered vehicle built from
+    :class:`~odyssey_sim.vehicles.params.VehicleParams` (Odyssey IV or its twin-assembly
+    variant), the one every controller is designed for and every plant rebuilt from; the
+    uncertainty model perturbs those parameters, so a vehicle described otherwise (CSAD) is
+    refused. All input is checked (:class:`InputError`) before any run starts. The result is the
     same for any ``workers`` (jobs are deterministic, results come back in order).
     """
     names = _validate_controllers(controllers)
@@ -409,8 +416,17 @@ def run_monte_carlo(
         raise InputError(f"uncertainty must be an UncertaintyModel, got {unc!r}")
     if unc.nominal != DEFAULT_PARAMS:
         raise InputError("run_monte_carlo perturbs DEFAULT_PARAMS; uncertainty.nominal differs")
+    if not isinstance(vehicle, str) or not isinstance(default_parameters(vehicle), VehicleParams):
+        raise InputError(
+            f"vehicle: the Monte Carlo's uncertainty model perturbs Odyssey IV's parameters "
+            f"(VehicleParams); vehicle {vehicle!r} is not built from them",
+            "vehicle",
+        )
 
     opts = {name: dict((options or {}).get(name, {})) for name in names}
+    if vehicle != DEFAULT_VEHICLE:
+        for name in names:
+            opts[name]["vehicle"] = vehicle
     if estimator not in ("truth", "kalman"):
         raise InputError(f"estimator must be truth or kalman, got {estimator!r}", "estimator")
     for name in names:
@@ -430,10 +446,8 @@ def run_monte_carlo(
         for name in names
         for s in samples
     ]
-    sz = opts.get("split-zoh", {})
-    sz_scale = DEFAULT_SCALE
-    if sz.get("lag_in_design"):
-        sz_scale = DEFAULT_SCALE[:6] + (100.0,) + DEFAULT_SCALE[6:]
+    # the design-time predictions build their own (nominal and perturbed) vehicles
+    sz = {k: v for k, v in opts.get("split-zoh", {}).items() if k != "vehicle"}
     n_workers = default_workers() if workers is None else workers
     runs = [
         m
@@ -460,10 +474,13 @@ def run_monte_carlo(
         metrics=metrics,
         summaries=summaries,
         split_zoh=(
-            split_zoh_prediction(samples, scale=sz_scale, **sz) if "split-zoh" in names else None
+            split_zoh_prediction(samples, vehicle=vehicle, **sz) if "split-zoh" in names else None
         ),
-        direct_lqr=direct_lqr_prediction(samples) if "direct-lqr" in names else None,
+        direct_lqr=(
+            direct_lqr_prediction(samples, vehicle=vehicle) if "direct-lqr" in names else None
+        ),
         split_zoh_sensitivity=(
-            split_zoh_sensitivity(unc, scale=sz_scale, **sz) if "split-zoh" in names else None
+            split_zoh_sensitivity(unc, vehicle=vehicle, **sz) if "split-zoh" in names else None
         ),
+        vehicle=vehicle,
     )

@@ -50,6 +50,12 @@ def vehicle_names() -> list[str]:
     return list(_REGISTRY)
 
 
+def default_parameters(name: str) -> object:
+    """The parameters registered vehicle ``name`` is built from by default."""
+    get_vehicle(name)  # an unknown name fails with the usual error
+    return _REGISTRY[name].default_parameters
+
+
 def get_vehicle(vehicle: str | VehicleSpec = DEFAULT_VEHICLE) -> VehicleSpec:
     """The registered vehicle ``name`` (a :class:`VehicleSpec` is returned as it is)."""
     if isinstance(vehicle, VehicleSpec):
