@@ -190,3 +190,28 @@ def test_interrupt_at_random_moments(command, tmp_path):
         assert r["elapsed"] < DEADLINE_S, r
         assert r["files"] == [], r
     assert interrupted >= len(results) // 2, results
+
+
+def test_a_signal_after_the_command_completed_does_not_kill_the_process():
+    """The console script's process ignores SIGINT/SIGTERM once its command has completed (its
+    output is complete: it must keep status 0, not die of the signal during teardown, which
+    the random-moment test above caught as status -2 / -15 with every file written); a caller
+    of ``main`` in its own process gets its handlers back."""
+    code = (
+        "import os, signal, sys\n"
+        "sys.argv = ['odyssey-sim', 'vehicles']\n"
+        "from odyssey_sim.cli import entry\n"
+        "status = entry()\n"
+        "os.kill(os.getpid(), signal.SIGINT)\n"
+        "os.kill(os.getpid(), signal.SIGTERM)\n"
+        "sys.exit(status)\n"
+    )
+    proc = subprocess.run([sys.executable, "-c", code], capture_output=True, text=True)
+    assert proc.returncode == 0, proc.stderr
+    assert "odyssey4" in proc.stdout and "Traceback" not in proc.stderr
+
+    from odyssey_sim.cli import main
+
+    before = signal.getsignal(signal.SIGINT), signal.getsignal(signal.SIGTERM)
+    assert main(["vehicles"]) == 0
+    assert (signal.getsignal(signal.SIGINT), signal.getsignal(signal.SIGTERM)) == before

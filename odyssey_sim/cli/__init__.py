@@ -6,6 +6,12 @@ SIGINT/SIGTERM to end the process quietly (exit 130/143, one line on stderr): un
 worker started, so there is nothing to clean up — but Python's default would print a
 ``KeyboardInterrupt`` traceback from the middle of an import.
 
+:func:`entry` (the console script, ``python -m odyssey_sim.cli``) is :func:`main` for a process
+that ends with the command: once the command has completed, a signal that arrives while Python
+tears down is ignored, so a finished command's complete output keeps its status instead of the
+process dying of the signal's default action (status -2 / -15 with every file written).
+In-process callers of :func:`main` get their own handlers back.
+
 An interrupted command (status 130 or 143, its cleanup done) leaves with ``os._exit`` after
 flushing its output: when the signal landed while a C extension was running Python code
 (observed during the imports of the numerical stack), CPython remembers an "unhandled
@@ -35,6 +41,15 @@ def _early_exit(signum: int, frame: object) -> None:
         os._exit(code)
 
 
+#: Whether this interpreter ends when the command does (set by :func:`entry`).
+_ENDS_PROCESS = False
+
+
+def ends_process() -> bool:
+    """Whether a completed command should leave SIGINT/SIGTERM ignored (module docstring)."""
+    return _ENDS_PROCESS
+
+
 def main(argv: Sequence[str] | None = None) -> int:
     """Run ``odyssey-sim`` with ``argv`` (default ``sys.argv[1:]``); return the exit status."""
     in_main = threading.current_thread() is threading.main_thread()
@@ -45,7 +60,7 @@ def main(argv: Sequence[str] | None = None) -> int:
         code = app_main(argv)
     finally:
         for s, handler in old.items():
-            signal.signal(s, handler)
+            signal.signal(s, signal.SIG_IGN if _ENDS_PROCESS else handler)
     if in_main and code in (130, 143):
         for stream in (sys.stdout, sys.stderr):
             try:
@@ -56,4 +71,11 @@ def main(argv: Sequence[str] | None = None) -> int:
     return code
 
 
-__all__ = ["main"]
+def entry() -> int:
+    """The console script: :func:`main` in a process that ends with the command."""
+    global _ENDS_PROCESS
+    _ENDS_PROCESS = True
+    return main()
+
+
+__all__ = ["entry", "main"]

@@ -2,6 +2,6 @@
 
 import sys
 
-from odyssey_sim.cli import main
+from odyssey_sim.cli import entry
 
-sys.exit(main())
+sys.exit(entry())

@@ -172,8 +172,13 @@ def _signals() -> Iterator[_SignalState]:
         if state.watchdog is not None:
             state.watchdog.cancel()
         sys.unraisablehook = old_hook
+        # a command that completed in a process that ends with it: a late signal must not turn
+        # its finished output into a death by signal (odyssey_sim.cli.entry)
+        from odyssey_sim.cli import ends_process
+
+        done = state.signum is None and ends_process()
         for s, h in old.items():
-            signal.signal(s, h)
+            signal.signal(s, signal.SIG_IGN if done else h)
 
 
 def _error(text: str) -> None:
@@ -240,4 +245,6 @@ def _main(argv: Sequence[str] | None) -> int:
 
 
 if __name__ == "__main__":
-    sys.exit(main())
+    from odyssey_sim.cli import entry
+
+    sys.exit(entry())
