@@ -215,3 +215,28 @@ def test_a_signal_after_the_command_completed_does_not_kill_the_process():
     before = signal.getsignal(signal.SIGINT), signal.getsignal(signal.SIGTERM)
     assert main(["vehicles"]) == 0
     assert (signal.getsignal(signal.SIGINT), signal.getsignal(signal.SIGTERM)) == before
+
+
+def test_an_interrupt_that_a_library_turned_into_an_error_is_reported_as_the_interrupt():
+    """A signal that lands inside an import or a library call can come out as that call's own
+    error (an extension module's import fails with ImportError, which the registry reports as
+    "cannot import"): CI saw ``run`` exit 2 after SIGTERM. The signal came first, so the
+    process reports it: status 143, the one line "terminated", no error line."""
+    code = (
+        "import os, signal, sys\n"
+        "import odyssey_sim.cli.vehicles as cmd\n"
+        "from odyssey_sim.errors import InputError\n"
+        "def handle(args):\n"
+        "    try:\n"
+        "        os.kill(os.getpid(), signal.SIGTERM)\n"
+        "    except BaseException as exc:\n"
+        "        raise InputError('cannot import controller module: interrupted') from exc\n"
+        "    return 0\n"
+        "cmd.handle = handle\n"
+        "sys.argv = ['odyssey-sim', 'vehicles']\n"
+        "from odyssey_sim.cli import entry\n"
+        "sys.exit(entry())\n"
+    )
+    proc = subprocess.run([sys.executable, "-c", code], capture_output=True, text=True)
+    assert proc.returncode == 143, proc
+    assert proc.stderr.strip().splitlines() == ["odyssey-sim: terminated"], proc.stderr

@@ -108,6 +108,16 @@ class _SignalState:
         self.watchdog: threading.Timer | None = None
 
 
+#: The signal state of the ``main`` running now (``None`` outside it).
+_ACTIVE: _SignalState | None = None
+
+
+def _signalled() -> bool:
+    """Whether SIGINT/SIGTERM has arrived during the running ``main``: then whatever error a
+    command reports is the interrupt's consequence, and the interrupt is what to report."""
+    return _ACTIVE is not None and _ACTIVE.signum is not None
+
+
 def _message(signum: int) -> tuple[str, int]:
     if signum == signal.SIGINT:
         return "odyssey-sim: interrupted", EXIT_SIGINT
@@ -163,12 +173,15 @@ def _signals() -> Iterator[_SignalState]:
             return
         old_hook(info)
 
+    global _ACTIVE
     old = {s: signal.signal(s, handler) for s in (signal.SIGINT, signal.SIGTERM)}
     old_hook = sys.unraisablehook
     sys.unraisablehook = unraisable
+    previous, _ACTIVE = _ACTIVE, state
     try:
         yield state
     finally:
+        _ACTIVE = previous
         if state.watchdog is not None:
             state.watchdog.cancel()
         sys.unraisablehook = old_hook
@@ -195,6 +208,9 @@ def main(argv: Sequence[str] | None = None) -> int:
     _safe_streams()
     with _signals() as state:
         try:
+            # a command that completed despite a signal some library swallowed keeps its
+            # status: its outputs are committed and whole; one that failed because of the
+            # signal reports the signal (_main)
             return _main(argv)
         except BaseException as exc:
             # After SIGINT/SIGTERM whatever surfaces is the interrupt: the signal can land
@@ -225,15 +241,14 @@ def _main(argv: Sequence[str] | None) -> int:
             warnings.simplefilter("ignore", RuntimeWarning)
             warnings.showwarning = _one_line_warning  # e.g. a design unstable on the plant
             return int(args.handler(args))
-    except InputError as exc:
+    except (InputError, DivergenceError, WorkerError) as exc:
+        if _signalled():  # the interrupt's consequence (main reports the interrupt)
+            raise KeyboardInterrupt from exc
+        if isinstance(exc, DivergenceError):
+            print(f"odyssey-sim: diverged: {exc}", file=sys.stderr)
+            return EXIT_FAILURE
         _error(str(exc))
-        return EXIT_BAD_INPUT
-    except DivergenceError as exc:
-        print(f"odyssey-sim: diverged: {exc}", file=sys.stderr)
-        return EXIT_FAILURE
-    except WorkerError as exc:
-        _error(str(exc))
-        return EXIT_FAILURE
+        return EXIT_BAD_INPUT if isinstance(exc, InputError) else EXIT_FAILURE
     except MemoryError:
         _error("out of memory (ask for a smaller study or a shorter run)")
         return EXIT_FAILURE
