@@ -106,6 +106,13 @@ def _group(pgid: int) -> list[int]:
     return out
 
 
+def _cmdline(pid: int) -> str:
+    try:
+        return Path(f"/proc/{pid}/cmdline").read_text().replace("\0", " ")[:160]
+    except OSError:
+        return "?"
+
+
 def _try(command: str, folder: Path, rng_seed: str) -> dict:
     rng = random.Random(rng_seed)
     sig = rng.choice([signal.SIGINT, signal.SIGTERM])
@@ -139,6 +146,8 @@ def _try(command: str, folder: Path, rng_seed: str) -> dict:
         hung = False
     except subprocess.TimeoutExpired:
         hung = True
+        # who kept the pipes open (for the assertion message)
+        hung_group = [_cmdline(pid) for pid in _group(pgid)]
         os.killpg(pgid, signal.SIGKILL)
         out, err = proc.communicate()
     elapsed = time.monotonic() - sent
@@ -151,6 +160,7 @@ def _try(command: str, folder: Path, rng_seed: str) -> dict:
     if left:
         os.killpg(pgid, signal.SIGKILL)
     return {
+        "hung_group": hung_group if hung else [],
         "signal": sig,
         "group": to_group,
         "delay": delay,
@@ -163,6 +173,14 @@ def _try(command: str, folder: Path, rng_seed: str) -> dict:
     }
 
 
+class _Record(dict):
+    """A try's result whose repr shows every field (for the assertion messages)."""
+
+    def __repr__(self) -> str:
+        head = ", ".join(f"{k}={v!r}" for k, v in self.items() if k != "stderr")
+        return f"{head}, stderr={self.get('stderr', '')[-400:]!r}"
+
+
 @pytest.mark.slow
 @pytest.mark.parametrize("command", list(TRIES))
 def test_interrupt_at_random_moments(command, tmp_path):
@@ -173,6 +191,8 @@ def test_interrupt_at_random_moments(command, tmp_path):
         )
     interrupted = 0
     for r in results:
+        # the whole record, stderr last (pytest would cut a plain repr of the dict short)
+        r = _Record(r)
         assert not r["hung"], r
         assert "Traceback" not in r["stderr"], r
         assert not r["left"], f"processes left alive: {r}"

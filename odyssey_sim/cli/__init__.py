@@ -62,6 +62,7 @@ def main(argv: Sequence[str] | None = None) -> int:
         for s, handler in old.items():
             signal.signal(s, signal.SIG_IGN if _ENDS_PROCESS else handler)
     if in_main and code in (130, 143):
+        _stop_forkserver()
         for stream in (sys.stdout, sys.stderr):
             try:
                 stream.flush()
@@ -69,6 +70,22 @@ def main(argv: Sequence[str] | None = None) -> int:
                 pass
         os._exit(code)
     return code
+
+
+def _stop_forkserver() -> None:
+    """SIGKILL multiprocessing's fork server, if this process started one (studies do), before
+    an interrupted exit: it holds this process's stdout and stderr, and a server still busy
+    with its preload imports would keep a pipe reading them open after we are gone. Its workers
+    are already stopped (odyssey_sim.studies.parallel); it owns nothing else."""
+    forkserver = sys.modules.get("multiprocessing.forkserver")
+    pid = getattr(getattr(forkserver, "_forkserver", None), "_forkserver_pid", None)
+    if not isinstance(pid, int):
+        return
+    try:
+        os.kill(pid, signal.SIGKILL)
+        os.waitpid(pid, 0)
+    except OSError:
+        pass
 
 
 def entry() -> int:

@@ -131,6 +131,9 @@ def _hard_exit(state: _SignalState) -> None:
 
     outputs.discard_all()
     parallel.kill_all()
+    from odyssey_sim.cli import _stop_forkserver
+
+    _stop_forkserver()
     assert state.signum is not None
     text, code = _message(state.signum)
     if state.reported.acquire(blocking=False):
