@@ -61,3 +61,56 @@ def test_progress_nothing_when_interrupted():
     bar.update(1)
     bar.close(completed=False)
     assert stream.getvalue() == ""
+
+
+def test_an_interrupt_during_the_forks_waits_until_every_started_worker_is_recorded():
+    """A signal whose Python handler fires inside ``proc.start()`` (the C handler ran before the
+    mask was set, or in another thread) must not surface before the worker is in the caller's
+    list: the caller stops exactly that list, and a worker missing from it outlived the command
+    (CI: robustness exited 143 while a forked worker held its pipes for 30 s)."""
+    import os
+    import signal
+
+    from odyssey_sim import interrupts
+    from odyssey_sim.studies import parallel
+
+    class Conn:
+        def close(self) -> None:
+            pass
+
+    class FakeProcess:
+        def __init__(self, pid: int) -> None:
+            self.pid = pid
+
+        def start(self) -> None:
+            os.kill(os.getpid(), signal.SIGUSR1)  # its handler runs at the next bytecode
+
+    class FakeContext:
+        def __init__(self) -> None:
+            self.n = 0
+
+        def Pipe(self):  # noqa: N802 - multiprocessing's name
+            return Conn(), Conn()
+
+        def Process(self, target, args, daemon):  # noqa: N802
+            self.n += 1
+            return FakeProcess(-self.n)
+
+    def handler(signum, frame):  # what the CLI's handler does (odyssey_sim.cli.app)
+        if interrupts.active():
+            interrupts.postpone(KeyboardInterrupt())
+            return
+        raise KeyboardInterrupt
+
+    old = signal.signal(signal.SIGUSR1, handler)
+    into: list = []
+    try:
+        with pytest.raises(KeyboardInterrupt):
+            parallel._start_workers(FakeContext(), len, 3, into)
+    finally:
+        signal.signal(signal.SIGUSR1, old)
+        with parallel._LIVE_LOCK:
+            for proc, _ in into:
+                parallel._LIVE.pop(proc.pid, None)
+    assert [p.pid for p, _ in into] == [-1, -2, -3]
+    assert not interrupts.active()

@@ -37,7 +37,7 @@ from collections.abc import Iterator, Sequence
 from contextlib import contextmanager
 from typing import Any
 
-from odyssey_sim import __version__
+from odyssey_sim import __version__, interrupts
 from odyssey_sim.cli.common import CLIParser
 from odyssey_sim.errors import DivergenceError, InputError
 
@@ -161,9 +161,11 @@ def _signals() -> Iterator[_SignalState]:
             state.watchdog = threading.Timer(WATCHDOG_S, _hard_exit, args=(state,))
             state.watchdog.daemon = True
             state.watchdog.start()
-        if state.signum == signal.SIGINT:
-            raise KeyboardInterrupt
-        raise Terminated
+        exc = KeyboardInterrupt() if state.signum == signal.SIGINT else Terminated()
+        if interrupts.active():  # a section that must finish first raises it at its end
+            interrupts.postpone(exc)
+            return
+        raise exc
 
     def unraisable(info: Any) -> None:
         # The exception surfaced inside a callback that cannot propagate it (a weakref

@@ -48,6 +48,7 @@ from typing import Any, TextIO, TypeVar
 from threadpoolctl import threadpool_limits
 from tqdm import tqdm
 
+from odyssey_sim import interrupts
 from odyssey_sim.errors import DivergenceError, InputError
 
 #: Modules the fork server imports once, before forking workers.
@@ -274,23 +275,36 @@ def _start_workers(
     context: BaseContext, fn: Callable[[Any], Any], count: int, into: list[Any]
 ) -> None:
     """Start ``count`` workers, appending ``(process, connection)`` to ``into`` as they start
-    (the caller stops them whatever happens, a signal raised here included)."""
+    (the caller stops them whatever happens, a signal raised here included).
+
+    The signals are blocked for the forks (a child must not die of one before it set its own
+    handlers), and an interrupt that is already on its way is postponed to the end of the loop
+    (:func:`odyssey_sim.interrupts.deferred`): raised between a fork and its ``into.append``,
+    it would leave a worker nobody stops, holding the command's pipes after it exited."""
     old = signal.pthread_sigmask(signal.SIG_BLOCK, _SIGNALS)
     try:
-        for _ in range(count):
-            mine, theirs = context.Pipe()
-            proc = context.Process(
-                target=_worker_main, args=(theirs, fn, list(warnings.filters)), daemon=True
-            )
-            try:
-                proc.start()
-            finally:
-                theirs.close()
-            with _LIVE_LOCK:
-                _LIVE[proc.pid] = proc
-            into.append((proc, mine))
+        with interrupts.deferred():
+            _start_each(context, fn, count, into)
     finally:
         signal.pthread_sigmask(signal.SIG_SETMASK, old)  # a pending signal is raised here
+
+
+def _start_each(
+    context: BaseContext, fn: Callable[[Any], Any], count: int, into: list[Any]
+) -> None:
+    """Fork the workers of :func:`_start_workers` (its caller blocks the signals)."""
+    for _ in range(count):
+        mine, theirs = context.Pipe()
+        proc = context.Process(
+            target=_worker_main, args=(theirs, fn, list(warnings.filters)), daemon=True
+        )
+        try:
+            proc.start()
+        finally:
+            theirs.close()
+        with _LIVE_LOCK:
+            _LIVE[proc.pid] = proc
+        into.append((proc, mine))
 
 
 def _pool_map(fn: Callable[[T], R], jobs: Sequence[T], count: int, bar: ProgressBar) -> list[R]:
