@@ -81,6 +81,8 @@ def add_parser(sub: Any) -> None:
 
 def preflight(args: argparse.Namespace) -> list[str]:
     """The controller names, once every check that needs no simulation has passed."""
+    from odyssey_sim.studies.uncertainty import check_vehicle
+
     names = [c.strip() for c in args.controllers.split(",") if c.strip()]
     if not names:
         raise InputError(
@@ -95,30 +97,16 @@ def preflight(args: argparse.Namespace) -> list[str]:
             f"--controllers must not repeat a name, got {args.controllers!r}", "--controllers"
         )
     common.check_scenario(args.scenario)
-    check_vehicle(args.vehicle)
+    try:
+        check_vehicle(args.vehicle)
+    except InputError as exc:
+        raise exc.for_flag("--vehicle") from None
     options = controller_options(args, names)  # a flag no listed controller takes: refused
     for name in names:  # a controller that cannot be designed for the vehicle: refused here
         run_cli.build_controller(name, options[name], vehicle=args.vehicle)
     steps = common.run_steps(args.duration, common.DEFAULT_TIMESTEP)
     common.study_steps(args.samples * len(names), steps, "robustness --samples x --duration")
     return names
-
-
-def check_vehicle(name: str) -> None:
-    """A registered vehicle built from :class:`~odyssey_sim.vehicles.params.VehicleParams`
-    (what the uncertainty model perturbs), else InputError naming ``--vehicle``."""
-    from odyssey_sim.vehicles.catalog import default_parameters, vehicle_names
-    from odyssey_sim.vehicles.params import VehicleParams
-
-    names = vehicle_names()
-    fits = [n for n in names if isinstance(default_parameters(n), VehicleParams)]
-    if name not in fits:
-        why = "is not a registered vehicle" if name not in names else "is not built from them"
-        raise InputError(
-            f"--vehicle must be one of {', '.join(fits)} (the uncertainty model perturbs Odyssey "
-            f"IV's parameters); {name!r} {why}",
-            "--vehicle",
-        )
 
 
 def controller_options(args: argparse.Namespace, names: list[str]) -> dict[str, dict[str, Any]]:

@@ -384,11 +384,8 @@ def add_parser(sub: Any) -> None:
 
 def _duration(args: argparse.Namespace) -> float:
     from odyssey_sim.closed_loop.scenarios import get_scenario
-    from odyssey_sim.vehicles.catalog import get_vehicle
 
-    if args.scenario is None:  # the vehicle's own default (a surface vessel's is surface-dp)
-        args.scenario = get_vehicle(args.vehicle).default_scenario
-    common.check_scenario(args.scenario)
+    args.scenario = common.scenario_or_vehicle_default(args.scenario, args.vehicle)
     return args.duration if args.duration is not None else get_scenario(args.scenario).duration_s
 
 

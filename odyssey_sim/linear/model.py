@@ -47,6 +47,7 @@ import scipy.linalg
 
 from odyssey_sim.conventions import INPUT_NAMES, STATE_NAMES
 from odyssey_sim.errors import InputError
+from odyssey_sim.validation import choice
 from odyssey_sim.vehicles.catalog import DEFAULT_VEHICLE, get_vehicle
 from odyssey_sim.vehicles.spec import DOF_NAMES, VehicleSpec, rotate_about
 
@@ -80,13 +81,9 @@ def damping_matrix_6dof(
     """The 6x6 linear damping: the hull's ``design_damping`` (``"design"``) or the plant's
     ``D_L``, its derivative at rest (``"plant"``)."""
     hull = get_vehicle(vehicle).hull
-    if damping == "design":
-        return hull.design_damping_matrix()
-    if damping == "plant":
+    if choice(damping, "damping", DAMPING_CHOICES) == "plant":
         return hull.linear_damping_matrix()
-    raise InputError(
-        f"damping must be one of {', '.join(DAMPING_CHOICES)}, got {damping!r}", "damping"
-    )
+    return hull.design_damping_matrix()
 
 
 def damping_matrix_3dof(

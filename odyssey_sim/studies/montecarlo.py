@@ -47,10 +47,11 @@ from odyssey_sim.studies.uncertainty import (
     UncertaintyModel,
     check_count,
     check_seed,
+    check_vehicle,
 )
 from odyssey_sim.validation import real_number
-from odyssey_sim.vehicles.catalog import DEFAULT_VEHICLE, default_parameters
-from odyssey_sim.vehicles.params import DEFAULT_PARAMS, VehicleParams
+from odyssey_sim.vehicles.catalog import DEFAULT_VEHICLE
+from odyssey_sim.vehicles.params import DEFAULT_PARAMS
 
 __all__ = [
     "DEFAULT_CONTROLLERS",
@@ -416,12 +417,7 @@ def run_monte_carlo(
         raise InputError(f"uncertainty must be an UncertaintyModel, got {unc!r}")
     if unc.nominal != DEFAULT_PARAMS:
         raise InputError("run_monte_carlo perturbs DEFAULT_PARAMS; uncertainty.nominal differs")
-    if not isinstance(vehicle, str) or not isinstance(default_parameters(vehicle), VehicleParams):
-        raise InputError(
-            f"vehicle: the Monte Carlo's uncertainty model perturbs Odyssey IV's parameters "
-            f"(VehicleParams); vehicle {vehicle!r} is not built from them",
-            "vehicle",
-        )
+    vehicle = check_vehicle(vehicle)
 
     opts = {name: dict((options or {}).get(name, {})) for name in names}
     if vehicle != DEFAULT_VEHICLE:

@@ -50,6 +50,7 @@ import numpy as np
 
 from odyssey_sim.errors import InputError
 from odyssey_sim.validation import finite_vector, integer, real_number
+from odyssey_sim.vehicles.catalog import default_parameters, vehicle_names
 from odyssey_sim.vehicles.params import DEFAULT_PARAMS, VehicleParams
 
 __all__ = [
@@ -59,6 +60,7 @@ __all__ = [
     "UncertaintyModel",
     "check_count",
     "check_seed",
+    "check_vehicle",
     "nominal_sample",
 ]
 
@@ -85,6 +87,21 @@ _DAMPING = ("x_u", "z_w", "m_q", "fin_drag", "x_uu", "z_ww", "m_qq")
 def check_count(value: object, name: str) -> int:
     """An integer ``>= 1`` (number of samples, workers)."""
     return integer(value, name, low=1)
+
+
+def check_vehicle(vehicle: object) -> str:
+    """A registered vehicle built from :class:`VehicleParams`, the parameters this uncertainty
+    model perturbs (Odyssey IV and its twin-assembly variant; not CSAD)."""
+    names = vehicle_names()
+    fits = [n for n in names if isinstance(default_parameters(n), VehicleParams)]
+    if not isinstance(vehicle, str) or vehicle not in fits:
+        why = "is not built from them" if vehicle in names else "is not a registered vehicle"
+        raise InputError(
+            f"vehicle must be one of {', '.join(fits)} (the uncertainty model perturbs Odyssey "
+            f"IV's parameters); {vehicle!r} {why}",
+            "vehicle",
+        )
+    return vehicle
 
 
 def check_seed(value: object) -> int:

@@ -262,10 +262,7 @@ class CSADParams:
         ``8/(3 pi) d a`` of the horizontal quadratic drag."""
         amplitudes = np.array([self.amplitude_speed] * 3 + [self.amplitude_yaw_rate] * 3)
         return self.linear_damping_matrix() + np.diag(
-            [
-                describing_function_damping(d, a)
-                for d, a in zip(self.quadratic_damping(), amplitudes, strict=True)
-            ]
+            describing_function_damping(self.quadratic_damping(), amplitudes)
         )
 
     @property

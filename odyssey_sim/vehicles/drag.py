@@ -25,6 +25,10 @@ from __future__ import annotations
 
 import math
 
+import numpy as np
+
+FloatOrArray = float | np.ndarray
+
 #: Describing-function gain of ``|x| x`` for a sinusoid of unit amplitude: ``8 / (3 pi)``.
 DESCRIBING_FUNCTION_QUADRATIC = 8.0 / (3.0 * math.pi)
 
@@ -43,8 +47,9 @@ def stokes_wang_crossflow_coefficient(
     return math.sqrt(2.0) * math.pi * rho * math.sqrt(kinematic_viscosity * omega)
 
 
-def describing_function_damping(quadratic: float, amplitude: float) -> float:
-    """Linear coefficient ``8 / (3 pi) d a`` equivalent to ``d |v| v`` at amplitude ``a``."""
+def describing_function_damping(quadratic: FloatOrArray, amplitude: FloatOrArray) -> FloatOrArray:
+    """Linear coefficient ``8 / (3 pi) d a`` equivalent to ``d |v| v`` at amplitude ``a``
+    (element-wise for arrays: one coefficient per DOF)."""
     return DESCRIBING_FUNCTION_QUADRATIC * quadratic * amplitude
 
 

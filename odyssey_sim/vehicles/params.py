@@ -23,7 +23,7 @@ from dataclasses import dataclass, field
 
 import numpy as np
 
-from odyssey_sim.vehicles.drag import DESCRIBING_FUNCTION_QUADRATIC, describing_function_damping
+from odyssey_sim.vehicles.drag import describing_function_damping
 
 RHO_SEAWATER = 1025.0  # kg/m^3 [S] standard seawater
 GRAVITY = 9.81  # m/s^2 [S]
@@ -289,7 +289,7 @@ class VehicleParams:
         """
         amplitudes = np.array([self.hover_speed_amplitude] * 3 + [self.hover_rate_amplitude] * 3)
         d = self.linear_damping_matrix() + np.diag(
-            DESCRIBING_FUNCTION_QUADRATIC * self.quadratic_damping() * amplitudes
+            describing_function_damping(self.quadratic_damping(), amplitudes)
         )
         k_f = describing_function_damping(self.fin_drag, self.hover_speed_amplitude)
         x_f = self.fin_x
