@@ -177,3 +177,33 @@ def test_commit_refuses_a_target_that_became_a_fifo(tmp_path):
             outputs.commit()
     assert stat.S_ISFIFO(os.lstat(target).st_mode)
     assert sorted(p.name for p in tmp_path.iterdir()) == ["m.json"]
+
+
+def test_an_interrupt_during_the_writability_probe_leaves_no_probe_file(tmp_path, monkeypatch):
+    """The probe file is created and removed as one step for an interrupt: one that fires in
+    between (CI: robustness left ``.r.json.<hex>.probe`` after SIGINT) waits until it is gone."""
+    import signal
+
+    from odyssey_sim import interrupts
+    from odyssey_sim.io import outputs
+
+    def handler(signum, frame):  # what the CLI's handler does (odyssey_sim.cli.app)
+        if interrupts.active():
+            interrupts.postpone(KeyboardInterrupt())
+            return
+        raise KeyboardInterrupt
+
+    real_close = os.close
+
+    def close_then_signal(fd):
+        real_close(fd)
+        os.kill(os.getpid(), signal.SIGUSR1)  # lands between the probe's creation and removal
+
+    old = signal.signal(signal.SIGUSR1, handler)
+    monkeypatch.setattr(outputs.os, "close", close_then_signal)
+    try:
+        with pytest.raises(KeyboardInterrupt):
+            check_writable(tmp_path / "r.json", "--json")
+    finally:
+        signal.signal(signal.SIGUSR1, old)
+    assert list(tmp_path.iterdir()) == []

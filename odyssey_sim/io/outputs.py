@@ -32,6 +32,7 @@ import threading
 import uuid
 from pathlib import Path
 
+from odyssey_sim import interrupts
 from odyssey_sim.errors import InputError
 
 __all__ = [
@@ -134,15 +135,17 @@ def _probe(p: Path, what: str) -> None:
     if not parent.is_dir():
         raise InputError(f"cannot write {what} {p}: {parent} is not a folder")
     probe = parent / f".{p.name}.{uuid.uuid4().hex[:12]}.probe"
-    try:
-        fd = os.open(probe, os.O_WRONLY | os.O_CREAT | os.O_EXCL, 0o600)
-    except OSError as exc:
-        reason = exc.strerror or type(exc).__name__
-        raise InputError(
-            f"cannot write {what} {p}: folder {parent} is not writable ({reason})"
-        ) from None
-    os.close(fd)
-    os.unlink(probe)
+    # an interrupt waits until the probe is gone again (odyssey_sim.interrupts)
+    with interrupts.deferred():
+        try:
+            fd = os.open(probe, os.O_WRONLY | os.O_CREAT | os.O_EXCL, 0o600)
+        except OSError as exc:
+            reason = exc.strerror or type(exc).__name__
+            raise InputError(
+                f"cannot write {what} {p}: folder {parent} is not writable ({reason})"
+            ) from None
+        os.close(fd)
+        os.unlink(probe)
 
 
 def temp_path_beside(path: Path, suffix: str = ".tmp") -> Path:
@@ -167,11 +170,12 @@ class OutputFile:
     def staged(self) -> Path:
         """The temp file to write (created empty, mode 0600, on first use)."""
         if self._staged is None:
-            if self._staging_dir is not None:
+            if self._staging_dir is not None:  # the folder is discarded as a whole
                 self._staged = self._staging_dir / self.target.name
                 self._staged.touch(mode=0o600)
             else:
-                self._staged = temp_path_beside(self.target, ".partial")
+                with interrupts.deferred():  # created and recorded for discard, or neither
+                    self._staged = temp_path_beside(self.target, ".partial")
         return self._staged
 
     def write_bytes(self, data: bytes) -> None:
@@ -210,11 +214,12 @@ class OutputFolder:
         if not self.created:
             return None
         if self._staging is None:
-            self._staging = Path(
-                tempfile.mkdtemp(
-                    prefix=f".{self.path.name}.", suffix=".partial", dir=self.path.parent
+            with interrupts.deferred():  # created and recorded for discard, or neither
+                self._staging = Path(
+                    tempfile.mkdtemp(
+                        prefix=f".{self.path.name}.", suffix=".partial", dir=self.path.parent
+                    )
                 )
-            )
         return self._staging
 
     def file(self, name: str) -> OutputFile:

@@ -23,6 +23,7 @@ matplotlib.use("Agg")
 import matplotlib.pyplot as plt  # noqa: E402
 import numpy as np  # noqa: E402
 
+from odyssey_sim import interrupts  # noqa: E402
 from odyssey_sim.closed_loop.trajectory import Trajectory  # noqa: E402
 from odyssey_sim.io.outputs import temp_path_beside  # noqa: E402
 from odyssey_sim.studies.oscillator import Fig3Study  # noqa: E402
@@ -38,12 +39,15 @@ ROW_TITLES = {
 def save_figure(fig: matplotlib.figure.Figure, path: str | Path, dpi: int = 120) -> Path:
     """Write ``fig`` as PNG to ``path`` atomically; closes the figure."""
     path = Path(path)
-    tmp = temp_path_beside(path, ".png.tmp")
+    tmp: Path | None = None
     try:
+        with interrupts.deferred():  # an interrupt waits until the temp file is ours to remove
+            tmp = temp_path_beside(path, ".png.tmp")
         fig.savefig(tmp, dpi=dpi, format="png")
         os.replace(tmp, path)
     except BaseException:
-        tmp.unlink(missing_ok=True)
+        if tmp is not None:
+            tmp.unlink(missing_ok=True)
         raise
     finally:
         plt.close(fig)
