@@ -13,8 +13,8 @@ import time
 
 import numpy as np
 
-from controllers.registry import make_controller
 from odyssey_sim.linear.allocation import SOLVERS, constrained
+from odyssey_sim.registry import make_controller
 
 
 def main(samples: int = 200) -> dict[str, dict[str, float]]:

@@ -11,10 +11,10 @@ import argparse
 import json
 import time
 
-from controllers.registry import make_controller
 from odyssey_sim.closed_loop.runner import run_closed_loop
 from odyssey_sim.closed_loop.scenarios import get_scenario
 from odyssey_sim.plant.simulator import Simulator
+from odyssey_sim.registry import make_controller
 
 
 def best_of(fn, repeat: int) -> float:

@@ -33,10 +33,10 @@ import control
 import numpy as np
 from scipy.optimize import minimize_scalar
 
-from controllers.registry import make_controller
 from odyssey_sim.linear import design, discretize
 from odyssey_sim.linear.model import hover_linear_model
 from odyssey_sim.linear.robustness import sigma_min_on_circle, stability_radius
+from odyssey_sim.registry import make_controller
 from odyssey_sim.vehicles.catalog import get_vehicle
 
 A_WEIGHT, B_WEIGHT = 1e-4, 1e-2  # eq. 8 weights a, b (1/N^2)

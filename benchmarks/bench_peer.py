@@ -38,12 +38,12 @@ from pathlib import Path
 import mujoco
 import numpy as np
 
-from controllers.base import PlantCommand, UnitCommand
-from controllers.registry import make_controller
 from odyssey_sim.closed_loop.runner import run_closed_loop
 from odyssey_sim.closed_loop.scenarios import get_scenario
+from odyssey_sim.interfaces import PlantCommand, UnitCommand
 from odyssey_sim.plant import compiled_step
 from odyssey_sim.plant.simulator import Simulator, load_model
+from odyssey_sim.registry import make_controller
 
 DEFAULT_PEER = Path("/work/shared/peer/python_vehicle_simulator")
 PEER_STEP = 0.02  # s, the peer's own sample time (its main.py)

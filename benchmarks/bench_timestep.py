@@ -24,8 +24,8 @@ import math
 
 import numpy as np
 
-from controllers.registry import make_controller
 from odyssey_sim.closed_loop.runner import run_closed_loop
+from odyssey_sim.registry import make_controller
 
 STEPS = (0.002, 0.005, 0.01, 0.02)
 REFERENCE_STEP = 0.001

@@ -1,7 +1,7 @@
 """Every controller's options: one frozen dataclass per controller, the one place an option
 is written.
 
-The registry (:mod:`controllers.registry`), the command line's flags with their defaults and
+The registry (:mod:`odyssey_sim.registry`), the command line's flags with their defaults and
 help, ``describe()``, the recordings' properties and the Monte Carlo redesign on a perturbed
 plant (``dataclasses.replace(config, vehicle=...)``) all derive from these fields. The module
 is light (no python-control, no MuJoCo), so ``odyssey-sim --help`` can list every option
@@ -12,8 +12,9 @@ from __future__ import annotations
 
 from dataclasses import dataclass
 
-from controllers.base import DEFAULT_CONTROL_RATE_HZ, ControllerConfig, option
+from odyssey_sim.interfaces import DEFAULT_CONTROL_RATE_HZ, ControllerConfig, option
 from odyssey_sim.linear.allocation import SOLVERS
+from odyssey_sim.linear.weights import DEFAULT_Q, DEFAULT_R
 
 #: Longest cycle time Δt (s) a design accepts (its discretization overflows far beyond).
 MAX_CYCLE_S = 100.0
@@ -21,11 +22,6 @@ MAX_CYCLE_S = 100.0
 MAX_WEIGHT = 1e6
 
 # ---- direct-lqr, nonlinear-thruster ------------------------------------------------------------
-#: Default state weight of the force LQR (see :mod:`controllers.direct_lqr` for how it was
-#: chosen).
-DEFAULT_Q: tuple[float, ...] = (1e2, 10**2.4, 10**3.5, 1e2, 1e2, 1e2)
-#: Default input weight, ``1 / (200 N)²`` on each of ``u_U``, ``u_V``.
-DEFAULT_R: tuple[float, ...] = (2.5e-5, 2.5e-5)
 SIGNUM_SHAPES = ("clip", "tanh")
 
 # ---- split-zoh ---------------------------------------------------------------------------------
@@ -48,7 +44,7 @@ DEFAULT_DP_RATE_HZ = 50.0
 class SplitZOHConfig(ControllerConfig):
     """Options of :class:`SplitZOH` (defaults: the paper's Fig. 4)."""
 
-    # ---- issue 11: vehicle-derived defaults (None = derived, controllers.split_zoh) ----
+    # ---- vehicle-derived defaults (None = derived from the vehicle by the design) ----
     cycle: float | None = option(
         None,
         "cycle time Δt (s): one assembly turn (default 1.0 s, longer where a unit's rate "

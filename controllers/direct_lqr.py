@@ -35,16 +35,16 @@ from typing import Any
 
 import numpy as np
 from numpy.typing import ArrayLike
+from odyssey_sim.controllers.configs import DEFAULT_Q, DEFAULT_R, DirectLQRConfig
 
-from controllers.base import (
+from odyssey_sim.errors import InputError
+from odyssey_sim.interfaces import (
     Controller,
     LinearFeedback,
     Measurement,
     PlantCommand,
     control_period,
 )
-from controllers.configs import DEFAULT_Q, DEFAULT_R, DirectLQRConfig
-from odyssey_sim.errors import InputError
 from odyssey_sim.linear.design import LQRResult, lqr
 from odyssey_sim.linear.model import hover_linear_model
 from odyssey_sim.validation import positive_number, weight_matrix

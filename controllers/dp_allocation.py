@@ -37,8 +37,11 @@ import math
 from typing import Any
 
 import numpy as np
+from odyssey_sim.controllers.configs import ALLOCATIONS, DPAllocationConfig
+from odyssey_sim.controllers.held_state import held_state
 
-from controllers.base import (
+from odyssey_sim.errors import InputError
+from odyssey_sim.interfaces import (
     Controller,
     Measurement,
     PlantCommand,
@@ -46,9 +49,6 @@ from controllers.base import (
     control_period,
     equal_split,
 )
-from controllers.configs import ALLOCATIONS, DPAllocationConfig
-from controllers.held_state import held_state
-from odyssey_sim.errors import InputError
 from odyssey_sim.linear.allocation import (
     SOLVERS,
     TURN_DEADBAND,
@@ -201,10 +201,3 @@ class DPAllocation(Controller):
             "vessel_poles": [[float(p.real), float(p.imag)] for p in self.lqr.poles],
             "wrench_basis_rank": int(self.basis.shape[1]),
         }
-
-
-def rate_ratio(controller: DPAllocation) -> float:
-    """Thruster-loop to vessel-loop bandwidth ratio ``(2 ω_az / π) / ω_v``: the slowest unit's
-    quarter-turn rate ``ω_az / (π/2)`` (rad/s) over the vessel LQR's fastest pole (rad/s)."""
-    w_az = float(controller.problem.rate_limits.min()) / (0.5 * math.pi)
-    return w_az / controller.vessel_bandwidth

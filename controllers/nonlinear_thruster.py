@@ -2,7 +2,7 @@
 to one azimuthing thruster with a slew-rate limit.
 
 Vessel control: ``u = [u_U, u_V] = -K x`` with the same ``K`` as
-:class:`controllers.direct_lqr.DirectLQR`. Thruster mapping (eq. 2)::
+:class:`odyssey_sim.controllers.direct_lqr.DirectLQR`. Thruster mapping (eq. 2)::
 
     u_p,ref = atan2(u_V, u_U)                          (azimuth reference, rad)
     u_t     = min(sqrt(u_U² + u_V²), F_max)  >= 0      (thrust level, N)
@@ -36,8 +36,11 @@ import math
 from typing import Any
 
 import numpy as np
+from odyssey_sim.controllers.configs import MAX_CYCLE_S, SIGNUM_SHAPES, NonlinearThrusterConfig
+from odyssey_sim.controllers.direct_lqr import design_force_lqr
 
-from controllers.base import (
+from odyssey_sim.conventions import wrap_angle
+from odyssey_sim.interfaces import (
     Controller,
     Measurement,
     PlantCommand,
@@ -46,9 +49,6 @@ from controllers.base import (
     equal_split,
     single_unit,
 )
-from controllers.configs import MAX_CYCLE_S, SIGNUM_SHAPES, NonlinearThrusterConfig
-from controllers.direct_lqr import design_force_lqr
-from odyssey_sim.conventions import wrap_angle
 from odyssey_sim.validation import choice, positive_number, real_number
 
 _TWO_PI = 2.0 * math.pi
@@ -62,7 +62,7 @@ class NonlinearThruster(Controller):
     cycle : cycle time Δt (s, > 0); the slew limit is ``2π / Δt`` (rad/s). Default 1.0.
     width : smoothing width of the signum (rad, > 0). Default 0.05.
     signum : ``"clip"`` (default) or ``"tanh"``.
-    Q, R : LQR weights (as :class:`controllers.direct_lqr.DirectLQR`).
+    Q, R : LQR weights (as :class:`odyssey_sim.controllers.direct_lqr.DirectLQR`).
     vehicle : the vehicle (one azimuth unit) of the design model.
     force_limit : thrust-level cap (N), default the unit's total thrust.
     min_force : below this force magnitude (N) the assembly holds still.

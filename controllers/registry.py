@@ -1,189 +1,20 @@
-"""Controllers by name, and their options as data.
+"""The controller registry, as the controllers' package shows it (:mod:`odyssey_sim.registry`
+owns it: the package looks controllers up by import path and never imports one statically)."""
 
-The CLI and the studies look controllers up here; the simulator and the runner take any
-:class:`controllers.base.Controller`. A name is a registered controller
-(:data:`CONTROLLERS`) or a user's class given as ``package.module:ClassName`` (a
-:class:`~controllers.base.Controller` subclass with its own ``Config``), so
-``odyssey-sim run --controller mypkg.ctrl:MyController`` runs it.
-
-A registered controller is a ``module:Class`` path and its config class
-(:mod:`controllers.configs`): listing names and options imports no controller module (they pull
-in python-control), and :func:`controller_class` imports the one asked for, like a user's.
-
-=====================  ==========================================================
-``direct-lqr``         :class:`controllers.direct_lqr.DirectLQR` (ideal forces)
-``nonlinear-thruster`` :class:`controllers.nonlinear_thruster.NonlinearThruster`
-``split-zoh``          :class:`controllers.split_zoh.SplitZOH` (k azimuth units)
-``dp-allocation``      :class:`controllers.dp_allocation.DPAllocation`
-=====================  ==========================================================
-"""
-
-from __future__ import annotations
-
-import dataclasses
-import importlib
-import math
-import os
-import sys
-import types
-import typing
-from dataclasses import dataclass
-from typing import Any
-
-import numpy as np
-
-from controllers.base import Controller, ControllerConfig
-from controllers.configs import (
-    DirectLQRConfig,
-    DPAllocationConfig,
-    NonlinearThrusterConfig,
-    SplitZOHConfig,
+from odyssey_sim.registry import (
+    CONTROLLERS,
+    controller_class,
+    controller_config,
+    controller_options,
+    list_controllers,
+    make_controller,
 )
-from odyssey_sim.errors import InputError
 
-#: Registered controllers: name -> (``module:Class``, its config class).
-CONTROLLERS: dict[str, tuple[str, type[ControllerConfig]]] = {
-    "direct-lqr": ("controllers.direct_lqr:DirectLQR", DirectLQRConfig),
-    "nonlinear-thruster": (
-        "controllers.nonlinear_thruster:NonlinearThruster",
-        NonlinearThrusterConfig,
-    ),
-    "split-zoh": ("controllers.split_zoh:SplitZOH", SplitZOHConfig),
-    "dp-allocation": ("controllers.dp_allocation:DPAllocation", DPAllocationConfig),
-}
-
-
-@dataclass(frozen=True)
-class OptionSpec:
-    """One controller option as the command line sees it.
-
-    ``name`` (Python), ``flag`` (``--name-with-dashes``), ``kind`` (``float``, ``int``,
-    ``str``, ``bool``), ``default``, ``help``, ``choices`` (or ``None``), ``optional`` (the
-    default is ``None``: "derived", e.g. a force limit from the vehicle).
-    """
-
-    name: str
-    flag: str
-    kind: type
-    default: Any
-    help: str
-    choices: tuple[str, ...] | None
-    optional: bool
-    #: the remaining ``option(...)`` metadata: bounds ``low``, ``high``, ``low_open``
-    metadata: dict[str, Any] = dataclasses.field(default_factory=dict)
-
-
-def list_controllers() -> list[str]:
-    """Registered controller names."""
-    return list(CONTROLLERS)
-
-
-def controller_class(name: str) -> type[Controller]:
-    """The class of a registered name or of ``package.module:ClassName``."""
-    if not isinstance(name, str):
-        raise InputError(f"controller must be a name, got {name!r}", "controller")
-    if name in CONTROLLERS:
-        return _load(CONTROLLERS[name][0])
-    if ":" not in name:
-        known = ", ".join(CONTROLLERS)
-        raise InputError(
-            f"controller must be one of {known} or package.module:ClassName; got {name!r}",
-            "controller",
-        )
-    # like uvicorn's --app-dir ".": a module in the working folder is found from a console
-    # script too (whose sys.path starts at its bin folder, not at the working folder)
-    if os.getcwd() not in sys.path:
-        sys.path.append(os.getcwd())
-    return _load(name)
-
-
-def _load(name: str) -> type[Controller]:
-    """Import the controller class ``package.module:ClassName`` and check what it is."""
-    module_name, _, class_name = name.partition(":")
-    try:
-        module = importlib.import_module(module_name)
-    except ImportError as exc:
-        raise InputError(f"controller {name!r}: cannot import {module_name!r} ({exc})") from None
-    cls = getattr(module, class_name, None)
-    if not (isinstance(cls, type) and issubclass(cls, Controller)):
-        raise InputError(
-            f"controller {name!r}: {class_name!r} in {module_name!r} is not a "
-            "controllers.base.Controller subclass"
-        )
-    if not (isinstance(cls.Config, type) and issubclass(cls.Config, ControllerConfig)):
-        raise InputError(f"controller {name!r}: its Config is not a ControllerConfig")
-    return cls
-
-
-def _kind(annotation: Any) -> tuple[type, bool]:
-    """``(scalar type, optional)`` of a config field's annotation."""
-    hint = annotation
-    optional = False
-    if isinstance(hint, types.UnionType) or typing.get_origin(hint) is typing.Union:
-        args = [a for a in typing.get_args(hint) if a is not type(None)]
-        optional = len(args) < len(typing.get_args(hint))
-        hint = args[0] if len(args) == 1 else object
-    return (hint if hint in (float, int, str, bool) else object), optional
-
-
-def controller_config(name: str) -> type[ControllerConfig]:
-    """The config class of controller ``name`` (a registered one without importing it)."""
-    if isinstance(name, str) and name in CONTROLLERS:
-        return CONTROLLERS[name][1]
-    return controller_class(name).Config
-
-
-def controller_options(name: str) -> list[OptionSpec]:
-    """Every option of controller ``name`` that the command line can set."""
-    config = controller_config(name)
-    hints = typing.get_type_hints(config)
-    out = []
-    for f in dataclasses.fields(config):
-        if not f.metadata.get("cli", False):
-            continue
-        kind, optional = _kind(hints[f.name])
-        if kind is object:
-            continue
-        out.append(
-            OptionSpec(
-                name=f.name,
-                flag="--" + f.name.replace("_", "-"),
-                kind=kind,
-                default=f.default,
-                help=f.metadata.get("help", ""),
-                choices=f.metadata.get("choices"),
-                optional=optional,
-                metadata={k: v for k, v in f.metadata.items() if k in ("low", "high", "low_open")},
-            )
-        )
-    return out
-
-
-def _check_finite(key: str, value: object) -> None:
-    if value is None or isinstance(value, str):
-        return
-    if isinstance(value, (int, float)) and not isinstance(value, bool):
-        if not math.isfinite(float(value)):
-            raise InputError(f"{key} must be a finite number, got {value!r}", key)
-        return
-    try:
-        arr = np.asarray(value, dtype=float)
-    except (TypeError, ValueError):
-        return  # not numeric (e.g. a VehicleSpec): the controller validates it
-    if not np.all(np.isfinite(arr)):
-        raise InputError(f"{key} must be finite, got NaN or inf entries", key)
-
-
-def make_controller(name: str, **options: object) -> Controller:
-    """Build controller ``name`` with keyword ``options`` (the fields of its ``Config``).
-
-    Raises
-    ------
-    InputError
-        Unknown name (the message lists the known ones), unknown option (``parameter`` names
-        it), NaN/inf option, ``cycle <= 0``, ``n < 1``, ``Q`` not PSD, ``R`` not PD, ...
-    """
-    cls = controller_class(name)
-    for key, value in options.items():
-        _check_finite(key, value)
-    return cls(cls.make_config(**options))
+__all__ = [
+    "CONTROLLERS",
+    "controller_class",
+    "controller_config",
+    "controller_options",
+    "list_controllers",
+    "make_controller",
+]

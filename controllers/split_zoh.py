@@ -75,16 +75,7 @@ from typing import Any
 
 import numpy as np
 from numpy.typing import ArrayLike
-
-from controllers.base import (
-    Controller,
-    Measurement,
-    PlantCommand,
-    UnitCommand,
-    control_period,
-    equal_split,
-)
-from controllers.configs import (
+from odyssey_sim.controllers.configs import (
     DESIGNS,
     FIG4_Q,
     MAX_CYCLE_S,
@@ -93,9 +84,18 @@ from controllers.configs import (
     PHASES,
     SplitZOHConfig,
 )
-from controllers.dp_allocation import bryson_q
-from controllers.held_state import held_state
+from odyssey_sim.controllers.dp_allocation import bryson_q
+from odyssey_sim.controllers.held_state import held_state
+
 from odyssey_sim.errors import InputError
+from odyssey_sim.interfaces import (
+    Controller,
+    Measurement,
+    PlantCommand,
+    UnitCommand,
+    control_period,
+    equal_split,
+)
 from odyssey_sim.linear.design import AugmentedDesign, LQRResult, dlqr
 from odyssey_sim.linear.lag import lag_state_update, lagged_rotating_zoh
 from odyssey_sim.linear.lifted import (
@@ -197,8 +197,9 @@ def default_cycle(vehicle: VehicleSpec, paper_cycle: float = 1.0) -> float:
 
 def default_weights(dofs: tuple[str, ...], vehicle: VehicleSpec) -> tuple[Any, float, float]:
     """``(Q diagonal, a, b)``: Fig. 4's on the paper's vertical plane; on any other DOFs the
-    Bryson state weight of ``dp-allocation`` (:func:`controllers.dp_allocation.bryson_q`, so the
-    two designs weigh the state alike) and ``a = b = 1/F²``, ``F`` the largest unit thrust (N)."""
+    Bryson state weight of ``dp-allocation``
+    (:func:`odyssey_sim.controllers.dp_allocation.bryson_q`, so the two designs weigh the state
+    alike) and ``a = b = 1/F²``, ``F`` the largest unit thrust (N)."""
     if tuple(dofs) == ("X", "Z", "theta"):
         return FIG4_Q, 1e-4, 1e-2
     force = max(u.max_total_thrust for u in vehicle.azimuth_units)

@@ -13,8 +13,7 @@ in the model. Run it here, or from the command line:
 import math
 from dataclasses import dataclass
 
-from controllers.base import Controller, ControllerConfig, option
-from odyssey_sim.interfaces import PlantCommand, UnitCommand
+from odyssey_sim.interfaces import Controller, ControllerConfig, PlantCommand, UnitCommand, option
 
 
 @dataclass(frozen=True)

@@ -9,9 +9,9 @@ real spheroid); a real vehicle's description tags each number with its source, a
 
 import numpy as np
 
-from controllers.registry import make_controller
 from odyssey_sim.closed_loop.runner import run_closed_loop
 from odyssey_sim.io.recording import save_recording
+from odyssey_sim.registry import make_controller
 from odyssey_sim.vehicles.spec import AzimuthUnit, Hull, Thruster, VehicleSpec
 
 mass = 60.0  # kg [G]

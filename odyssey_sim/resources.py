@@ -2,9 +2,9 @@
 
 Every path the code reads is found here, inside the installed package (``importlib.resources``),
 never through the repository's folders, so a plain ``pip install .`` works from any folder.
-``odyssey_sim/mjcf`` is a symlink to the repository's top-level ``mjcf/`` folder; setuptools
-copies its files into the wheel as package data (``pyproject.toml``,
-``[tool.setuptools.package-data]``), so an installed package holds the real files.
+The repository's top-level ``mjcf/`` folder is the package ``odyssey_sim.mjcf`` (``pyproject.toml``
+maps it with ``package-dir``, no symlink), and its XML files ship as package data, so an
+installed package holds the real files.
 ``.ci/run`` checks this with a non-editable wheel run from an unrelated folder.
 """
 
@@ -16,7 +16,7 @@ from pathlib import Path
 
 def mjcf_path(name: str) -> Path:
     """Path of the shipped MJCF file ``name`` (e.g. ``"oscillator.xml"``)."""
-    return Path(str(resources.files("odyssey_sim") / "mjcf" / name))
+    return Path(str(resources.files("odyssey_sim.mjcf") / name))
 
 
 def baseline_dir() -> Path:

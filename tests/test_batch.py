@@ -4,8 +4,8 @@ from __future__ import annotations
 
 import json
 
-from controllers.registry import make_controller
 from odyssey_sim.closed_loop.runner import run_closed_loop
+from odyssey_sim.registry import make_controller
 from odyssey_sim.studies import montecarlo as mc
 from odyssey_sim.studies.uncertainty import UncertaintyModel
 from odyssey_sim.vehicles.params import DEFAULT_PARAMS

@@ -8,9 +8,9 @@ import json
 
 import pytest
 
-from controllers.registry import controller_config, controller_options, list_controllers
 from odyssey_sim.cli import app as cli
 from odyssey_sim.cli import run as run_cli
+from odyssey_sim.registry import controller_config, controller_options, list_controllers
 
 
 def test_every_cli_field_of_every_config_is_a_flag_with_its_default(capsys):

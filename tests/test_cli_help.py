@@ -76,9 +76,9 @@ def test_no_study_or_io_module_imports_argparse():
 
 
 def test_light_constants_match_the_sources():
-    from controllers.registry import list_controllers
     from odyssey_sim.closed_loop.runner import MAX_STEPS
     from odyssey_sim.plant.simulator import DEFAULT_TIMESTEP
+    from odyssey_sim.registry import list_controllers
     from odyssey_sim.studies.montecarlo import DEFAULT_CONTROLLERS
 
     assert tuple(list_controllers()) == common.CONTROLLER_NAMES

@@ -7,9 +7,8 @@ import dataclasses
 import numpy as np
 import pytest
 from odyssey_plant import odyssey_command as PlantCommand
+from odyssey_sim.controllers.direct_lqr import DirectLQR
 
-from controllers.direct_lqr import DirectLQR
-from controllers.registry import make_controller
 from odyssey_sim.closed_loop import runner
 from odyssey_sim.closed_loop.scenarios import get_scenario
 from odyssey_sim.interfaces import PlantCommand as KeyedCommand
@@ -17,6 +16,7 @@ from odyssey_sim.interfaces import UnitCommand
 from odyssey_sim.plant import compiled_step
 from odyssey_sim.plant.hydrodynamics import HydroSwitches
 from odyssey_sim.plant.simulator import Simulator, StepLog
+from odyssey_sim.registry import make_controller
 
 pytest.importorskip("numba", reason="numba is not installed (optional compiled step loop)")
 

@@ -6,19 +6,19 @@ import math
 
 import numpy as np
 import pytest
+from odyssey_sim.controllers.direct_lqr import DirectLQR
+from odyssey_sim.controllers.nonlinear_thruster import NonlinearThruster
+from odyssey_sim.controllers.split_zoh import SplitZOH, cycle_model
 from scipy.linalg import expm
 
-from controllers.base import Measurement
-from controllers.configs import DEFAULT_Q, DEFAULT_R
-from controllers.direct_lqr import DirectLQR
-from controllers.nonlinear_thruster import NonlinearThruster
-from controllers.registry import list_controllers, make_controller
-from controllers.split_zoh import SplitZOH, cycle_model
 from odyssey_sim.closed_loop.scenarios import DEFAULT_OFFSET
 from odyssey_sim.conventions import wrap_angle
 from odyssey_sim.errors import InputError
+from odyssey_sim.interfaces import Measurement
 from odyssey_sim.linear.discretize import even_widths, rotating_zoh_constant_rate
 from odyssey_sim.linear.model import hover_linear_model, transmission_zeros
+from odyssey_sim.linear.weights import DEFAULT_Q, DEFAULT_R
+from odyssey_sim.registry import list_controllers, make_controller
 
 
 def meas(state=(0.0,) * 6, t=0.0, alpha=0.0):

@@ -5,10 +5,10 @@ from __future__ import annotations
 import math
 
 import pytest
+from odyssey_sim.controllers.split_zoh import SPIN_HEADROOM, default_cycle
 
-from controllers.registry import make_controller
-from controllers.split_zoh import SPIN_HEADROOM, default_cycle
 from odyssey_sim.closed_loop.runner import run_closed_loop
+from odyssey_sim.registry import make_controller
 from odyssey_sim.vehicles.catalog import get_vehicle
 
 

@@ -7,8 +7,8 @@ import json
 import numpy as np
 import pytest
 
-from controllers.registry import make_controller
 from odyssey_sim.closed_loop.runner import run_closed_loop
+from odyssey_sim.registry import make_controller
 
 FIELDS = ("t", "state", "nu", "assembly_angle", "thrust_cmd", "thrust_actual", "applied_force")
 

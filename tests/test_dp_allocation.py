@@ -7,7 +7,6 @@ import math
 import numpy as np
 import pytest
 
-from controllers.registry import make_controller
 from odyssey_sim.linear.allocation import (
     SOLVERS,
     constrained,
@@ -15,6 +14,7 @@ from odyssey_sim.linear.allocation import (
     pseudo_inverse,
     sector_bounds,
 )
+from odyssey_sim.registry import make_controller
 
 
 def _extended_wrench(problem, levels, angles) -> np.ndarray:

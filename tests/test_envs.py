@@ -15,9 +15,9 @@ gym = pytest.importorskip("gymnasium")  # the optional extra [rl] (in the test e
 from gymnasium.utils.env_checker import check_env  # noqa: E402
 
 import odyssey_sim.envs as envs  # noqa: E402
-from controllers.registry import make_controller  # noqa: E402
 from odyssey_sim.closed_loop.runner import run_closed_loop  # noqa: E402
 from odyssey_sim.errors import InputError  # noqa: E402
+from odyssey_sim.registry import make_controller  # noqa: E402
 from odyssey_sim.resources import baseline_dir  # noqa: E402
 from odyssey_sim.studies.regression import flatten_metrics  # noqa: E402
 from odyssey_sim.vehicles.catalog import vehicle_names  # noqa: E402
@@ -68,7 +68,7 @@ def test_noise_is_seeded_by_reset():
 
 
 def test_reward_is_minus_the_lqr_cost_of_the_step():
-    from controllers.configs import DEFAULT_Q, DEFAULT_R
+    from odyssey_sim.linear.weights import DEFAULT_Q, DEFAULT_R
 
     env = envs.OdysseyHoverEnv(duration=2.0, control_period=0.2)
     env.reset(seed=0)

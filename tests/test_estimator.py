@@ -5,7 +5,6 @@ from __future__ import annotations
 import numpy as np
 import pytest
 
-from controllers.registry import make_controller
 from odyssey_sim.closed_loop.estimation import filter_model, make_estimator
 from odyssey_sim.closed_loop.sensors import CHANNEL_STATES, NAV_SUITE
 from odyssey_sim.linear.estimator import (
@@ -16,6 +15,7 @@ from odyssey_sim.linear.estimator import (
     steady_state_gain,
 )
 from odyssey_sim.plant.simulator import Simulator
+from odyssey_sim.registry import make_controller
 
 STD = {n: NAV_SUITE.channel(n).std for n in CHANNEL_STATES}
 

@@ -9,11 +9,11 @@ import mujoco
 import numpy as np
 import pytest
 
-from controllers.registry import make_controller
 from odyssey_sim.closed_loop.runner import run_closed_loop
 from odyssey_sim.conventions import FLIP
 from odyssey_sim.errors import InputError
 from odyssey_sim.io import frames
+from odyssey_sim.registry import make_controller
 from odyssey_sim.viewer.scene import thrust_vectors
 
 

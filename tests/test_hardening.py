@@ -40,7 +40,7 @@ IS_ROOT = hasattr(os, "geteuid") and os.geteuid() == 0
 # ---- the fork server ------------------------------------------------------------------------
 _FORK_SERVER = r"""
 import json, os, runpy, sys, traceback
-import controllers.registry, odyssey_sim.closed_loop.runner, odyssey_sim.studies.sweep
+import odyssey_sim.registry, odyssey_sim.closed_loop.runner, odyssey_sim.studies.sweep
 import odyssey_sim.closed_loop.metrics
 try:
     import odyssey_sim.io.recording
@@ -407,13 +407,13 @@ def _split_zoh_args():
 
 
 def _api_cases():
-    from controllers.registry import make_controller
     from odyssey_sim.closed_loop.runner import run_closed_loop
     from odyssey_sim.closed_loop.scenarios import Scenario
     from odyssey_sim.linear.design import dlqr
     from odyssey_sim.linear.discretize import split_zoh
     from odyssey_sim.linear.robustness import stability_radius
     from odyssey_sim.plant.simulator import Simulator
+    from odyssey_sim.registry import make_controller
     from odyssey_sim.vehicles.params import VehicleParams
 
     A, Bs, w = _split_zoh_args()
@@ -498,10 +498,10 @@ def test_api_bad_input(case_id):
 
 
 def _api_bugs():
-    from controllers.registry import make_controller
     from odyssey_sim.closed_loop.runner import run_closed_loop
     from odyssey_sim.linear.discretize import split_zoh
     from odyssey_sim.plant.simulator import Simulator
+    from odyssey_sim.registry import make_controller
     from odyssey_sim.studies.sweep import parse_cycle_range
     from odyssey_sim.vehicles.params import VehicleParams
 
@@ -717,8 +717,8 @@ def _controller_request(draw):
 @settings(max_examples=40, deadline=None, suppress_health_check=[HealthCheck.too_slow])
 @given(_controller_request())
 def test_make_controller_builds_or_input_error(request_):
-    from controllers.base import Controller
-    from controllers.registry import make_controller
+    from odyssey_sim.interfaces import Controller
+    from odyssey_sim.registry import make_controller
 
     name, options = request_
     try:
@@ -790,8 +790,8 @@ def _strict_json(metrics) -> dict:
 
 @pytest.mark.parametrize("name", ["direct-lqr", "nonlinear-thruster", "split-zoh"])
 def test_huge_timestep_diverges_and_is_reported(name):
-    from controllers.registry import make_controller
     from odyssey_sim.closed_loop.runner import run_closed_loop
+    from odyssey_sim.registry import make_controller
 
     r = run_closed_loop(make_controller(name), "default", timestep=0.05, duration=5.0)
     assert r.diverged and r.metrics["diverged"] is True
@@ -803,8 +803,8 @@ def test_huge_timestep_diverges_and_is_reported(name):
 
 def test_absurd_but_valid_params_diverge_and_are_reported():
     """A valid parameter set (servo gain 1e6 N m s, so its explicit-Euler step is unstable)."""
-    from controllers.registry import make_controller
     from odyssey_sim.closed_loop.runner import run_closed_loop
+    from odyssey_sim.registry import make_controller
     from odyssey_sim.vehicles.params import VehicleParams
 
     r = run_closed_loop(
@@ -821,7 +821,7 @@ class _NaNAfter:
     def make(k: int):
         from odyssey_plant import odyssey_command
 
-        from controllers.base import Controller
+        from odyssey_sim.interfaces import Controller
 
         class NaNController(Controller):
             name = "nan-after"

@@ -14,9 +14,9 @@ import math
 import numpy as np
 import pytest
 
-from controllers.registry import make_controller
 from odyssey_sim.closed_loop.runner import run_closed_loop
 from odyssey_sim.errors import InputError
+from odyssey_sim.registry import make_controller
 from odyssey_sim.vehicles.params import DEFAULT_PARAMS
 
 pytestmark = pytest.mark.slow

@@ -108,7 +108,7 @@ def test_bad_tau():
 def test_controller_lagged_model_reduces_to_the_design_model():
     """The controller's lagged model (small tau) tends to its lag-free lifted model: the same
     frames and phases in both constructions (lifted.py and lag.py)."""
-    from controllers.registry import make_controller
+    from odyssey_sim.registry import make_controller
 
     plain = make_controller("split-zoh")
     lagged = make_controller("split-zoh", lag_in_design=True)
@@ -135,8 +135,8 @@ def test_lag_in_design_closes_the_model_gap_on_mujoco():
     X 9.8 % (lag-free design) -> 1.0 % with the lag in the design (1.6 % for the
     lag_compensation heuristic); settling X/Z/theta 13.5/10.7/24.5 -> 7.6/11.6/16.7 s: X and
     theta much faster, heave 0.9 s slower."""
-    from controllers.registry import make_controller
     from odyssey_sim.closed_loop.runner import run_closed_loop
+    from odyssey_sim.registry import make_controller
 
     out = {}
     for opts in ({}, {"lag_in_design": True}):
@@ -154,7 +154,7 @@ def test_lag_in_design_closes_the_model_gap_on_mujoco():
 
 
 def test_quarter_start_warns_unstable_on_exact_model():
-    from controllers.registry import make_controller
+    from odyssey_sim.registry import make_controller
 
     with pytest.warns(UserWarning, match="unstable on the exact rotating model"):
         c = make_controller("split-zoh", design="quarter", phase="start")
@@ -175,7 +175,7 @@ def test_quarter_start_warns_unstable_on_exact_model():
     ],
 )
 def test_lag_in_design_refuses_what_it_does_not_model(opts):
-    from controllers.registry import make_controller
+    from odyssey_sim.registry import make_controller
 
     with pytest.raises(ValueError, match="lag_in_design"):
         make_controller("split-zoh", **opts)

@@ -24,7 +24,6 @@ import pytest
 import rerun_cli
 from rerun.chunk import RrdReader
 
-from controllers.registry import make_controller
 from odyssey_sim.cli import app as cli
 from odyssey_sim.cli import run as run_cli
 from odyssey_sim.closed_loop.runner import run_closed_loop
@@ -35,6 +34,7 @@ from odyssey_sim.io.recording import (
     sample_indices,
     save_recording,
 )
+from odyssey_sim.registry import make_controller
 
 RERUN = Path(rerun_cli.__file__).parent / "rerun"
 #: The receiving viewer's environment: CI=1 keeps Rerun's usage analytics off (it sends none on CI).

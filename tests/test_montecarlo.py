@@ -13,12 +13,12 @@ import math
 import numpy as np
 import pytest
 
-from controllers.registry import make_controller
 from odyssey_sim.closed_loop.metrics import acceptable
 from odyssey_sim.closed_loop.runner import run_closed_loop
 from odyssey_sim.errors import InputError
 from odyssey_sim.io.tables import format_summary
 from odyssey_sim.linear.robustness import stability_radius
+from odyssey_sim.registry import make_controller
 from odyssey_sim.studies import margin_prediction as mp
 from odyssey_sim.studies import montecarlo as mc
 from odyssey_sim.studies import uncertainty as un

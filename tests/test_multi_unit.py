@@ -8,7 +8,6 @@ import numpy as np
 import pytest
 from scipy.integrate import solve_ivp
 
-from controllers.registry import make_controller
 from odyssey_sim.linear.design import thrust_change_penalty
 from odyssey_sim.linear.lifted import (
     Azimuth,
@@ -17,6 +16,7 @@ from odyssey_sim.linear.lifted import (
     stacked_thrust_change_penalty,
     unit_columns,
 )
+from odyssey_sim.registry import make_controller
 
 
 def test_one_unit_penalty_is_eq8_to_the_bit() -> None:

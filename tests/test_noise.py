@@ -9,8 +9,8 @@ import sys
 import numpy as np
 import pytest
 
-from controllers.registry import make_controller
 from odyssey_sim.closed_loop.scenarios import get_scenario
+from odyssey_sim.registry import make_controller
 from odyssey_sim.studies import noise
 
 

@@ -32,9 +32,9 @@ from __future__ import annotations
 import numpy as np
 import pytest
 
-from controllers.registry import make_controller
 from odyssey_sim.closed_loop.metrics import acceptable
 from odyssey_sim.closed_loop.runner import run_closed_loop, sweep_cycle_times
+from odyssey_sim.registry import make_controller
 
 pytestmark = pytest.mark.slow
 CYCLES = [round(0.6 + 0.1 * i, 1) for i in range(11)]

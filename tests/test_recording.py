@@ -26,12 +26,11 @@ import pytest
 from rerun.chunk import RrdReader
 
 import odyssey_sim
-from controllers.base import Controller, Measurement, PlantCommand, UnitCommand
-from controllers.registry import make_controller
 from odyssey_sim.closed_loop.runner import RunResult, run_closed_loop
 from odyssey_sim.closed_loop.trajectory import POSE_NAMES
 from odyssey_sim.conventions import FLIP
 from odyssey_sim.errors import InputError
+from odyssey_sim.interfaces import Controller, Measurement, PlantCommand, UnitCommand
 from odyssey_sim.io import outputs, recording
 from odyssey_sim.io.recording import (
     ARROW_SCALE,
@@ -42,6 +41,7 @@ from odyssey_sim.io.recording import (
     sample_indices,
     save_recording,
 )
+from odyssey_sim.registry import make_controller
 from odyssey_sim.vehicles.catalog import get_vehicle, vehicle_names
 
 

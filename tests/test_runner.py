@@ -9,11 +9,11 @@ import numpy as np
 import pytest
 from odyssey_plant import odyssey_command, odyssey_simulator
 
-from controllers.base import Controller, Measurement
-from controllers.registry import make_controller
 from odyssey_sim.closed_loop.runner import ideal_force_azimuth, run_closed_loop
 from odyssey_sim.errors import InputError
+from odyssey_sim.interfaces import Controller, Measurement
 from odyssey_sim.plant.state import body_velocities, hull_rotations, paper_states
+from odyssey_sim.registry import make_controller
 
 
 class Probe(Controller):

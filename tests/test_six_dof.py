@@ -4,10 +4,10 @@ from __future__ import annotations
 
 import pytest
 
-from controllers.registry import make_controller
 from odyssey_sim.closed_loop.runner import run_closed_loop
 from odyssey_sim.errors import InputError
 from odyssey_sim.linear.lifted import ALL_DOFS, held_dofs_option
+from odyssey_sim.registry import make_controller
 
 
 def test_dofs_option() -> None:

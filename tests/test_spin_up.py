@@ -10,10 +10,10 @@ import numpy as np
 import pytest
 from odyssey_plant import odyssey_command, odyssey_simulator
 
-from controllers.registry import make_controller
 from odyssey_sim.closed_loop.runner import run_closed_loop
 from odyssey_sim.closed_loop.scenarios import get_scenario
 from odyssey_sim.plant.hydrodynamics import HydroSwitches
+from odyssey_sim.registry import make_controller
 
 
 def test_spin_up_reaction_conserves_angular_momentum():

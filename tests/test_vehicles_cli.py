@@ -11,12 +11,12 @@ import sys
 import numpy as np
 import pytest
 
-from controllers.registry import make_controller
 from odyssey_sim.closed_loop.runner import run_closed_loop
 from odyssey_sim.closed_loop.scenarios import get_scenario
 from odyssey_sim.errors import InputError
 from odyssey_sim.plant.simulator import Simulator
 from odyssey_sim.plant.state import poses
+from odyssey_sim.registry import make_controller
 
 
 def cli(*args: str) -> subprocess.CompletedProcess:

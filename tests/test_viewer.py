@@ -25,11 +25,11 @@ import mujoco
 import numpy as np
 import pytest
 
-from controllers.registry import make_controller
 from odyssey_sim.closed_loop.runner import run_closed_loop
 from odyssey_sim.conventions import FLIP
 from odyssey_sim.plant.hydrodynamics import HydroSwitches
 from odyssey_sim.plant.simulator import Simulator
+from odyssey_sim.registry import make_controller
 from odyssey_sim.viewer import live, scene
 from odyssey_sim.viewer.perturbation import perturbation_wrench, transfer_perturbation
 
@@ -294,7 +294,7 @@ VIEW_SCRIPT = textwrap.dedent(
     """
     import faulthandler, json, shutil, sys, time
     faulthandler.dump_traceback_later(60, exit=True)  # a hung viewer shows where it hangs
-    from controllers.registry import make_controller
+    from odyssey_sim.registry import make_controller
     from odyssey_sim.viewer.live import view
 
     fb, shot = sys.argv[1], sys.argv[2]

@@ -2,9 +2,9 @@
 
 import numpy as np
 
-from controllers.registry import make_controller
 from odyssey_sim.closed_loop.runner import run_closed_loop
 from odyssey_sim.linear.model import hover_linear_model
+from odyssey_sim.registry import make_controller
 
 
 def zero_crossings(x, deadband=0.003):

@@ -2,8 +2,8 @@
 
 import numpy as np
 
-from controllers.registry import make_controller
 from odyssey_sim.closed_loop.runner import run_closed_loop
+from odyssey_sim.registry import make_controller
 
 for b in (1e-2, 0.0):
     c = make_controller("split-zoh", b=b)

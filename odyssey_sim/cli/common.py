@@ -20,7 +20,7 @@ from typing import Any
 from odyssey_sim import validation
 from odyssey_sim.errors import InputError
 
-#: Registered controller names (``controllers.registry.CONTROLLERS``; pinned by a test).
+#: Registered controller names (``odyssey_sim.registry.CONTROLLERS``; pinned by a test).
 CONTROLLER_NAMES: tuple[str, ...] = (
     "direct-lqr",
     "nonlinear-thruster",

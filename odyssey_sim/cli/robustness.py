@@ -112,7 +112,7 @@ def preflight(args: argparse.Namespace) -> list[str]:
 def controller_options(args: argparse.Namespace, names: list[str]) -> dict[str, dict[str, Any]]:
     """``{controller: {option: value}}``: every given controller flag goes to the listed
     controllers that take it; a flag none of them takes is an error naming it."""
-    from controllers.registry import controller_options as accepted_options
+    from odyssey_sim.registry import controller_options as accepted_options
 
     given = run_cli.controller_options(args)
     accepted = {n: {getattr(o, "name", o) for o in accepted_options(n)} for n in names}

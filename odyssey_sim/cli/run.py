@@ -46,9 +46,9 @@ def add_vehicle_flag(parser: argparse.ArgumentParser) -> None:
 
 def _option_specs() -> dict[str, tuple[Any, dict[str, Any]]]:
     """``{option name: (OptionSpec, {controller: its default})}`` over every registered
-    controller (light: :mod:`controllers.configs`, no controller module is imported)."""
-    from controllers.registry import controller_options as options_of
-    from controllers.registry import list_controllers
+    controller (light: :mod:`odyssey_sim.controllers.configs`, no controller module is imported)."""
+    from odyssey_sim.registry import controller_options as options_of
+    from odyssey_sim.registry import list_controllers
 
     table: dict[str, tuple[Any, dict[str, Any]]] = {}
     for name in list_controllers():
@@ -142,7 +142,7 @@ def build_controller(name: str, options: dict[str, Any], vehicle: Any = None) ->
     An option the controller does not take is refused here, naming the flag and the flags the
     controller does take.
     """
-    from controllers.registry import controller_config, make_controller
+    from odyssey_sim.registry import controller_config, make_controller
 
     if ":" not in name:
         common.check_controller(name)

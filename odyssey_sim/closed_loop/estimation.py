@@ -32,10 +32,9 @@ from dataclasses import dataclass, field
 
 import numpy as np
 
-from controllers.base import Controller
 from odyssey_sim.closed_loop.sensors import NAV_SUITE, NavigationSensors, SensorSuite
 from odyssey_sim.errors import InputError
-from odyssey_sim.interfaces import Measurement, PlantCommand
+from odyssey_sim.interfaces import Controller, Measurement, PlantCommand
 from odyssey_sim.linear.discretize import split_zoh, zoh
 from odyssey_sim.linear.estimator import CHANNEL_ORDER, CHANNEL_ROWS, FilterModel, KalmanFilter
 from odyssey_sim.linear.model import control_point, hover_linear_model, mass_matrix_3dof

@@ -1,6 +1,6 @@
 """Closed-loop runs: one controller against the MuJoCo plant on one scenario, scored.
 
-:func:`run_closed_loop` takes *any* :class:`controllers.base.Controller` (it never imports a
+:func:`run_closed_loop` takes *any* :class:`odyssey_sim.interfaces.Controller` (it never imports a
 concrete controller) on *any* vehicle description, and returns a :class:`RunResult`
 (trajectory, metrics, divergence flag). Nothing here is specific to one vehicle: units,
 thrusters and the held DOFs come from the :class:`~odyssey_sim.vehicles.spec.VehicleSpec`.
@@ -19,7 +19,7 @@ Physics step ``dt`` (s, default :data:`odyssey_sim.plant.simulator.DEFAULT_TIMES
   (e.g. 2 ms for the 0.25 s sub-intervals of the default split-ZOH) makes it exact. A period
   shorter than ``dt`` is refused.
 
-Each call gets :class:`~controllers.base.Measurement` of the true state plus, if the scenario
+Each call gets :class:`~odyssey_sim.interfaces.Measurement` of the true state plus, if the scenario
 has sensor noise, one :meth:`~odyssey_sim.closed_loop.scenarios.MeasurementNoise.sample`
 (seeded with ``seed``: the same seed gives a bitwise-identical run). The command is held until the
 next call.
@@ -62,18 +62,18 @@ from typing import Any
 import mujoco
 import numpy as np
 
-from controllers.base import Controller, Measurement, PlantCommand
-from controllers.registry import make_controller
 from odyssey_sim.closed_loop.estimation import make_estimator
 from odyssey_sim.closed_loop.metrics import compute_metrics
 from odyssey_sim.closed_loop.scenarios import Scenario, get_scenario
 from odyssey_sim.closed_loop.trajectory import Trajectory
 from odyssey_sim.errors import DivergenceError, InputError
+from odyssey_sim.interfaces import Controller, Measurement, PlantCommand
 from odyssey_sim.plant import compiled_step
 from odyssey_sim.plant.compiled_step import FeedbackRun
 from odyssey_sim.plant.mjcf import IDEAL_ACTUATORS
 from odyssey_sim.plant.simulator import DEFAULT_TIMESTEP, Simulator, StepLog
 from odyssey_sim.plant.state import body_velocities, paper_states, poses
+from odyssey_sim.registry import make_controller
 from odyssey_sim.validation import integer, real_number
 from odyssey_sim.vehicles.catalog import get_vehicle, rebuild
 from odyssey_sim.vehicles.spec import VehicleSpec, rotate_about
@@ -323,7 +323,7 @@ def run_closed_loop(
 
     Parameters
     ----------
-    controller : any :class:`~controllers.base.Controller`.
+    controller : any :class:`~odyssey_sim.interfaces.Controller`.
     scenario : a :class:`~odyssey_sim.closed_loop.scenarios.Scenario` or a registered name.
     vehicle : the plant (default: the vehicle the controller was designed for). A different
         description of the same actuator layout is a perturbed plant.
@@ -351,7 +351,7 @@ def run_closed_loop(
         (:mod:`odyssey_sim.plant.compiled_step`; bitwise the same run). ``None`` (default):
         when numba is installed and the run has at least :data:`AUTO_COMPILED_STEPS` physics
         steps (enough to pay loading the compiled code, ~1 s per process). A controller whose
-        :meth:`~controllers.base.Controller.linear_feedback` is not ``None``, updated every
+        :meth:`~odyssey_sim.interfaces.Controller.linear_feedback` is not ``None``, updated every
         physics step with no noise, estimator or observer, then runs with no Python call per
         step (the law is evaluated in the compiled loop, same commands bit for bit).
     integrator : the plant's MuJoCo integrator, ``"euler"`` or ``"implicitfast"``
@@ -375,7 +375,9 @@ def run_closed_loop(
     if not isinstance(scenario, Scenario):
         raise InputError(f"scenario must be a Scenario or a scenario name, got {scenario!r}")
     if not isinstance(controller, Controller):
-        raise InputError(f"controller must be a controllers.base.Controller, got {controller!r}")
+        raise InputError(
+            f"controller must be a odyssey_sim.interfaces.Controller, got {controller!r}"
+        )
     log_every = integer(log_every, "log_every", low=1)
     seed = integer(seed, "seed", low=0)
     total = (

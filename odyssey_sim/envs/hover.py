@@ -20,7 +20,7 @@ Action (float64 Box with the vehicle's real limits), by ``action``:
 * ``"ideal"``: the ideal body force ``[u_U, u_V]`` at the vehicle's ideal-wrench point (N,
   ``±force_limit``), the direct-LQR idealisation.
 
-Reward: minus the direct-LQR design's quadratic cost (:mod:`controllers.direct_lqr`,
+Reward: minus the direct-LQR design's quadratic cost (:mod:`odyssey_sim.controllers.direct_lqr`,
 ``Q = diag(DEFAULT_Q)``, ``R = diag(DEFAULT_R)``) over the step, ``r_k = -(x'Qx + u'Ru) T``,
 with ``x`` the true state at the step's end and ``u`` the body force ``(u_U, u_V)`` the
 actuators delivered in the step's last physics step (paper body frame, x forward, z down).
@@ -40,13 +40,13 @@ import gymnasium as gym
 import numpy as np
 from gymnasium import spaces
 
-from controllers.configs import DEFAULT_Q, DEFAULT_R
 from odyssey_sim.closed_loop.metrics import compute_metrics
 from odyssey_sim.closed_loop.runner import ClosedLoop
 from odyssey_sim.closed_loop.scenarios import Scenario, get_scenario
 from odyssey_sim.conventions import FLIP
 from odyssey_sim.errors import DivergenceError, InputError
 from odyssey_sim.interfaces import Measurement, PlantCommand, UnitCommand
+from odyssey_sim.linear.weights import DEFAULT_Q, DEFAULT_R
 from odyssey_sim.plant.simulator import DEFAULT_TIMESTEP, Simulator, StepLog
 from odyssey_sim.validation import choice, real_number
 from odyssey_sim.vehicles.catalog import DEFAULT_VEHICLE, get_vehicle

@@ -17,7 +17,7 @@ cycles, so the lifted model over one cycle ``Δt`` is, for ``z = [x; f]`` (``p +
     z[k+1] = Φ_z z[k] + Γ_z u[k], \\qquad u[k] = [u_1, \\dots, u_n]^T .
 
 One unit's thrusters share one direction; with equal time constants and the equal split of the
-unit's total command (:func:`controllers.base.equal_split`), their summed force obeys the same
+unit's total command (:func:`odyssey_sim.interfaces.equal_split`), their summed force obeys the same
 first-order lag, so one lag state per unit is exact.
 
 Exact discretization (no quadrature)

@@ -266,7 +266,7 @@ class FeedbackRun:
     operation order), ``sat`` scaling ``u`` to 2-norm ``limit`` when it is larger (``limit``
     ``inf``: none); ``u[i]`` is written to ``ctrl[ctrl_ids[i]]`` and to row ``row`` of
     ``out`` (then ``row += 1``). It is the compiled twin of
-    :meth:`controllers.base.LinearFeedback.evaluate` (bitwise equal, tested).
+    :meth:`odyssey_sim.interfaces.LinearFeedback.evaluate` (bitwise equal, tested).
     """
 
     def __init__(self, gain: np.ndarray, limit: float, ctrl_ids, capacity: int) -> None:

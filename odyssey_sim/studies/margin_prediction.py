@@ -36,13 +36,11 @@ from __future__ import annotations
 import math
 from collections.abc import Sequence
 from dataclasses import dataclass
-from typing import Any
+from typing import TYPE_CHECKING, Any
 
 import numpy as np
 from scipy.optimize import minimize_scalar
 
-from controllers.registry import make_controller
-from controllers.split_zoh import SplitZOH
 from odyssey_sim.errors import InputError
 from odyssey_sim.linear.model import hover_linear_model
 from odyssey_sim.linear.robustness import (
@@ -51,6 +49,7 @@ from odyssey_sim.linear.robustness import (
     sigma_min_on_circle,
     stability_radius,
 )
+from odyssey_sim.registry import make_controller
 from odyssey_sim.studies.uncertainty import (
     FACTOR_FIELDS,
     FACTOR_NAMES,
@@ -60,6 +59,9 @@ from odyssey_sim.studies.uncertainty import (
 from odyssey_sim.vehicles.catalog import DEFAULT_VEHICLE, get_vehicle, rebuild
 from odyssey_sim.vehicles.params import DEFAULT_PARAMS, VehicleParams
 from odyssey_sim.vehicles.spec import VehicleSpec
+
+if TYPE_CHECKING:  # annotations only: the package never imports a controller
+    from odyssey_sim.controllers.split_zoh import SplitZOH
 
 __all__ = [
     "DEFAULT_SCALE",

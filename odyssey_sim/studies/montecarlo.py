@@ -25,13 +25,13 @@ from typing import Any
 import numpy as np
 from scipy.stats import spearmanr
 
-from controllers.base import Controller
-from controllers.registry import list_controllers, make_controller
 from odyssey_sim.closed_loop.metrics import POSE_STATES, acceptable
 from odyssey_sim.closed_loop.runner import run_closed_loop
 from odyssey_sim.closed_loop.scenarios import get_scenario
 from odyssey_sim.errors import InputError
+from odyssey_sim.interfaces import Controller
 from odyssey_sim.plant import compiled_step
+from odyssey_sim.registry import list_controllers, make_controller
 from odyssey_sim.studies.margin_prediction import (
     DEFAULT_SCALE,
     DirectLQRPrediction,

@@ -42,8 +42,6 @@ from dataclasses import dataclass, field
 import numpy as np
 from scipy.linalg import solve_discrete_lyapunov
 
-from controllers.base import Controller
-from controllers.registry import make_controller
 from odyssey_sim.closed_loop.estimation import (
     DEFAULT_DISTURBANCE_STD,
     ESTIMATORS,
@@ -55,6 +53,7 @@ from odyssey_sim.closed_loop.estimation import (
 from odyssey_sim.closed_loop.scenarios import Scenario, get_scenario
 from odyssey_sim.closed_loop.sensors import CHANNEL_STATES, NAV_SUITE, SensorSuite
 from odyssey_sim.errors import InputError
+from odyssey_sim.interfaces import Controller
 from odyssey_sim.linear.discretize import split_zoh, zoh
 from odyssey_sim.linear.estimator import (
     clone_map,
@@ -64,6 +63,7 @@ from odyssey_sim.linear.estimator import (
 )
 from odyssey_sim.linear.model import control_point, hover_linear_model
 from odyssey_sim.plant.simulator import Simulator
+from odyssey_sim.registry import make_controller
 from odyssey_sim.validation import choice, integer, real_number
 
 #: Start-up transient dropped from the measured series (s).

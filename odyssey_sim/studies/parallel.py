@@ -54,7 +54,7 @@ from odyssey_sim.errors import DivergenceError, InputError
 #: Modules the fork server imports once, before forking workers.
 PRELOAD: tuple[str, ...] = (
     "odyssey_sim.closed_loop.runner",
-    "controllers.registry",
+    "odyssey_sim.registry",
     "odyssey_sim.studies.montecarlo",
 )
 

@@ -450,8 +450,8 @@ class _Job:
 
 def _run_job(job: _Job) -> dict[str, Any]:
     """Metrics (and the physics step used) of one run; top level so worker processes can run it."""
-    from controllers.registry import make_controller
     from odyssey_sim.closed_loop.runner import run_closed_loop
+    from odyssey_sim.registry import make_controller
 
     case = job.case
     kwargs: dict[str, Any] = {"seed": case.seed, "duration": case.duration_s}

@@ -18,8 +18,8 @@ from typing import Any
 
 import numpy as np
 
-from controllers.base import Controller, Measurement, PlantCommand
 from odyssey_sim.errors import InputError
+from odyssey_sim.interfaces import Controller, Measurement, PlantCommand
 
 #: Most cycle times one sweep may ask for (each is a closed-loop run).
 MAX_SWEEP_POINTS = 10_000
@@ -84,8 +84,8 @@ class SweepJob:
 
 def run_sweep_job(job: SweepJob) -> dict[str, Any]:
     """Metrics of one sweep job (runs in a worker process)."""
-    from controllers.registry import make_controller
     from odyssey_sim.closed_loop.runner import run_closed_loop
+    from odyssey_sim.registry import make_controller
 
     ctrl = make_controller(job.controller, cycle=job.cycle, **dict(job.options))
     return run_closed_loop(ctrl, job.scenario, duration=job.duration, seed=job.seed).metrics
@@ -108,8 +108,8 @@ def parallel_sweep(
 
     Bad names/options are checked here, in this process, before any worker starts.
     """
-    from controllers.registry import make_controller
     from odyssey_sim.closed_loop.scenarios import get_scenario
+    from odyssey_sim.registry import make_controller
     from odyssey_sim.studies.parallel import parallel_map
 
     get_scenario(scenario)
@@ -189,10 +189,10 @@ def make_figures(
 
 
 def _draw_figures(files: Mapping[str, Any], workers: int | None, bar: Any) -> None:
-    from controllers.registry import make_controller
     from odyssey_sim.closed_loop.runner import run_closed_loop
     from odyssey_sim.io import plots as figures
     from odyssey_sim.io.frames import render_strip
+    from odyssey_sim.registry import make_controller
     from odyssey_sim.studies.oscillator import run_fig3_study
 
     def save(fig: Any, name: str) -> None:

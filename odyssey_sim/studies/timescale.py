@@ -16,12 +16,12 @@ Bandwidth ratio
 ``ω_th`` (rad/s) is the inverse of the time the slowest unit needs for a quarter turn at its
 rate limit (a quarter turn moves a thrust from one body axis to the next), ``ω_v`` (rad/s) the
 fastest closed-loop pole of the ``dp-allocation`` vessel LQR on the same vehicle
-(:func:`controllers.dp_allocation.rate_ratio`). The vessel loop does not depend on ``f``, so
+(:func:`rate_ratio`). The vessel loop does not depend on ``f``, so
 ``ρ`` is proportional to ``f``.
 
 ``split-zoh`` spins each unit at ``2π/Δt``, which must fit under the rate limit: at each ``f``
-it uses its default cycle (:func:`controllers.split_zoh.default_cycle`, the paper's 1 s or the
-shortest multiple of 0.5 s spinning at most 80 % of the limit).
+it uses its default cycle (:func:`odyssey_sim.controllers.split_zoh.default_cycle`, the
+paper's 1 s or the shortest multiple of 0.5 s spinning at most 80 % of the limit).
 
 Scored per run (:func:`odyssey_sim.closed_loop.metrics.compute_metrics`): settling time of every
 held DOF, ``holding_rms`` (RMS over the last half) in the current scenario and in the noise
@@ -68,10 +68,17 @@ def slowed(vehicle: VehicleSpec | str, factor: float) -> VehicleSpec:
     return dataclasses.replace(spec, azimuth_units=units)
 
 
+def rate_ratio(controller: Any) -> float:
+    """Thruster-loop to vessel-loop bandwidth ratio ``(2 ω_az / π) / ω_v`` of a dp-allocation
+    controller: the slowest unit's quarter-turn rate ``ω_az / (π/2)`` (rad/s) over the vessel
+    LQR's fastest pole (rad/s)."""
+    w_az = float(controller.problem.rate_limits.min()) / (0.5 * math.pi)
+    return w_az / controller.vessel_bandwidth
+
+
 def bandwidth_ratio(vehicle: VehicleSpec) -> tuple[float, float, float]:
     """``(ρ, ω_th, ω_v)`` of ``vehicle`` (module docstring; rad/s)."""
-    from controllers.dp_allocation import rate_ratio
-    from controllers.registry import make_controller
+    from odyssey_sim.registry import make_controller
 
     dp = make_controller("dp-allocation", vehicle=vehicle)
     rho = rate_ratio(dp)
@@ -91,7 +98,7 @@ class Job:
 
 def run_job(job: Job) -> dict[str, Any]:
     """The metrics of one run (top level: picklable for the worker processes)."""
-    from controllers.registry import make_controller
+    from odyssey_sim.registry import make_controller
 
     spec = slowed(job.vehicle, job.factor)
     controller = make_controller(job.controller, vehicle=spec)

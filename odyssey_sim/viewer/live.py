@@ -35,10 +35,10 @@ from typing import Any
 import mujoco
 import numpy as np
 
-from controllers.base import Controller, PlantCommand
 from odyssey_sim.closed_loop.runner import ClosedLoop
 from odyssey_sim.closed_loop.scenarios import Scenario, get_scenario
 from odyssey_sim.errors import InputError
+from odyssey_sim.interfaces import Controller, PlantCommand
 from odyssey_sim.plant.simulator import DEFAULT_TIMESTEP, Simulator
 from odyssey_sim.validation import integer, real_number
 from odyssey_sim.vehicles.catalog import DEFAULT_VEHICLE, get_vehicle
@@ -129,7 +129,9 @@ def view(
     if not isinstance(scenario, Scenario):
         raise InputError(f"scenario must be a Scenario or a scenario name, got {scenario!r}")
     if controller is not None and not isinstance(controller, Controller):
-        raise InputError(f"controller must be a controllers.base.Controller, got {controller!r}")
+        raise InputError(
+            f"controller must be a odyssey_sim.interfaces.Controller, got {controller!r}"
+        )
     speed = real_number(speed, "speed", low=0.0, low_open=True, high=MAX_SPEED)
     if duration is not None:
         duration = real_number(duration, "duration", low=0.0, low_open=True, high=1e9)
