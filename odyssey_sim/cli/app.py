@@ -6,8 +6,10 @@ parser (``add_parser(sub)``) and sets ``handler``; a module imports its heavy de
 and needs none of them.
 
 Exit status: 0 ok; 1 divergence, regression or a failure that is not the user's input (a
-worker killed, out of memory); 2 bad input (one line on stderr, no traceback, nothing
-written); 130 on SIGINT and 143 on SIGTERM (within 2 s, no partial output, no worker left).
+worker killed, out of memory, file descriptors or disk space); 2 bad input (one line on stderr,
+no traceback, nothing written); 3 the user's own code failed (a controller or vehicle module
+that raised, returned something unusable or exited; one line naming it, the call and the
+simulated time); 130 on SIGINT and 143 on SIGTERM (within 2 s, no partial output, no worker left).
 
 Signals: SIGINT and SIGTERM become exceptions in the main thread, so every ``finally`` runs:
 staged outputs are removed (:class:`odyssey_sim.io.outputs.OutputSet`) and worker processes
@@ -39,11 +41,12 @@ from typing import Any
 
 from odyssey_sim import __version__, interrupts
 from odyssey_sim.cli.common import CLIParser
-from odyssey_sim.errors import DivergenceError, InputError
+from odyssey_sim.errors import DivergenceError, InputError, ResourceError, UserCodeError
 
 EXIT_OK = 0
 EXIT_FAILURE = 1
 EXIT_BAD_INPUT = 2
+EXIT_USER_CODE = 3
 EXIT_SIGINT = 130
 EXIT_SIGTERM = 143
 #: Seconds after the first signal by which the process has exited, cleanup or not.
@@ -246,12 +249,15 @@ def _main(argv: Sequence[str] | None) -> int:
             warnings.simplefilter("ignore", RuntimeWarning)
             warnings.showwarning = _one_line_warning  # e.g. a design unstable on the plant
             return int(args.handler(args))
-    except (InputError, DivergenceError, WorkerError) as exc:
+    except (InputError, DivergenceError, WorkerError, UserCodeError, ResourceError) as exc:
         if _signalled():  # the interrupt's consequence (main reports the interrupt)
             raise KeyboardInterrupt from exc
         if isinstance(exc, DivergenceError):
             print(f"odyssey-sim: diverged: {exc}", file=sys.stderr)
             return EXIT_FAILURE
+        if isinstance(exc, UserCodeError):
+            _error(str(exc))
+            return EXIT_USER_CODE
         _error(str(exc))
         return EXIT_BAD_INPUT if isinstance(exc, InputError) else EXIT_FAILURE
     except MemoryError:
