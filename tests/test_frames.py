@@ -4,6 +4,9 @@ and the PNG shows the vehicle in every frame."""
 from __future__ import annotations
 
 import io
+import os
+import subprocess
+import sys
 
 import mujoco
 import numpy as np
@@ -52,6 +55,7 @@ def test_arrows_sum_to_the_logged_applied_force(run):
     assert checked > 5  # not a comparison of zeros
 
 
+@pytest.mark.requires_egl
 def test_strip_png_shows_the_vehicle_in_every_frame(run, tmp_path):
     from PIL import Image
 
@@ -78,3 +82,27 @@ def test_bad_input_writes_nothing(run, tmp_path):
     with pytest.raises(InputError, match="^result"):
         frames.render_strip(object(), tmp_path / "b.png")
     assert sorted(p.name for p in tmp_path.iterdir()) == []
+
+
+def _probe_in_child(env: dict[str, str]) -> str:
+    script = "from odyssey_sim.io.frames import offscreen_unavailable as o; print(repr(o()))"
+    out = subprocess.run(
+        [sys.executable, "-c", script], env=env, capture_output=True, text=True, check=True
+    )
+    return out.stdout.strip().splitlines()[-1]
+
+
+def test_probe_reports_a_machine_without_egl_in_one_line():
+    # libglvnd finds no EGL vendor library: what a machine without Mesa's EGL looks like
+    env = {**os.environ, "__EGL_VENDOR_LIBRARY_FILENAMES": "/nonexistent/vendor.json"}
+    env.pop("DISPLAY", None)
+    reason = _probe_in_child(env)
+    assert reason.startswith("'offscreen rendering needs EGL (apt-get install libegl1")
+    assert "\\n" not in reason  # one line
+
+
+def test_strip_without_egl_raises_its_own_error_and_writes_nothing(run, tmp_path, monkeypatch):
+    monkeypatch.setattr(frames, "offscreen_unavailable", lambda: "no EGL here")
+    with pytest.raises(frames.OffscreenUnavailableError, match="no EGL here"):
+        frames.render_strip(run, tmp_path / "strip.png")
+    assert list(tmp_path.iterdir()) == []

@@ -15,12 +15,21 @@ first imported (GLFW by default, which needs a display; the CLI sets ``disable``
 therefore makes its own headless context, Mesa's surfaceless EGL (``mujoco.egl.GLContext``),
 and renders with MuJoCo's C API (``mjv_updateScene``, ``mjr_render``, ``mjr_readPixels``); only
 where EGL cannot be loaded does it fall back to ``mujoco.Renderer``.
+
+Whether offscreen rendering works at all is found once per process by
+:func:`offscreen_unavailable`, in a child process: without a usable OpenGL (no libEGL, GLFW
+without a display) MuJoCo may abort the process that tries, so nothing here tries in-process
+before the probe has said yes.
 """
 
 from __future__ import annotations
 
 import copy
+import functools
 import io
+import os
+import subprocess
+import sys
 from pathlib import Path
 from typing import Any
 
@@ -33,10 +42,66 @@ from odyssey_sim.plant.mjcf import IDEAL_ACTUATORS
 from odyssey_sim.validation import integer
 from odyssey_sim.viewer.scene import brighten, decorate
 
+#: Seconds the offscreen probe may take (importing MuJoCo and making one GL context).
+PROBE_TIMEOUT_S = 60.0
+#: What to install where the probe fails (Debian/Ubuntu package names).
+EGL_PACKAGES = "libegl1 libegl-mesa0 libgl1-mesa-dri"
+
+_PROBE = """
+import mujoco
+from odyssey_sim.io.frames import OffscreenRenderer
+m = mujoco.MjModel.from_xml_string('<mujoco><worldbody><geom size="0.1"/></worldbody></mujoco>')
+d = mujoco.MjData(m)
+mujoco.mj_forward(m, d)
+r = OffscreenRenderer(m, 32, 32)
+cam = mujoco.MjvCamera()
+r.update(m, d, cam)
+assert r.render().shape == (32, 32, 3)
+r.close()
+"""
+
 #: Frames in a strip, and each frame's size in pixels.
 DEFAULT_FRAMES = 6
 FRAME_WIDTH = 320
 FRAME_HEIGHT = 240
+
+
+class OffscreenUnavailableError(RuntimeError):
+    """MuJoCo cannot render offscreen on this machine (no usable EGL); the message says why."""
+
+
+def require_offscreen() -> None:
+    """Raise :class:`OffscreenUnavailableError` unless :func:`offscreen_unavailable` is ``None``."""
+    reason = offscreen_unavailable()
+    if reason is not None:
+        raise OffscreenUnavailableError(reason)
+
+
+@functools.cache
+def offscreen_unavailable() -> str | None:
+    """``None`` if MuJoCo can render offscreen here, else the reason, in one line.
+
+    Tried once per process in a child process with this process's environment (a failed
+    OpenGL set-up can abort the process that tries it), bounded by :data:`PROBE_TIMEOUT_S`.
+    """
+    try:
+        probe = subprocess.run(
+            [sys.executable, "-c", _PROBE],
+            capture_output=True,
+            text=True,
+            timeout=PROBE_TIMEOUT_S,
+            env=dict(os.environ),
+            check=False,
+        )
+    except subprocess.TimeoutExpired:
+        return f"the offscreen OpenGL probe did not finish within {PROBE_TIMEOUT_S:g} s"
+    except OSError as exc:
+        return f"the offscreen OpenGL probe could not start ({exc.strerror or exc})"
+    if probe.returncode == 0:
+        return None
+    lines = [line.strip() for line in probe.stderr.splitlines() if line.strip()]
+    cause = lines[-1] if lines else f"the probe ended with status {probe.returncode}"
+    return f"offscreen rendering needs EGL (apt-get install {EGL_PACKAGES}): {cause[:200]}"
 
 
 class OffscreenRenderer:
@@ -132,6 +197,7 @@ def render_frames(
     model, traj = getattr(result, "model", None), getattr(result, "trajectory", None)
     if model is None or traj is None or len(traj) == 0:
         raise InputError("result must be a RunResult with its model and a non-empty trajectory")
+    require_offscreen()
     vis = copy.copy(model)  # brightened for rendering: the run's model keeps MuJoCo's defaults
     brighten(vis)
     data = mujoco.MjData(vis)
