@@ -148,12 +148,15 @@ class _Exploding(DirectLQR):
 
 
 def test_fast_path_divergence_like_python() -> None:
-    """A non-finite command ends the run at the same row on both paths."""
-    plain = runner.run_closed_loop(_Exploding(), "default", duration=1.0, compiled=False)
-    fast = runner.run_closed_loop(_Exploding(), "default", duration=1.0, compiled=True)
-    assert plain.diverged and fast.diverged
-    assert len(fast.trajectory) == len(plain.trajectory)
-    _same_trajectory(fast.trajectory, plain.trajectory)
+    """A non-finite command is the controller's error (UserCodeError), the same on both paths."""
+    from odyssey_sim.errors import UserCodeError
+
+    errors = []
+    for compiled in (False, True):
+        with pytest.raises(UserCodeError, match="non-finite command") as info:
+            runner.run_closed_loop(_Exploding(), "default", duration=1.0, compiled=compiled)
+        errors.append((str(info.value), info.value.time))
+    assert errors[0] == errors[1]
 
 
 def test_compiled_option_checked() -> None:

@@ -10,7 +10,7 @@ import pytest
 from odyssey_plant import odyssey_command, odyssey_simulator
 
 from odyssey_sim.closed_loop.runner import ideal_force_azimuth, run_closed_loop
-from odyssey_sim.errors import InputError
+from odyssey_sim.errors import InputError, UserCodeError
 from odyssey_sim.interfaces import Controller, Measurement
 from odyssey_sim.plant.state import body_velocities, hull_rotations, paper_states
 from odyssey_sim.registry import make_controller
@@ -124,11 +124,21 @@ def test_noise_is_seeded_and_reaches_the_controller():
     assert np.std(runs[0][0][:, 0] - truth[:, 0]) == pytest.approx(0.005, rel=0.5)
 
 
-def test_divergence_ends_run_with_partial_metrics():
-    r = run_closed_loop(Probe(nan_at=1.0), "default", duration=5.0)
+def test_plant_divergence_ends_run_with_partial_metrics():
+    # a 30 ms explicit-Euler step is past the assembly servo's stability limit (2 tau = 20 ms):
+    # the plant itself blows up, a DivergenceError, scored with diverged=True
+    r = run_closed_loop(Probe(period=0.1), "default", duration=20.0, timestep=0.03)
     assert r.diverged and r.metrics["diverged"]
-    assert r.trajectory.t[-1] == pytest.approx(1.0)
+    assert 0.1 < r.trajectory.t[-1] < 19.0  # cut at the last good row
+    assert np.all(np.isfinite(r.trajectory.state))
     assert r.metrics["settling_time_s"] == {"X": None, "Z": None, "theta": None}
+
+
+def test_non_finite_command_is_the_controllers_error():
+    with pytest.raises(UserCodeError, match=r"^controller 'probe' .*update returned a non-fin"
+                       r"ite command .*nan.* at t = 1\.000 s$") as info:  # fmt: skip
+        run_closed_loop(Probe(nan_at=1.0), "default", duration=5.0)
+    assert info.value.call == "update" and info.value.time == pytest.approx(1.0)
 
 
 def test_bad_input():

@@ -46,9 +46,17 @@ Trajectory fields:
   one: the first one), so the undefined direction of a vanishing force adds no travel.
 * ``subinterval``: ``PlantCommand.subinterval`` in force, -1 when ``None``.
 
-A :class:`~odyssey_sim.errors.DivergenceError` (from the plant or a non-finite command) ends
-the run: the trajectory is cut at the last good row and the metrics are computed on it with
-``diverged=True``.
+A :class:`~odyssey_sim.errors.DivergenceError` of the plant (a non-finite state, a MuJoCo
+bad-state warning) ends the run: the trajectory is cut at the last good row and the metrics are
+computed on it with ``diverged=True``. The controller is user code: an exception in its
+``reset``/``update`` (``SystemExit`` included), a result that is not a well-formed
+:class:`~odyssey_sim.interfaces.PlantCommand` or a non-finite command raises
+:class:`~odyssey_sim.errors.UserCodeError` naming the controller, the call and the simulated
+time (:class:`ClosedLoop`); no metrics are made of such a run.
+
+The run is built by :func:`odyssey_sim.closed_loop.build.build_run` from a
+:class:`~odyssey_sim.closed_loop.build.RunOptions` (the one builder the viewer, the Gymnasium
+environment and the noise study use too).
 """
 
 from __future__ import annotations
@@ -62,41 +70,32 @@ from typing import Any
 import mujoco
 import numpy as np
 
-from odyssey_sim.closed_loop.estimation import make_estimator
+from odyssey_sim.closed_loop.build import MAX_STEPS, OBSERVE_EVERY_S, RunOptions, build_run
 from odyssey_sim.closed_loop.metrics import compute_metrics
-from odyssey_sim.closed_loop.scenarios import Scenario, get_scenario
+from odyssey_sim.closed_loop.scenarios import Scenario
 from odyssey_sim.closed_loop.trajectory import Trajectory
-from odyssey_sim.errors import DivergenceError, InputError
-from odyssey_sim.interfaces import Controller, Measurement, PlantCommand
-from odyssey_sim.plant import compiled_step
+from odyssey_sim.errors import DivergenceError, InputError, UserCodeError
+from odyssey_sim.interfaces import Controller, Measurement, PlantCommand, UnitCommand
 from odyssey_sim.plant.compiled_step import FeedbackRun
 from odyssey_sim.plant.mjcf import IDEAL_ACTUATORS
 from odyssey_sim.plant.simulator import DEFAULT_TIMESTEP, Simulator, StepLog
 from odyssey_sim.plant.state import body_velocities, paper_states, poses
 from odyssey_sim.registry import make_controller
-from odyssey_sim.validation import integer, real_number
-from odyssey_sim.vehicles.catalog import get_vehicle, rebuild
 from odyssey_sim.vehicles.spec import VehicleSpec, rotate_about
 
 __all__ = [
     "RunResult",
+    "run",
     "run_closed_loop",
     "sweep_cycle_times",
     "AZIMUTH_FORCE_FLOOR_N",
     "ClosedLoop",
+    "MAX_STEPS",
+    "OBSERVE_EVERY_S",
+    "RunOptions",
     "update_period",
 ]
 
-#: Most physics steps in one run: every step is logged for the metrics (~30 floats a row,
-#: 2e6 rows = 0.5 GB), e.g. 4000 s at the 2 ms step.
-MAX_STEPS = 2_000_000
-#: ``compiled=None`` picks the compiled plant for runs of at least this many physics steps
-#: (when numba is installed): loading the cached compiled loop costs ~1 s per process, and it
-#: saves 7-17 ms per simulated second (split-zoh, direct-lqr; benchmarks/bench_peer.py), so it
-#: pays from ~60-150 simulated s. Once loaded in a process, every run uses it.
-AUTO_COMPILED_STEPS = 50_000
-#: Default simulated time (s) between calls of a run's observer (live streaming).
-OBSERVE_EVERY_S = 0.25
 #: Absolute floor (N) of the force magnitude below which an ideal-force azimuth is held.
 AZIMUTH_FORCE_FLOOR_N = 0.5
 #: Relative part of that threshold (fraction of the run's peak commanded ideal force).
@@ -106,13 +105,16 @@ AZIMUTH_FORCE_REL = 0.01
 @dataclass
 class RunResult:
     """One closed-loop run: its trajectory, its metrics dict (docs/design.md keys), divergence,
-    and the compiled MuJoCo model and vehicle the plant used (for recordings)."""
+    the compiled MuJoCo model and vehicle the plant used (for recordings), and the MuJoCo state
+    ``qpos``/``qvel`` it started from (row 0 of the full-rate log)."""
 
     trajectory: Trajectory
     metrics: dict[str, Any]
     diverged: bool
     model: mujoco.MjModel | None = None
     vehicle: VehicleSpec | None = None
+    initial_qpos: np.ndarray | None = None
+    initial_qvel: np.ndarray | None = None
 
 
 def ideal_force_azimuth(force_cmd: np.ndarray) -> np.ndarray:
@@ -132,16 +134,6 @@ def ideal_force_azimuth(force_cmd: np.ndarray) -> np.ndarray:
     # index of the latest "big" sample at or before each row (the first one before it)
     pos = np.searchsorted(big, np.arange(mag.size), side="right") - 1
     return ang[np.maximum(pos, 0)]
-
-
-def _plant_vehicle(
-    controller: Controller, vehicle: VehicleSpec | str | None, params: object
-) -> VehicleSpec:
-    if vehicle is not None and params is not None:
-        raise InputError("give the plant as vehicle or as params, not both")
-    if params is not None:
-        return rebuild(controller.vehicle, params)
-    return controller.vehicle if vehicle is None else get_vehicle(vehicle)
 
 
 # ---- shared stepping (run_closed_loop, odyssey_sim.viewer, odyssey_sim.envs) -----------------
@@ -165,15 +157,70 @@ def update_period(controller: Controller, dt: float) -> float:
     return period
 
 
+def _one_line(text: str) -> str:
+    return " ".join(str(text).split())
+
+
+def _check_command(cmd: object) -> str | None:
+    """What is wrong with a controller's command (``None``: it is a well-formed PlantCommand
+    whose numbers are all real; finiteness is checked by :func:`_finite_command`)."""
+    if not isinstance(cmd, PlantCommand):
+        return f"returned {_one_line(repr(cmd))[:120]}, not a PlantCommand"
+    if not isinstance(cmd.units, Mapping) or not isinstance(cmd.fixed, Mapping):
+        return "returned a PlantCommand whose units/fixed are not mappings"
+    for name, uc in cmd.units.items():
+        if not isinstance(uc, UnitCommand):
+            return f"returned a unit command for {name!r} that is not a UnitCommand: {uc!r}"
+        if not isinstance(uc.thrust, (tuple, list)) or not all(_is_real(v) for v in uc.thrust):
+            return f"returned thrust for unit {name!r} that is not a sequence of numbers: " + repr(
+                uc.thrust
+            )
+        if not _is_real(uc.rate) or not (uc.angle is None or _is_real(uc.angle)):
+            return f"returned a rate/angle for unit {name!r} that is not a number"
+    for name, f in cmd.fixed.items():
+        if not _is_real(f):
+            return f"returned thrust {f!r} for fixed thruster {name!r}, not a number"
+    w = cmd.ideal_wrench
+    if w is not None and (
+        not isinstance(w, (tuple, list)) or len(w) != 6 or not all(_is_real(v) for v in w)
+    ):
+        return f"returned an ideal wrench that is not 6 numbers: {w!r}"
+    return None
+
+
+def _is_real(value: object) -> bool:
+    return not isinstance(value, bool) and isinstance(value, (int, float, np.integer, np.floating))
+
+
+def _finite_command(cmd: PlantCommand) -> bool:
+    """Every number of a (well-formed) command is finite."""
+    for uc in cmd.units.values():
+        if not all(map(math.isfinite, uc.thrust)) or not math.isfinite(uc.rate):
+            return False
+        if uc.angle is not None and not math.isfinite(uc.angle):
+            return False
+    if not all(map(math.isfinite, cmd.fixed.values())):
+        return False
+    return cmd.ideal_wrench is None or all(map(math.isfinite, cmd.ideal_wrench))
+
+
 class ClosedLoop:
     """A :class:`Simulator` stepped on the runner's schedule (module docstring, Timing).
 
-    The one implementation of that schedule, shared by :func:`run_closed_loop`, the live viewer
-    and the Gymnasium environment. :meth:`advance` steps the plant to a physics-step count,
-    calling ``controller.update`` at steps ``round(k * period / dt)`` and holding its command;
-    with ``controller=None`` the commands come from :meth:`command` (an agent, a user), held
-    likewise. With a ``log`` every physics step is recorded and :meth:`trajectory` builds the
-    run's :class:`Trajectory`; ``commands`` then lists ``(first log row, command, time)``.
+    The one implementation of that schedule, shared by :func:`run_closed_loop`, the live viewer,
+    the Gymnasium environment and the noise study (all built by
+    :func:`odyssey_sim.closed_loop.build.build_run`). :meth:`advance` steps the plant to a
+    physics-step count, calling ``controller.update`` at steps ``round(k * period / dt)`` and
+    holding its command; with ``controller=None`` the commands come from :meth:`command` (an
+    agent, a user), held likewise. With a ``log`` every physics step is recorded and
+    :meth:`trajectory` builds the run's :class:`Trajectory`; ``commands`` then lists
+    ``(first log row, command, time)``.
+
+    The controller is user code: every ``reset``/``update`` call goes through
+    :meth:`_call_controller`, which turns an exception it raises (``SystemExit`` included), a
+    result that is not a well-formed :class:`PlantCommand` or a non-finite command into
+    :class:`~odyssey_sim.errors.UserCodeError` naming the controller, the call and the
+    simulated time.
 
     Call ``sim.reset(...)`` first, then :meth:`start` once, then :meth:`advance` as often as
     wanted (any chunking gives the same run: the schedule is in physics steps).
@@ -191,8 +238,8 @@ class ClosedLoop:
         self.sim = sim
         self.controller = controller
         self.noise = noise
-        #: What the controller sees instead of the true state (issue 12): ``None`` = truth
-        #: (bitwise the historical run), else e.g. a
+        #: What the controller sees instead of the true state: ``None`` = truth (bitwise the
+        #: historical run), else e.g. a
         #: :class:`~odyssey_sim.closed_loop.estimation.KalmanEstimator`.
         self.estimator = estimator
         self.log = log
@@ -202,10 +249,17 @@ class ClosedLoop:
         self._k = 0  # controller calls made
         self._next = 0  # physics step of the next call
         self._first: Measurement | None = None
-        #: Compiled fast path (issue 13): the controller's LinearFeedback evaluated inside the
-        #: compiled step loop every physics step (set by :func:`run_closed_loop`), else None.
+        #: Compiled fast path: the controller's LinearFeedback evaluated inside the compiled
+        #: step loop every physics step (set by the run builder), else None.
         self.fast: FeedbackRun | None = None
         self.fast_axes: tuple[int, ...] = ()  # ideal-wrench components of its outputs
+        #: Called as ``on_command(self)`` after every controller command is applied.
+        self.on_command: Callable[[ClosedLoop], None] | None = None
+
+    @property
+    def next_call(self) -> int:
+        """Physics step (counted from :meth:`start`) of the next controller call."""
+        return self._next
 
     def measure(self) -> Measurement:
         """The true state, plus one noise sample when the scenario has noise (or the
@@ -222,17 +276,56 @@ class ClosedLoop:
             m = dataclasses.replace(m, state=state, pose=pose, pose_rate=rate)
         return m
 
+    # ---- calls into user code ----
+    def _owner(self) -> str:
+        ctrl = self.controller
+        name = getattr(ctrl, "name", None)
+        cls = type(ctrl)
+        where = f"{cls.__module__}.{cls.__qualname__}"
+        return f"controller {name!r} ({where})" if isinstance(name, str) else f"controller {where}"
+
+    def _user_error(self, call: str, what: str) -> UserCodeError:
+        owner, t = self._owner(), self.sim.time
+        return UserCodeError(f"{owner}: {call} {what} at t = {t:.3f} s", owner, call, t)
+
+    def _call_controller(self, call: str, meas: Measurement) -> Any:
+        """``controller.<call>(meas)``; user-code failures become :class:`UserCodeError`."""
+        try:
+            out = getattr(self.controller, call)(meas)
+        except SystemExit as exc:
+            raise self._user_error(call, f"called sys.exit({exc.code!r})") from None
+        except MemoryError:
+            raise
+        except Exception as exc:
+            text = _one_line(str(exc))
+            what = f"raised {type(exc).__name__}" + (f": {text}" if text else "")
+            raise self._user_error(call, what) from exc
+        if call == "update":
+            problem = _check_command(out)
+            if problem is not None:
+                raise self._user_error(call, problem)
+            if not _finite_command(out):
+                if not np.all(np.isfinite(meas.state)):  # not the law's fault: its input
+                    raise DivergenceError(
+                        f"non-finite measurement at t = {self.sim.time:.3f} s (the estimate "
+                        "diverged)",
+                        self.sim.time,
+                    )
+                raise self._user_error(call, f"returned a non-finite command {_short(out)}")
+        return out
+
+    # ---- end of the calls into user code ----
+
     def start(self) -> None:
         """Reset the controller on the first measurement (the one its first update sees)."""
         if self.controller is not None:
             self._first = self.measure()
-            self.controller.reset(self._first)
+            self._call_controller("reset", self._first)
 
     def command(self, cmd: PlantCommand) -> None:
         """Apply ``cmd`` and hold it from now on (the first one also records log row 0)."""
         if not isinstance(cmd, PlantCommand):
-            name = getattr(self.controller, "name", "agent")
-            raise InputError(f"controller {name!r} returned {cmd!r}, not a PlantCommand")
+            raise InputError(f"command must be a PlantCommand, got {cmd!r}", "command")
         sim, log = self.sim, self.log
         sim.apply_command(cmd)
         if self.estimator is not None:  # the input its prediction uses
@@ -241,6 +334,8 @@ class ClosedLoop:
             self.commands.append((log.rows, cmd, float(sim.data.time)))
             if log.rows == 0:
                 log.record(sim.data)
+        if self.on_command is not None:
+            self.on_command(self)
 
     def advance(self, until: int) -> None:
         """Step the plant up to physics step ``until`` (counted from :meth:`start`)."""
@@ -251,28 +346,28 @@ class ClosedLoop:
         while self.steps < until:
             if ctrl is not None and self.steps == self._next:
                 meas = self._first if self.steps == 0 else self.measure()
-                self.command(ctrl.update(meas))
+                self.command(self._call_controller("update", meas))
                 self._k += 1
                 self._next = int(round(self._k * self.period / sim.dt))
             stop = until if ctrl is None else min(self._next, until)
             sim.step(stop - self.steps, self.log)
             self.steps = stop
 
-    # ---- compiled linear-feedback fast path (issue 13) ----
+    # ---- compiled linear-feedback fast path ----
     def _advance_fast(self, until: int) -> None:
         """:meth:`advance` for a controller updated every step by a :class:`LinearFeedback`:
         the first command goes through Python as usual (log row 0, actuator set-up), then the
         compiled loop evaluates the same law before every step (bitwise the same commands)."""
         fast, sim = self.fast, self.sim
         if self.steps == 0 and self.steps < until:
-            self.command(self.controller.update(self._first))
+            self.command(self._call_controller("update", self._first))
         if self.steps < until:
             fast.row = self.steps
             sim.step_compiled(until - self.steps, self.log, fast)
             self.steps = until
-            if fast.bad:
-                raise DivergenceError(
-                    f"non-finite actuator command at t = {sim.time:.3f} s", sim.time
+            if fast.bad:  # the state is finite (the plant checked it): the law's output is not
+                raise self._user_error(
+                    "update", "returned a non-finite command (its linear feedback)"
                 )
         self._k = self._next = self.steps
 
@@ -290,12 +385,21 @@ class ClosedLoop:
         """The logged run (needs a ``log``); after a divergence it ends at the last good row."""
         if self.log is None:
             raise InputError("trajectory() needs a ClosedLoop built with a log")
-        if self.log.rows == 0:  # diverged before the first row (non-finite first command)
+        if self.log.rows == 0:  # diverged before the first row
             self.log.record(self.sim.data)
         commands = self.commands or [(0, PlantCommand(), 0.0)]
         if self.fast is not None:
             return _trajectory(self.sim, self.log, commands, self._fast_wrench(self.log.rows))
         return _trajectory(self.sim, self.log, commands)
+
+
+def _short(cmd: PlantCommand) -> str:
+    """The command's numbers on one short line (for error messages)."""
+    parts = [f"{n}: thrust {list(u.thrust)} rate {u.rate}" for n, u in cmd.units.items()]
+    parts += [f"{n}: {v}" for n, v in cmd.fixed.items()]
+    if cmd.ideal_wrench is not None:
+        parts.append(f"ideal wrench {list(cmd.ideal_wrench)}")
+    return _one_line("(" + "; ".join(parts) + ")")[:200]
 
 
 # ---- end of the shared stepping --------------------------------------------------------------
@@ -321,6 +425,10 @@ def run_closed_loop(
 ) -> RunResult:
     """Run ``controller`` against the MuJoCo plant on ``scenario`` and score it.
 
+    The keyword arguments are the fields of :class:`~odyssey_sim.closed_loop.build.RunOptions`
+    (validated there) and the run is :func:`run` of those options: built by
+    :func:`~odyssey_sim.closed_loop.build.build_run`, stepped, scored.
+
     Parameters
     ----------
     controller : any :class:`~odyssey_sim.interfaces.Controller`.
@@ -331,7 +439,7 @@ def run_closed_loop(
         parameters (e.g. a perturbed :class:`~odyssey_sim.vehicles.params.VehicleParams`).
     duration : run length (s, > 0), default the scenario's.
     seed : noise seed (non-negative int), used only if the scenario has noise.
-    timestep : physics step (s). thrust_lag : the plant's first-order thrust lag on/off.
+    timestep : physics step (s). thrust_lag : the plant's first-order thrust lag on/off (bool).
     log_every : keep one row every this many physics steps in the returned trajectory
         (integer >= 1; the metrics always use every step).
     estimator : what the controller sees: ``"truth"`` (the state, plus the scenario's state
@@ -339,8 +447,8 @@ def run_closed_loop(
         sensors through a Kalman filter on the controller's design model, seeded by ``seed``;
         the trajectory's ``estimate*`` and ``innovation`` fields hold its output).
     spin_up : start the units at rest instead of at the controller's ``steady_unit_rates``
-        (the default is the steady cycle the paper's design assumes; spinning up from rest
-        adds the drive's reaction torque on the hull).
+        (bool; the default is the steady cycle the paper's design assumes; spinning up from
+        rest adds the drive's reaction torque on the hull).
     observer : called as the run goes (e.g. a live Rerun stream) with a :class:`Trajectory` of
         the full-rate rows logged since its previous call, every ``observe_every`` s of
         simulated time and once at the end; every row is passed exactly once. It changes no
@@ -349,8 +457,7 @@ def run_closed_loop(
     observe_every : simulated seconds between observer calls (> 0).
     compiled : step the plant through the numba-compiled loop
         (:mod:`odyssey_sim.plant.compiled_step`; bitwise the same run). ``None`` (default):
-        when numba is installed and the run has at least :data:`AUTO_COMPILED_STEPS` physics
-        steps (enough to pay loading the compiled code, ~1 s per process). A controller whose
+        whenever numba is importable. A controller whose
         :meth:`~odyssey_sim.interfaces.Controller.linear_feedback` is not ``None``, updated every
         physics step with no noise, estimator or observer, then runs with no Python call per
         step (the law is evaluated in the compiled loop, same commands bit for bit).
@@ -361,110 +468,61 @@ def run_closed_loop(
     -------
     RunResult
         ``metrics`` from :func:`odyssey_sim.closed_loop.metrics.compute_metrics` with the
-        controller's name and its ``cycle_s``, scored on the vehicle's held DOFs.
+        controller's name and its ``cycle_s``, scored on the controller's held DOFs.
 
     Raises
     ------
     InputError
-        Bad scenario, duration, seed, timestep, ``log_every``, too many steps, a controller
-        update period that is not a positive number >= ``timestep``, or a controller whose
-        commands do not fit the vehicle.
+        Bad scenario, duration, seed, timestep, ``log_every``, a bool option that is not a
+        bool, too many steps, a controller update period that is not a positive number >=
+        ``timestep``, or a controller whose commands do not fit the vehicle.
+    UserCodeError
+        The controller's ``reset``/``update`` raised (or called ``sys.exit``), returned
+        something that is not a well-formed :class:`PlantCommand`, or a non-finite command.
     """
-    if isinstance(scenario, str):
-        scenario = get_scenario(scenario)
-    if not isinstance(scenario, Scenario):
-        raise InputError(f"scenario must be a Scenario or a scenario name, got {scenario!r}")
-    if not isinstance(controller, Controller):
-        raise InputError(
-            f"controller must be a odyssey_sim.interfaces.Controller, got {controller!r}"
-        )
-    log_every = integer(log_every, "log_every", low=1)
-    seed = integer(seed, "seed", low=0)
-    total = (
-        scenario.duration_s
-        if duration is None
-        else real_number(duration, "duration", low=0.0, low_open=True, high=1e9)
-    )
-    plant = _plant_vehicle(controller, vehicle, params)
-    noise = scenario.noise_generator(seed) if scenario.has_noise else None
-
-    # ---- compiled plant (issue 13) ----
-    if compiled is None:
-        steps_guess = round(total / real_number(timestep, "timestep", low=1e-6, high=1.0))
-        compiled = compiled_step.AVAILABLE and (
-            steps_guess >= AUTO_COMPILED_STEPS or compiled_step.loaded()
-        )
-    elif not isinstance(compiled, bool):
-        raise InputError(f"compiled must be True, False or None, got {compiled!r}", "compiled")
-    elif compiled and not compiled_step.AVAILABLE:
-        raise InputError(
-            "compiled: the compiled plant needs numba (pip install 'odyssey-sim[fast]')",
-            "compiled",
-        )
-    # ---- end of the compiled plant ----
-    sim = Simulator(
-        plant,
-        compiled=compiled,
-        integrator=integrator,
+    if scenario is None:
+        raise InputError("scenario must be a Scenario or a scenario name, got None", "scenario")
+    options = RunOptions(
+        scenario=scenario,
+        vehicle=vehicle,
+        params=params,
+        duration=duration,
+        seed=seed,
         timestep=timestep,
         thrust_lag=thrust_lag,
-        current=scenario.current,
-        ideal_wrench=controller.uses_ideal_wrench,
+        log_every=log_every,
+        spin_up=spin_up,
+        estimator=estimator,
+        compiled=compiled,
+        integrator=integrator,
+        observe_every=observe_every,
     )
-    dt = sim.dt
-    n_steps = max(1, int(round(total / dt)))
-    if n_steps > MAX_STEPS:
-        raise InputError(
-            f"duration: a {total:g} s run at a {dt:g} s physics step is {n_steps:.3g} steps; "
-            f"the limit is {MAX_STEPS:.0e} (choose a larger timestep or a shorter duration)",
-            "duration",
-        )
-    loop = ClosedLoop(
-        sim, controller, noise=noise, log=StepLog(sim.model, n_steps + 2, 1)
-    )  # validates the controller's update period
-    period = loop.period
-    # ---- estimator hook (issue 12): truth leaves the loop exactly as before ----
-    if estimator != "truth":
-        loop.estimator = make_estimator(estimator, controller, sim.model, period, seed=seed)
-    # ---- end of the estimator hook ----
-    rates0 = {} if spin_up else dict(controller.steady_unit_rates)
-    angles0 = scenario.unit_angles(getattr(controller, "steady_unit_angles", {}))
-    if scenario.initial_pose is None:
-        sim.reset(scenario.x0, angles0, rates0)
-    else:  # a 6-DOF start (issue 11)
-        sim.reset(
-            None,
-            angles0,
-            rates0,
-            pose=scenario.initial_pose,
-            velocity=scenario.initial_velocity,
-        )
-    # the DOFs scored are the controller's (a 6-DOF design on odyssey4 holds all six; the
-    # paper's designs the vehicle's X, Z, theta)
-    held = tuple(getattr(controller, "held_dofs", plant.held_dofs))
+    return run(controller, options, observer=observer)
 
+
+def run(
+    controller: Controller,
+    options: RunOptions,
+    *,
+    observer: Callable[[Trajectory], None] | None = None,
+) -> RunResult:
+    """Build (:func:`~odyssey_sim.closed_loop.build.build_run`), run and score one closed loop
+    (:func:`run_closed_loop` describes the options, the observer and the result)."""
+    if not isinstance(controller, Controller):
+        raise InputError(
+            f"controller must be a odyssey_sim.interfaces.Controller, got {controller!r}",
+            "controller",
+        )
+    if observer is not None and not callable(observer):
+        raise InputError(f"observer must be callable, got {observer!r}", "observer")
+    built = build_run(controller, options, fast=observer is None, start_loop=False)
+    options = built.options
+    loop, sim, plant, held = built.loop, built.sim, built.vehicle, built.held
+    dt, n_steps = sim.dt, built.n_steps
     # ---- observer hook (live streaming): the same run, stepped in observe_every blocks ----
-    every = n_steps
-    if observer is not None:
-        if not callable(observer):
-            raise InputError(f"observer must be callable, got {observer!r}", "observer")
-        period_s = real_number(observe_every, "observe_every", low=0.0, low_open=True)
-        every = max(1, round(period_s / dt))
+    every = n_steps if observer is None else max(1, round(options.observe_every / dt))
     block_meta = {"vehicle": plant.name, "held_dofs": list(held)}
     sent = 0  # log rows already passed to the observer
-    # ---- compiled linear-feedback fast path (issue 13) ----
-    feedback = controller.linear_feedback() if compiled else None
-    if (
-        feedback is not None
-        and noise is None
-        and loop.estimator is None
-        and observer is None
-        and period == dt
-    ):
-        ids = [sim.model.actuator(IDEAL_ACTUATORS[a]).id for a in feedback.axes]
-        loop.fast = FeedbackRun(np.array(feedback.K), feedback.limit, ids, n_steps + 2)
-        loop.fast_axes = tuple(feedback.axes)
-    # ---- end of the fast path ----
     diverged = False
     try:
         loop.start()
@@ -487,20 +545,21 @@ def run_closed_loop(
         "controller": controller.name,
         "controller_params": info,
         "vehicle": plant.name,
-        "scenario": scenario.describe(),
-        "seed": int(seed),
-        "estimator": estimator,
+        "scenario": built.scenario.describe(),
+        "seed": int(options.seed),
+        "estimator": options.estimator,
         "timestep_s": dt,
-        "thrust_lag": bool(thrust_lag),
-        "log_every": log_every,
-        "duration_s": total,
-        "update_period_s": period,
+        "thrust_lag": bool(options.thrust_lag),
+        "log_every": options.log_every,
+        "duration_s": built.duration,
+        "update_period_s": loop.period,
         "diverged": diverged,
         "held_dofs": list(held),
     }
     metrics = compute_metrics(
         traj, controller.name, controller.cycle_s, diverged=diverged, held=held
     )
+    log_every = options.log_every
     if log_every > 1:
         keep = np.arange(0, len(traj), log_every)
         if keep[-1] != len(traj) - 1:
@@ -512,6 +571,8 @@ def run_closed_loop(
         diverged=bool(metrics["diverged"]),
         model=sim.model,
         vehicle=plant,
+        initial_qpos=loop.log.qpos[0].copy(),
+        initial_qvel=loop.log.qvel[0].copy(),
     )
 
 
