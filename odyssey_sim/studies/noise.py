@@ -26,8 +26,9 @@ N of a constant body force, m/N, from the closed loop's DC gain) and the closed-
 defined as the natural frequency ``|ln z| / h`` (rad/s) of the slowest closed-loop pole of the
 design loop (``truth``, noise-free).
 
-Measurement: long runs from hover (zero initial offset) on the MuJoCo plant (thrust lag on, as
-in every study), a fresh seeded disturbance ``w`` held over every controller call
+Measurement: long runs from hover (zero initial offset, :func:`hover_start`) on the MuJoCo plant
+built by the run builder (:func:`~odyssey_sim.closed_loop.build.build_run`, thrust lag on, as in
+every study), a fresh seeded disturbance ``w`` held over every controller call
 (:meth:`~odyssey_sim.plant.simulator.Simulator.set_body_wrench`), the first
 :data:`TRANSIENT_S` s dropped; sample standard deviation of the true ``X, Z, θ`` at the
 instants. The model neglects what the plant has and the design does not (the 68 ms thrust lag
@@ -42,13 +43,13 @@ from dataclasses import dataclass, field
 import numpy as np
 from scipy.linalg import solve_discrete_lyapunov
 
+from odyssey_sim.closed_loop.build import RunOptions, build_run
 from odyssey_sim.closed_loop.estimation import (
     DEFAULT_DISTURBANCE_STD,
     ESTIMATORS,
     disturbance_input,
     filter_model,
     lifted_model_of,
-    make_estimator,
 )
 from odyssey_sim.closed_loop.scenarios import Scenario, get_scenario
 from odyssey_sim.closed_loop.sensors import CHANNEL_STATES, NAV_SUITE, SensorSuite
@@ -62,7 +63,6 @@ from odyssey_sim.linear.estimator import (
     steady_state_gain,
 )
 from odyssey_sim.linear.model import control_point, hover_linear_model
-from odyssey_sim.plant.simulator import Simulator
 from odyssey_sim.registry import make_controller
 from odyssey_sim.validation import choice, integer, real_number
 
@@ -226,6 +226,17 @@ def predict(
 
 
 # ---- measurement -------------------------------------------------------------------------------
+def hover_start(scenario: Scenario) -> Scenario:
+    """``scenario`` started at hover (zero pose and velocity): the measured runs' start, so the
+    statistics are the stationary ones, not the decay of an initial offset."""
+    return scenario.replace(
+        name=f"{scenario.name}@hover",
+        initial_state=(0.0,) * 6,
+        initial_pose=None,
+        initial_velocity=None,
+    )
+
+
 def measure(
     controller: Controller,
     estimator: str,
@@ -233,54 +244,42 @@ def measure(
     disturbance_std: float,
     duration: float,
     seed: int = 0,
-    suite: SensorSuite = NAV_SUITE,
 ) -> tuple[dict[str, float], np.ndarray, float]:
-    """``(measured_std, series (N, 3) of X, Z, θ at the instants, period h)``."""
-    sim = Simulator(
-        controller.vehicle, current=scenario.current, ideal_wrench=controller.uses_ideal_wrench
-    )
-    dt = sim.dt
-    period = max(float(controller.update_period), dt)
-    lifted = lifted_model_of(controller) is not None
-    h = float(controller.cycle_s) if lifted else period
-    sim.reset(
-        np.zeros(6),
-        scenario.unit_angles(controller.steady_unit_angles),
-        dict(controller.steady_unit_rates),
-    )
-    noise = scenario.noise_generator(seed) if scenario.has_noise else None
-    est = make_estimator(
-        estimator, controller, sim.model, period, seed=seed, noise=noise, suite=suite
-    )
+    """``(measured_std, series (N, 3) of X, Z, θ at the instants, period h)``.
+
+    The run is built by :func:`~odyssey_sim.closed_loop.build.build_run` on
+    :func:`hover_start` of ``scenario`` (plant, start state, sensor noise and estimator seeded
+    by ``seed``, as ``odyssey-sim run`` builds them); after every controller command a fresh
+    disturbance ``w ~ N(0, σ_w² I)`` (N, body ``x`` and ``z``) is drawn and held, and the true
+    ``X, Z, θ`` is sampled at the first call at or after each instant ``t_k = k h``.
+    """
     rng = np.random.default_rng([int(seed), 11])
-    meas = est.measure(sim)
-    controller.reset(meas)
-    n_steps = int(round(duration / dt))
-    k, nxt, i = 0, 0, 0
-    next_sample = 0.0
-    rows = []
-    while i < n_steps:
-        if i == nxt:
-            if i:
-                meas = est.measure(sim)
-            if sim.time + 0.5 * dt >= next_sample:
-                x = sim.paper_state()
-                rows.append((sim.time, x[0], x[1], x[2]))
-                next_sample += h
-            cmd = controller.update(meas)
-            sim.apply_command(cmd)
-            est.command(cmd, meas.unit_angles)
-            w = disturbance_std * rng.standard_normal(2)
-            sim.set_body_wrench((float(w[0]), 0.0, float(w[1])))
-            k += 1
-            nxt = int(round(k * period / dt))
-        stop = min(nxt, n_steps)
-        sim.step(stop - i)
-        i = stop
+    lifted = lifted_model_of(controller) is not None
+    rows: list[tuple[float, float, float, float]] = []
+    next_sample = [0.0]
+    h_box: list[float] = []
+
+    def disturb(loop) -> None:  # after each controller command (ClosedLoop.on_command)
+        sim = loop.sim
+        if sim.time + 0.5 * sim.dt >= next_sample[0]:
+            x = sim.paper_state()
+            rows.append((sim.time, x[0], x[1], x[2]))
+            next_sample[0] += h_box[0]
+        w = disturbance_std * rng.standard_normal(2)
+        sim.set_body_wrench((float(w[0]), 0.0, float(w[1])))
+
+    options = RunOptions(
+        scenario=hover_start(scenario), duration=duration, seed=seed, estimator=estimator
+    )
+    built = build_run(controller, options, log=False, start_loop=False, on_command=disturb)
+    loop = built.loop
+    h_box.append(float(controller.cycle_s) if lifted else loop.period)
+    loop.start()
+    loop.advance(built.n_steps)
     arr = np.array(rows)
     keep = arr[arr[:, 0] >= TRANSIENT_S, 1:]
     std = keep.std(axis=0, ddof=1)
-    return dict(zip(DOFS, map(float, std), strict=True)), keep, h
+    return dict(zip(DOFS, map(float, std), strict=True)), keep, h_box[0]
 
 
 def noise_study(

@@ -2,8 +2,9 @@
 
 :func:`view` opens ``mujoco.viewer.launch_passive`` on a
 :class:`~odyssey_sim.plant.simulator.Simulator`'s model and data and advances the plant with
-the runner's own schedule (:class:`~odyssey_sim.closed_loop.runner.ClosedLoop`: the
-controller is called at the same physics steps as in ``odyssey-sim run``, so with no mouse
+the runner's own schedule (:class:`~odyssey_sim.closed_loop.runner.ClosedLoop`, built by the
+run builder :func:`~odyssey_sim.closed_loop.build.build_run`: the same start state, and the
+controller called at the same physics steps as in ``odyssey-sim run``, so with no mouse
 perturbation the state after ``T`` seconds is the headless run's). Each frame (wall clock
 ``t_w``, ``FRAME_RATE_HZ``):
 
@@ -35,13 +36,11 @@ from typing import Any
 import mujoco
 import numpy as np
 
-from odyssey_sim.closed_loop.runner import ClosedLoop
-from odyssey_sim.closed_loop.scenarios import Scenario, get_scenario
-from odyssey_sim.errors import InputError
+from odyssey_sim.closed_loop.build import RunOptions, build_run
+from odyssey_sim.closed_loop.scenarios import Scenario
 from odyssey_sim.interfaces import Controller, PlantCommand
 from odyssey_sim.plant.simulator import DEFAULT_TIMESTEP, Simulator
-from odyssey_sim.validation import integer, real_number
-from odyssey_sim.vehicles.catalog import DEFAULT_VEHICLE, get_vehicle
+from odyssey_sim.validation import real_number
 from odyssey_sim.vehicles.spec import VehicleSpec
 from odyssey_sim.viewer.perturbation import transfer_perturbation
 from odyssey_sim.viewer.scene import brighten, decorate
@@ -97,7 +96,7 @@ def _default_launcher() -> Launcher:
 
 def view(
     controller: Controller | None = None,
-    scenario: Scenario | str = "default",
+    scenario: Scenario | str | None = None,
     *,
     vehicle: VehicleSpec | str | None = None,
     speed: float = 1.0,
@@ -106,16 +105,22 @@ def view(
     seed: int = 0,
     timestep: float = DEFAULT_TIMESTEP,
     spin_up: bool = False,
+    compiled: bool | None = None,
     launch: Launcher | None = None,
     on_frame: Callable[[Any, Simulator], None] | None = None,
 ) -> ViewResult:
     """Show ``controller`` (``None``: open loop) on ``scenario`` live in MuJoCo's viewer.
 
+    The loop is built by :func:`~odyssey_sim.closed_loop.build.build_run` (the run builder
+    ``odyssey-sim run`` uses), so the plant, the start state and the noise are the headless
+    run's.
+
     Parameters
     ----------
-    controller, scenario, vehicle, seed, timestep, spin_up : as for
+    controller, scenario, vehicle, seed, timestep, spin_up, compiled : as for
         :func:`~odyssey_sim.closed_loop.runner.run_closed_loop` (``vehicle`` defaults to the
-        controller's, or the default vehicle without a controller).
+        controller's, or the default vehicle without a controller; ``scenario`` to the
+        vehicle's default scenario).
     speed : simulated seconds per wall-clock second (> 0, at most :data:`MAX_SPEED`).
     duration : stop stepping after this much simulated time (s); ``None`` runs until the
         window is closed.
@@ -124,41 +129,25 @@ def view(
     launch : the viewer launcher (default ``mujoco.viewer.launch_passive``; tests pass a fake).
     on_frame : called as ``on_frame(handle, sim)`` after each frame's ``sync``.
     """
-    if isinstance(scenario, str):
-        scenario = get_scenario(scenario)
-    if not isinstance(scenario, Scenario):
-        raise InputError(f"scenario must be a Scenario or a scenario name, got {scenario!r}")
-    if controller is not None and not isinstance(controller, Controller):
-        raise InputError(
-            f"controller must be a odyssey_sim.interfaces.Controller, got {controller!r}"
-        )
     speed = real_number(speed, "speed", low=0.0, low_open=True, high=MAX_SPEED)
-    if duration is not None:
-        duration = real_number(duration, "duration", low=0.0, low_open=True, high=1e9)
     if hold_s is not None:
         hold_s = real_number(hold_s, "hold_s", low=0.0, high=1e6)
-    seed = integer(seed, "seed", low=0)
-    if vehicle is not None:
-        plant = get_vehicle(vehicle)
-    else:
-        plant = controller.vehicle if controller is not None else get_vehicle(DEFAULT_VEHICLE)
-
-    sim = Simulator(
-        plant,
+    options = RunOptions(
+        scenario=scenario,
+        vehicle=vehicle,
+        duration=duration,
+        seed=seed,
         timestep=timestep,
-        current=scenario.current,
-        ideal_wrench=controller is not None and controller.uses_ideal_wrench,
+        spin_up=spin_up,
+        compiled=compiled,
     )
-    noise = scenario.noise_generator(seed) if scenario.has_noise else None
-    loop = ClosedLoop(sim, controller, noise=noise)
-    rates0 = {} if spin_up or controller is None else dict(controller.steady_unit_rates)
-    angles0 = scenario.unit_angles({} if controller is None else controller.steady_unit_angles)
-    sim.reset(scenario.x0, angles0, rates0)
-    loop.start()
+    # no log and no fast path: the window may stay open for any length of simulated time
+    built = build_run(controller, options, log=False, fast=False)
+    sim, loop = built.sim, built.loop
     if controller is None:
         loop.command(PlantCommand())
     dt = sim.dt
-    end_step = None if duration is None else max(1, int(round(duration / dt)))
+    end_step = None if duration is None else max(1, int(round(built.options.duration / dt)))
     single = 1 if loop.period is None else max(1, int(round(loop.period / dt)))
     max_chunk = max(1, int(round(MAX_FRAME_SIM_S / dt)))
     brighten(sim.model)
