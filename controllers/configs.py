@@ -10,6 +10,7 @@ without importing the controllers themselves.
 
 from __future__ import annotations
 
+import math
 from dataclasses import dataclass
 
 from odyssey_sim.interfaces import DEFAULT_CONTROL_RATE_HZ, ControllerConfig, option
@@ -20,6 +21,12 @@ from odyssey_sim.linear.weights import DEFAULT_Q, DEFAULT_R
 MAX_CYCLE_S = 100.0
 #: Largest eq. 8 weight a, b (1/N^2): beyond it the Riccati equation loses precision.
 MAX_WEIGHT = 1e6
+#: Fastest control rate (Hz) a continuous-time controller may ask for.
+MAX_CONTROL_RATE_HZ = 1e5
+#: Bounds of a control rate (Hz): ``(0, MAX_CONTROL_RATE_HZ]``.
+_RATE = {"low": 0.0, "low_open": True, "high": MAX_CONTROL_RATE_HZ}
+#: Bounds of a magnitude that must be positive (a force limit, a width): ``(0, inf)``.
+_POSITIVE = {"low": 0.0, "low_open": True}
 
 # ---- direct-lqr, nonlinear-thruster ------------------------------------------------------------
 SIGNUM_SHAPES = ("clip", "tanh")
@@ -78,10 +85,16 @@ class SplitZOHConfig(ControllerConfig):
     design: str = option("exact", "design model", choices=DESIGNS)
     phase: str = option("centered", "azimuth phase at the sample instants", choices=PHASES)
     sweep_amplitude: float | None = option(
-        None, "sweep ᾱ cos(2πt/Δt) of amplitude ᾱ (rad) instead of spinning"
+        None,
+        "sweep ᾱ cos(2πt/Δt) of amplitude ᾱ (rad) instead of spinning",
+        low=0.0,
+        low_open=True,
+        high=math.pi,
     )
     penalty_form: str = option("literal", "eq. 8 matrices", choices=PENALTY_FORMS)
-    force_limit: float | None = option(None, "clip of each level (N; default: each unit's total)")
+    force_limit: float | None = option(
+        None, "clip of each level (N; default: each unit's total)", **_POSITIVE
+    )
     lag_compensation: bool = option(
         False, "lock the spin omega*tau behind the design azimuth (not in the paper)"
     )
@@ -89,7 +102,7 @@ class SplitZOHConfig(ControllerConfig):
         False, "thrust lag (a state) in the lifted design model (not in the paper)"
     )
     control_rate_hz: float = option(
-        DEFAULT_CONTROL_RATE_HZ, "rate of the angle-reference stream of the sweep (Hz)"
+        DEFAULT_CONTROL_RATE_HZ, "rate of the angle-reference stream of the sweep (Hz)", **_RATE
     )
     stagger: float | None = option(
         None, "azimuth phase between consecutive units (rad; default pi/k)"
@@ -105,8 +118,12 @@ class DPAllocationConfig(ControllerConfig):
 
     allocation: str = option("qp", "thrust allocation", choices=ALLOCATIONS)
     solver: str = option("daqp", "QP solver of the constrained allocation", choices=SOLVERS)
-    bandwidth_scale: float = option(1.0, "vessel-loop speed-up s (the input weight r / s^2)")
-    control_rate_hz: float = option(DEFAULT_DP_RATE_HZ, "vessel control and allocation rate (Hz)")
+    bandwidth_scale: float = option(
+        1.0, "vessel-loop speed-up s (the input weight r / s^2)", **_POSITIVE
+    )
+    control_rate_hz: float = option(
+        DEFAULT_DP_RATE_HZ, "vessel control and allocation rate (Hz)", **_RATE
+    )
     Q: tuple[float, ...] | None = option(
         None, "vessel state weight diagonal (default Bryson)", cli=False
     )
@@ -128,9 +145,11 @@ class DirectLQRConfig(ControllerConfig):
     )
     R: tuple[float, ...] = option(DEFAULT_R, "input weight diagonal (1/N^2)", cli=False)
     force_limit: float | None = option(
-        None, "magnitude limit of the commanded force (N; default: the units' total thrust)"
+        None,
+        "magnitude limit of the commanded force (N; default: the units' total thrust)",
+        **_POSITIVE,
     )
-    control_rate_hz: float = option(DEFAULT_CONTROL_RATE_HZ, "control rate (Hz)")
+    control_rate_hz: float = option(DEFAULT_CONTROL_RATE_HZ, "control rate (Hz)", **_RATE)
 
 
 @dataclass(frozen=True)
@@ -140,12 +159,12 @@ class NonlinearThrusterConfig(ControllerConfig):
     cycle: float = option(
         1.0, "cycle time Δt (s); sets the slew rate 2π/Δt", low=0.0, low_open=True, high=MAX_CYCLE_S
     )
-    width: float = option(0.05, "smoothed-signum width w (rad)")
+    width: float = option(0.05, "smoothed-signum width w (rad)", **_POSITIVE)
     signum: str = option("clip", "smoothed signum shape", choices=SIGNUM_SHAPES)
     Q: tuple[float, ...] = option(DEFAULT_Q, "state weight of the force LQR", cli=False)
     R: tuple[float, ...] = option(DEFAULT_R, "input weight of the force LQR", cli=False)
     force_limit: float | None = option(
-        None, "thrust-level cap (N; default: the unit's total thrust)"
+        None, "thrust-level cap (N; default: the unit's total thrust)", **_POSITIVE
     )
-    min_force: float = option(1e-6, "below this force magnitude (N) the unit holds still")
-    control_rate_hz: float = option(DEFAULT_CONTROL_RATE_HZ, "control rate (Hz)")
+    min_force: float = option(1e-6, "below this force magnitude (N) the unit holds still", low=0.0)
+    control_rate_hz: float = option(DEFAULT_CONTROL_RATE_HZ, "control rate (Hz)", **_RATE)

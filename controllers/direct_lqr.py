@@ -47,7 +47,7 @@ from odyssey_sim.interfaces import (
 )
 from odyssey_sim.linear.design import LQRResult, lqr
 from odyssey_sim.linear.model import hover_linear_model
-from odyssey_sim.validation import positive_number, weight_matrix
+from odyssey_sim.validation import weight_matrix
 from odyssey_sim.vehicles.catalog import DEFAULT_VEHICLE
 from odyssey_sim.vehicles.spec import VehicleSpec
 
@@ -81,13 +81,24 @@ class DirectLQR(Controller):
         super().__init__(config, **options)
         c = self.config
         if self.vehicle.ideal_wrench is None:
-            raise InputError(f"vehicle {self.vehicle.name!r} has no ideal body wrench")
+            raise InputError(
+                f"controller {self.name!r} needs an ideal body wrench; vehicle "
+                f"{self.vehicle.name!r} has none",
+                "vehicle",
+            )
         self.design = design_force_lqr(c.Q, c.R, self.vehicle)
         self.K = self.design.K
         self.Q = weight_matrix(c.Q, 6, "Q")
         self.R = weight_matrix(c.R, 2, "R")
-        limit = total_azimuth_thrust(self.vehicle) if c.force_limit is None else c.force_limit
-        self.force_limit = positive_number(limit, "force_limit")
+        self.force_limit = (
+            total_azimuth_thrust(self.vehicle) if c.force_limit is None else c.force_limit
+        )
+        if not self.force_limit > 0.0:
+            raise InputError(
+                f"controller {self.name!r} needs a force limit: vehicle {self.vehicle.name!r} "
+                "has no azimuth unit to take it from (give force_limit)",
+                "force_limit",
+            )
         self._feedback = LinearFeedback(
             K=tuple(tuple(float(k) for k in row) for row in self.K),
             limit=self.force_limit,

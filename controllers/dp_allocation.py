@@ -37,7 +37,7 @@ import math
 from typing import Any
 
 import numpy as np
-from odyssey_sim.controllers.configs import ALLOCATIONS, DPAllocationConfig
+from odyssey_sim.controllers.configs import DPAllocationConfig
 from odyssey_sim.controllers.held_state import held_state
 
 from odyssey_sim.errors import InputError
@@ -50,7 +50,6 @@ from odyssey_sim.interfaces import (
     equal_split,
 )
 from odyssey_sim.linear.allocation import (
-    SOLVERS,
     TURN_DEADBAND,
     AllocationProblem,
     QPWeights,
@@ -58,8 +57,14 @@ from odyssey_sim.linear.allocation import (
     pseudo_inverse,
 )
 from odyssey_sim.linear.design import LQRResult, lqr
-from odyssey_sim.linear.lifted import HeldModel, held_dofs_option, held_model
-from odyssey_sim.validation import choice, positive_number, weight_matrix
+from odyssey_sim.linear.lifted import (
+    HeldModel,
+    check_reachable,
+    held_dofs_option,
+    held_model,
+    unstabilisable_dof,
+)
+from odyssey_sim.validation import weight_matrix
 
 #: Bryson maxima of the default vessel weights: position (m), angle (rad), rate.
 POSITION_MAX_M = 0.1
@@ -116,11 +121,13 @@ class DPAllocation(Controller):
     def __init__(self, config: DPAllocationConfig | None = None, **options: Any) -> None:
         super().__init__(config, **options)
         c = self.config
-        self.allocation = choice(c.allocation, "allocation", ALLOCATIONS)
-        self.solver = choice(c.solver, "solver", SOLVERS)
-        scale = positive_number(c.bandwidth_scale, "bandwidth_scale")
+        self.allocation = c.allocation
+        self.solver = c.solver
+        scale = c.bandwidth_scale
         self.update_period = control_period(c.control_rate_hz)
         self.model = held_model(self.vehicle, held_dofs_option(c.dofs, self.vehicle.held_dofs))
+        # a held DOF no actuator reaches leaves T_e without a row to allocate to
+        passive = check_reachable(self.model, self.vehicle.name, self.name)
         self.held_dofs = self.model.dofs
         p = 2 * len(self.held_dofs)
         self.problem = allocation_problem(self.model, self.vehicle, tuple(c.forbidden_sectors))
@@ -132,7 +139,18 @@ class DPAllocation(Controller):
         total = float(self.problem.unit_limits.sum() + self.problem.fixed_limits.sum())
         self.Q = bryson_q(self.held_dofs) if c.Q is None else weight_matrix(c.Q, p, "Q")
         R = np.eye(rank) / (total * scale) ** 2
-        self.lqr: LQRResult = lqr(self.model.A, self.model.force_input @ self.basis, self.Q, R)
+        B_w = self.model.force_input @ self.basis
+        found = unstabilisable_dof(self.model, self.model.A, B_w, discrete=False)
+        if found is not None:
+            s, dof = found
+            why = "no actuator acts on it" if dof in passive else "no wrench it can make reaches it"
+            raise InputError(
+                f"dofs {','.join(self.held_dofs)}: {self.name} cannot stabilise vehicle "
+                f"{self.vehicle.name!r}: the mode at s = {s.real:.3g}{s.imag:+.3g}j (mostly "
+                f"{dof}) is unstable and {why} (PBH test)",
+                "dofs",
+            )
+        self.lqr: LQRResult = lqr(self.model.A, B_w, self.Q, R)
         self.K = self.lqr.K
         #: Largest closed-loop pole magnitude (rad/s): the vessel loop's bandwidth.
         self.vessel_bandwidth = float(np.max(np.abs(self.lqr.poles)))

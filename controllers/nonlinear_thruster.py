@@ -36,7 +36,7 @@ import math
 from typing import Any
 
 import numpy as np
-from odyssey_sim.controllers.configs import MAX_CYCLE_S, SIGNUM_SHAPES, NonlinearThrusterConfig
+from odyssey_sim.controllers.configs import NonlinearThrusterConfig
 from odyssey_sim.controllers.direct_lqr import design_force_lqr
 
 from odyssey_sim.conventions import wrap_angle
@@ -49,7 +49,6 @@ from odyssey_sim.interfaces import (
     equal_split,
     single_unit,
 )
-from odyssey_sim.validation import choice, positive_number, real_number
 
 _TWO_PI = 2.0 * math.pi
 
@@ -75,15 +74,14 @@ class NonlinearThruster(Controller):
         super().__init__(config, **options)
         c = self.config
         self.unit = single_unit(self.vehicle, self.name)
-        self.cycle = real_number(c.cycle, "cycle", low=0.0, low_open=True, high=MAX_CYCLE_S)
+        self.cycle = c.cycle
         self.cycle_s = self.cycle
-        self.width = positive_number(c.width, "width")
-        self.signum = choice(c.signum, "signum", SIGNUM_SHAPES)
+        self.width = c.width
+        self.signum = c.signum
         self.design = design_force_lqr(c.Q, c.R, self.vehicle)
         self.K = self.design.K
-        limit = self.unit.max_total_thrust if c.force_limit is None else c.force_limit
-        self.force_limit = positive_number(limit, "force_limit")
-        self.min_force = positive_number(c.min_force, "min_force", allow_zero=True)
+        self.force_limit = self.unit.max_total_thrust if c.force_limit is None else c.force_limit
+        self.min_force = c.min_force
         self.max_rate = 2.0 * math.pi / self.cycle
         self.update_period = control_period(c.control_rate_hz)
         self.continuous_time = True

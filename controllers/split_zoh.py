@@ -63,6 +63,17 @@ per unit with one delay state per unit
 (:func:`odyssey_sim.linear.lifted.stacked_thrust_change_penalty`). For one unit this is the
 paper's design above, to the bit.
 
+Design and runtime
+------------------
+:class:`SplitZOHDesign` is the design, frozen and computed once from the config by
+:func:`design_split_zoh` (held model, ``Φ``, ``Γ``, the eq. 8 augmentation, the gain, the
+channel limits, the checks on the exact models); :class:`SplitZOH` is the run-time state
+machine that reads it (sub-interval counter, delay and lag states, phase locks, history).
+Any held-DOF set (``dofs``) of any vehicle gets a design whose discrete closed loop is stable,
+or one :class:`~odyssey_sim.errors.InputError` naming ``dofs``: a DOF no actuator acts on
+(:func:`~odyssey_sim.linear.lifted.check_reachable`), or a mode the lifted model cannot
+stabilise (PBH test, :func:`~odyssey_sim.linear.lifted.unreached_mode`).
+
 Defaults are the paper's Fig. 4 values: ``Δt = 1.0 s``, ``Q = diag(1e4, 1e4, 1e5, 1e-4, 1e-4,
 1e-4)``, ``a = 1e-4``, ``b = 1e-2``, ``n = 4``.
 """
@@ -71,19 +82,12 @@ from __future__ import annotations
 
 import math
 import warnings
+from dataclasses import dataclass
 from typing import Any
 
 import numpy as np
 from numpy.typing import ArrayLike
-from odyssey_sim.controllers.configs import (
-    DESIGNS,
-    FIG4_Q,
-    MAX_CYCLE_S,
-    MAX_SUBINTERVALS,
-    MAX_WEIGHT,
-    PHASES,
-    SplitZOHConfig,
-)
+from odyssey_sim.controllers.configs import DESIGNS, FIG4_Q, PHASES, SplitZOHConfig
 from odyssey_sim.controllers.dp_allocation import bryson_q
 from odyssey_sim.controllers.held_state import held_state
 
@@ -97,30 +101,21 @@ from odyssey_sim.interfaces import (
     equal_split,
 )
 from odyssey_sim.linear.design import AugmentedDesign, LQRResult, dlqr
+from odyssey_sim.linear.discretize import even_widths
 from odyssey_sim.linear.lag import lag_state_update, lagged_rotating_zoh
 from odyssey_sim.linear.lifted import (
     Azimuth,
     HeldModel,
+    check_reachable,
     held_dofs_option,
     held_model,
     lifted_cycle_model,
     stacked_thrust_change_penalty,
+    unstabilisable_dof,
 )
-from odyssey_sim.validation import (
-    boolean,
-    choice,
-    finite_vector,
-    integer,
-    positive_number,
-    real_number,
-    weight_matrix,
-)
+from odyssey_sim.validation import choice, finite_vector, real_number, weight_matrix
 from odyssey_sim.vehicles.catalog import DEFAULT_VEHICLE, get_vehicle
 from odyssey_sim.vehicles.spec import Thruster, VehicleSpec
-
-
-def _validate_n(n: object) -> int:
-    return integer(n, "n", low=1, high=MAX_SUBINTERVALS, allow_integral_float=True)
 
 
 def unit_phases(
@@ -177,7 +172,7 @@ def cycle_model(
     return lifted_cycle_model(model.A, model.units, az, n, model.fixed, design=design)
 
 
-# ---- issue 11: defaults that depend on the vehicle ------------------------------------------
+# ---- defaults that depend on the vehicle ----------------------------------------------------
 #: Fraction of a unit's rate limit the default spin may use: the drive's phase lock adds
 #: ``k_p (α_ref - α)`` on top of ``ω``, and with no headroom it saturates and loses the lock
 #: (CSAD, limit 2 rad/s: at ω/limit = 0.90 the lock error reached 0.8 rad, at 0.79 it stayed
@@ -206,19 +201,361 @@ def default_weights(dofs: tuple[str, ...], vehicle: VehicleSpec) -> tuple[Any, f
     return np.diag(bryson_q(tuple(dofs))), 1.0 / force**2, 1.0 / force**2
 
 
-# ---- end issue 11 ---------------------------------------------------------------------------
+def _readonly(a: np.ndarray) -> np.ndarray:
+    """``a`` as a read-only array (the design is frozen, its arrays too)."""
+    a = np.asarray(a)
+    a.flags.writeable = False
+    return a
+
+
+@dataclass(frozen=True, eq=False)
+class SplitZOHDesign:
+    """One split-ZOH design, computed once by :func:`design_split_zoh` (module docstring).
+
+    Attributes
+    ----------
+    vehicle : the design's vehicle. model : its held DOFs' linear model
+        (:class:`~odyssey_sim.linear.lifted.HeldModel`).
+    cycle : Δt (s). n : sub-intervals per cycle and unit. widths : their widths (s), Δt/n each.
+    design, phase, sweep_amplitude, penalty_form : the options of the same names.
+    phases : each unit's phase offset ``φ_j`` (rad). azimuths : each unit's trajectory.
+    lag_compensation : the lock lags ``omega tau``; phase_lags : each unit's (rad, 0 without).
+    lag_in_design : the thrust lag is a design state; lag_a, lag_g : its update
+        ``f[k+1] = lag_a f[k] + lag_g · u[k]`` (0, empty without).
+    Q : (p, p) state weight on ``[q; q̇]`` of the held DOFs; a, b : eq. 8 weights (1/N²).
+    Phi, Gamma : the lifted cycle model (with the lag state when ``lag_in_design``).
+    augmented : it with the delay states and the eq. 8 weights. lqr : the discrete LQR of it.
+    unit_limits : each unit's level clip (N). channel_limits : every channel's (N).
+    exact_model_radius, lagged_model_radius : spectral radius of this gain on the exact
+        rotating model without and with the thrust lag (``nan`` where it does not apply).
+    """
+
+    vehicle: VehicleSpec
+    model: HeldModel
+    cycle: float
+    n: int
+    widths: tuple[float, ...]
+    design: str
+    phase: str
+    sweep_amplitude: float | None
+    penalty_form: str
+    phases: tuple[float, ...]
+    azimuths: tuple[Azimuth, ...]
+    lag_compensation: bool
+    phase_lags: tuple[float, ...]
+    lag_in_design: bool
+    lag_a: float
+    lag_g: np.ndarray
+    Q: np.ndarray
+    a: float
+    b: float
+    Phi: np.ndarray
+    Gamma: np.ndarray
+    augmented: AugmentedDesign
+    lqr: LQRResult
+    unit_limits: np.ndarray
+    channel_limits: np.ndarray
+    exact_model_radius: float
+    lagged_model_radius: float
+
+    @property
+    def dofs(self) -> tuple[str, ...]:
+        """The held DOFs, in pose order."""
+        return self.model.dofs
+
+    @property
+    def K(self) -> np.ndarray:
+        """``(k n + m_f, p + lag states + k)`` gain: ``u[k] = -K [x; f; x_d]``."""
+        return self.lqr.K
+
+    @property
+    def units(self) -> int:
+        """Number of azimuth units ``k``."""
+        return len(self.model.units)
+
+    @property
+    def state_size(self) -> int:
+        """``p = 2 d``: the held DOFs' ``[q; q̇]``."""
+        return 2 * len(self.model.dofs)
+
+    @property
+    def lag_states(self) -> int:
+        """Rows of the design state beyond the held DOFs' (1 with the lag in the design)."""
+        return self.Phi.shape[0] - self.state_size
+
+    @property
+    def omega(self) -> float:
+        """The spin ``2π/Δt`` (rad/s)."""
+        return 2.0 * math.pi / self.cycle
+
+    @property
+    def fixed_names(self) -> tuple[str, ...]:
+        """The fixed thrusters of the design, after the units' channels."""
+        return self.model.fixed_names
+
+    @property
+    def closed_loop_radius(self) -> float:
+        """Spectral radius of the discrete closed loop ``Φ_a - Γ_a K`` (< 1: stabilising)."""
+        return float(np.max(np.abs(self.lqr.poles)))
+
+    def levels(self, state: ArrayLike, delay: float | ArrayLike) -> np.ndarray:
+        """``u[k] = clip(-K [x; x_d], ±limits)`` (N): every channel of one cycle.
+
+        ``state`` is the design state (with the lag state ``f`` when the design has one);
+        ``delay`` each unit's last level of the previous cycle (a number for one unit).
+        """
+        x_aug = np.concatenate((np.asarray(state, dtype=float), np.atleast_1d(delay)))
+        return np.clip(-(self.K @ x_aug), -self.channel_limits, self.channel_limits)
+
+    def delays(self, u: np.ndarray) -> np.ndarray:
+        """Each unit's last level ``u_{j,n}`` of a cycle's levels ``u``: the next delay state."""
+        return u[self.n - 1 : self.units * self.n : self.n].copy()
+
+    def predict(self, x0: ArrayLike, cycles: int, delay0: float | ArrayLike = 0.0) -> np.ndarray:
+        """Discrete closed loop of the design model from ``x0``: states at ``t_k`` (cycles+1, p).
+
+        ``x[k+1] = Φ x[k] + Γ u[k]``, ``u[k] = clip(-K [x[k]; x_d[k]])``, ``x_{d,j}[k+1] =
+        u_{j,n}[k]`` (the same law and clipping as :meth:`SplitZOH.update`).
+        """
+        x = np.asarray(x0, dtype=float).copy()
+        if self.lag_states:
+            x = np.append(x, np.zeros(self.lag_states))  # thrust at rest at t_0
+        p = self.state_size
+        out = [x[:p].copy()]
+        delay = np.broadcast_to(np.asarray(delay0, dtype=float), (self.units,)).copy()
+        for _ in range(int(cycles)):
+            u = self.levels(x, delay)
+            x = self.Phi @ x + self.Gamma @ u
+            delay = self.delays(u)
+            out.append(x[:p].copy())
+        return np.array(out)
+
+
+def design_split_zoh(config: SplitZOHConfig) -> SplitZOHDesign:
+    """The :class:`SplitZOHDesign` of ``config`` (its fields already checked by the config).
+
+    Raises
+    ------
+    InputError
+        The vehicle has no azimuth unit; a held DOF no actuator reaches, or a mode of the
+        lifted model no thrust level reaches (PBH), naming ``dofs``; a weight that is not
+        PSD/PD; an option combination the design does not support (``lag_in_design``).
+    """
+    c = config
+    vehicle = c.spec()
+    if not vehicle.azimuth_units:
+        raise InputError(
+            f"controller {SplitZOH.name!r} needs an azimuth unit; vehicle "
+            f"{vehicle.name!r} has none",
+            "vehicle",
+        )
+    units = vehicle.azimuth_units
+    k = len(units)
+    cycle = default_cycle(vehicle) if c.cycle is None else c.cycle
+    if c.lag_compensation and c.sweep_amplitude is not None:
+        raise InputError(
+            "lag_compensation applies to the constant spin, not to the sweep", "lag_compensation"
+        )
+    n = c.n
+    model = held_model(vehicle, held_dofs_option(c.dofs, vehicle.held_dofs))
+    passive = check_reachable(model, vehicle.name, SplitZOH.name)
+    p = 2 * len(model.dofs)
+    Q0, a0, b0 = default_weights(model.dofs, vehicle)
+    Q = weight_matrix(Q0 if c.Q is None else c.Q, p, "Q")
+    a = a0 if c.a is None else c.a
+    b = b0 if c.b is None else c.b
+    phases = unit_phases(k, c.phases, c.stagger)
+    if c.force_limit is None:
+        unit_limits = np.array([u.max_total_thrust for u in units])
+    else:
+        unit_limits = np.full(k, c.force_limit)
+    omega = 2.0 * math.pi / cycle
+    lags = [omega * u.thrusters[0].time_constant for u in units]
+    phase_lags = tuple(lag if c.lag_compensation else 0.0 for lag in lags)
+    az = azimuths(cycle, n, phases, phase=c.phase, sweep_amplitude=c.sweep_amplitude)
+    Phi, Gamma = lifted_cycle_model(model.A, model.units, az, n, model.fixed, design=c.design)
+    _check_stabilisable(Phi, Gamma, model, vehicle.name, n, passive, c.dofs is not None)
+    lag_a, lag_g = 0.0, np.zeros(0)
+    Q_design = Q
+    if c.lag_in_design:
+        Phi, Gamma, lag_a, lag_g = _lagged_model(c, model, units, cycle, n, az, omega)
+        Q_design = np.zeros((Phi.shape[0],) * 2)
+        Q_design[:p, :p] = Q  # no weight on the force state itself
+    augmented = stacked_thrust_change_penalty(Phi, Gamma, Q_design, a, b, k, n, form=c.penalty_form)
+    lqr = dlqr(augmented.Phi, augmented.Gamma, augmented.Q, augmented.R, augmented.N)
+    fixed_limits = [_thruster(vehicle, name).max_thrust for name in model.fixed_names]
+    channel_limits = np.concatenate([np.repeat(unit_limits, n), fixed_limits])
+    exact, lagged = _radii_on_exact_models(
+        model, az, n, c, Q, a, b, lqr, Phi.shape[0] - p, phase_lags[0], units, cycle, omega
+    )
+    return SplitZOHDesign(
+        vehicle=vehicle,
+        model=model,
+        cycle=cycle,
+        n=n,
+        widths=tuple(float(w) for w in even_widths(cycle, n)),
+        design=c.design,
+        phase=c.phase,
+        sweep_amplitude=c.sweep_amplitude,
+        penalty_form=c.penalty_form,
+        phases=phases,
+        azimuths=az,
+        lag_compensation=c.lag_compensation,
+        phase_lags=phase_lags,
+        lag_in_design=c.lag_in_design,
+        lag_a=lag_a,
+        lag_g=_readonly(lag_g),
+        Q=_readonly(Q),
+        a=a,
+        b=b,
+        Phi=_readonly(Phi),
+        Gamma=_readonly(Gamma),
+        augmented=augmented,
+        lqr=lqr,
+        unit_limits=_readonly(unit_limits),
+        channel_limits=_readonly(channel_limits),
+        exact_model_radius=exact,
+        lagged_model_radius=lagged,
+    )
+
+
+def _thruster(vehicle: VehicleSpec, name: str) -> Thruster:
+    return next(t for t in vehicle.all_thrusters if t.name == name)
+
+
+def _check_stabilisable(
+    Phi: np.ndarray,
+    Gamma: np.ndarray,
+    model: HeldModel,
+    vehicle: str,
+    n: int,
+    passive: tuple[str, ...],
+    given: bool,
+) -> None:
+    """InputError when a mode of the lifted model with ``|z| >= 1`` is out of every thrust
+    level's reach (PBH; the delay states add only stable modes, so the plain model decides)."""
+    found = unstabilisable_dof(model, Phi, Gamma, discrete=True)
+    if found is None:
+        return
+    z, dof = found
+    why = "no actuator acts on it" if dof in passive else "no thrust level reaches it"
+    raise InputError(
+        f"dofs {','.join(model.dofs)}: split-zoh has no stabilising solution on vehicle "
+        f"{vehicle!r} with n={n}: the mode at |z| = {abs(z):.6g} (mostly {dof}) is unstable "
+        f"and {why} (PBH test)",
+        "dofs" if given else "n",
+    )
+
+
+def _lagged_model(
+    c: SplitZOHConfig,
+    model: HeldModel,
+    units: tuple[Any, ...],
+    cycle: float,
+    n: int,
+    az: tuple[Azimuth, ...],
+    omega: float,
+) -> tuple[np.ndarray, np.ndarray, float, np.ndarray]:
+    """``(Φ_z, Γ_z, a, g)``: the exact rotating model with the force-lag state."""
+    if len(units) != 1 or c.sweep_amplitude is not None:
+        raise InputError(
+            "lag_in_design needs one azimuth unit and the constant spin", "lag_in_design"
+        )
+    if c.design != "exact" or c.lag_compensation:
+        raise InputError(
+            "lag_in_design works with design='exact' and without lag_compensation",
+            "lag_in_design",
+        )
+    if model.fixed.shape[1]:
+        raise InputError(
+            "lag_in_design: fixed thrusters on the held DOFs are not supported", "lag_in_design"
+        )
+    cols = model.units[0]
+    if np.abs(cols.B0).max() > 1e-12 * max(1.0, np.abs(cols.Bc).max()):
+        raise InputError(
+            "lag_in_design: the unit's thrust must be normal to its axis", "lag_in_design"
+        )
+    tau = units[0].thrusters[0].time_constant
+    if tau <= 0 or any(t.time_constant != tau for t in units[0].thrusters):
+        raise InputError(
+            "lag_in_design needs one time constant > 0 for the unit's thrusters", "lag_in_design"
+        )
+    Phi, Gamma = lagged_rotating_zoh(
+        model.A,
+        cols.Bc[:, None],
+        cols.Bs[:, None],
+        np.full(n, cycle / n),
+        tau,
+        alpha0=az[0].alpha0,
+        rate=omega,
+    )
+    a, g = lag_state_update(Phi, Gamma)
+    return Phi, Gamma, a, g
+
+
+def _radii_on_exact_models(
+    model: HeldModel,
+    az: tuple[Azimuth, ...],
+    n: int,
+    c: SplitZOHConfig,
+    Q: np.ndarray,
+    a: float,
+    b: float,
+    lqr: LQRResult,
+    lag_states: int,
+    phase_lag: float,
+    units: tuple[Any, ...],
+    cycle: float,
+    omega: float,
+) -> tuple[float, float]:
+    """Spectral radii of the gain on the exact rotating model without and with the lag
+    (``nan`` where a model does not apply: k units, the sweep or fixed thrusters for the
+    lagged one)."""
+    k = len(units)
+    p = Q.shape[0]
+    form = c.penalty_form
+    Phi_e, Gamma_e = lifted_cycle_model(model.A, model.units, az, n, model.fixed, design="exact")
+    K = lqr.K
+    if lag_states:  # this gain also reads f; on the lag-free model f stays 0
+        K = np.delete(K, range(p, p + lag_states), axis=1)
+    aug = stacked_thrust_change_penalty(Phi_e, Gamma_e, Q, a, b, k, n, form)
+    exact = float(np.max(np.abs(np.linalg.eigvals(aug.Phi - aug.Gamma @ K))))
+    if lag_states:
+        return exact, float(np.max(np.abs(lqr.poles)))
+    if k != 1 or c.sweep_amplitude is not None or model.fixed.shape[1]:
+        return exact, float("nan")
+    tau = units[0].thrusters[0].time_constant
+    if tau <= 0:
+        return exact, exact
+    cols = model.units[0]
+    Phi_l, Gamma_l = lagged_rotating_zoh(
+        model.A,
+        cols.Bc[:, None],
+        cols.Bs[:, None],
+        np.full(n, cycle / n),
+        tau,
+        alpha0=az[0].alpha0 - phase_lag,
+        rate=omega,
+    )
+    Ql = np.zeros((p + 1, p + 1))
+    Ql[:p, :p] = Q
+    aug_l = stacked_thrust_change_penalty(Phi_l, Gamma_l, Ql, a, b, 1, n, form)
+    K_l = np.insert(lqr.K, p, 0.0, axis=1)  # the lag-free gain ignores f
+    return exact, float(np.max(np.abs(np.linalg.eigvals(aug_l.Phi - aug_l.Gamma @ K_l))))
 
 
 class SplitZOH(Controller):
-    """Sequential-linearization discrete LQR with constantly turning (or sweeping) units.
+    """Sequential-linearization discrete LQR with constantly turning (or sweeping) units: the
+    run-time state machine of a :class:`SplitZOHDesign` (``self.design``).
 
-    Parameters
+    Parameters (the fields of :class:`~odyssey_sim.controllers.configs.SplitZOHConfig`)
     ----------
     cycle : cycle time Δt (s, > 0), one unit turn. Default 1.0 (Fig. 4).
     n : sub-intervals (thrust levels) per cycle and unit, integer >= 1. Default 4.
-    Q : 6-vector (diagonal) or 6×6 weight on the held DOFs' ``[q; q̇]``
+    Q : 2d-vector (diagonal) or 2d×2d weight on the held DOFs' ``[q; q̇]``
         (``[X, Z, theta, Xdot, Zdot, thetadot]`` for the paper's vehicle).
     a : weight on each thrust level (1/N², > 0). b : weight on thrust changes (1/N², >= 0).
+    dofs : the held DOFs (default the vehicle's).
     design : ``"exact"`` (rotating-thrust discretization) or ``"quarter"`` (paper eq. 6).
     phase : ``"centered"`` or ``"start"`` (see the module docstring).
     sweep_amplitude : ``None`` (constant rate) or ᾱ (rad) for the sweep ``ᾱ cos(2πt/Δt)``.
@@ -252,203 +589,85 @@ class SplitZOH(Controller):
     def __init__(self, config: SplitZOHConfig | None = None, **options: Any) -> None:
         super().__init__(config, **options)
         c = self.config
-        if not self.vehicle.azimuth_units:
-            raise InputError(
-                f"controller {self.name!r} needs an azimuth unit; vehicle "
-                f"{self.vehicle.name!r} has none"
+        #: The frozen design this runtime reads.
+        self.design: SplitZOHDesign = design_split_zoh(c)
+        d = self.design
+        if d.exact_model_radius >= 1.0:
+            warnings.warn(
+                f"split-zoh: the {d.design!r} design (phase {d.phase!r}) is unstable "
+                f"on the exact rotating model (spectral radius {d.exact_model_radius:.3f})",
+                UserWarning,
+                stacklevel=2,
             )
         self.units = self.vehicle.azimuth_units
         #: The first (for the paper's vehicle: the only) unit.
         self.unit = self.units[0]
-        self.cycle = (
-            default_cycle(self.vehicle)
-            if c.cycle is None
-            else real_number(c.cycle, "cycle", low=0.0, low_open=True, high=MAX_CYCLE_S)
-        )
-        self.cycle_s = self.cycle
-        lag_compensation = boolean(c.lag_compensation, "lag_compensation")
-        sweep_amplitude = c.sweep_amplitude
-        if lag_compensation and sweep_amplitude is not None:
-            raise InputError("lag_compensation applies to the constant spin, not to the sweep")
-        self.n = _validate_n(c.n)
-        # issue 11: the held DOFs (option dofs) and their weights
-        self.model: HeldModel = held_model(
-            self.vehicle, held_dofs_option(c.dofs, self.vehicle.held_dofs)
-        )
-        Q0, a0, b0 = default_weights(self.model.dofs, self.vehicle)
-        self.Q = weight_matrix(Q0 if c.Q is None else c.Q, 2 * len(self.model.dofs), "Q")
-        self.a = real_number(
-            a0 if c.a is None else c.a, "a", low=0.0, low_open=True, high=MAX_WEIGHT
-        )
-        self.b = real_number(b0 if c.b is None else c.b, "b", low=0.0, high=MAX_WEIGHT)
-        if sweep_amplitude is not None:
-            sweep_amplitude = positive_number(sweep_amplitude, "sweep_amplitude")
-            if sweep_amplitude > math.pi:
-                raise InputError(
-                    f"sweep_amplitude must be a finite number in (0, 3.14159], got "
-                    f"{sweep_amplitude!r}",
-                    "sweep_amplitude",
-                )
-        self.sweep_amplitude = sweep_amplitude
-        self.design_model = choice(c.design, "design", DESIGNS)
-        self.phase = choice(c.phase, "phase", PHASES)
-        k = len(self.units)
-        self.phases = unit_phases(k, c.phases, c.stagger)
-        if c.force_limit is None:
-            self.unit_limits = np.array([u.max_total_thrust for u in self.units])
-        else:
-            self.unit_limits = np.full(k, positive_number(c.force_limit, "force_limit"))
-        #: Clip of the first unit's levels (N): the paper's single ``F_max``.
-        self.force_limit = float(self.unit_limits[0])
-        self.omega = 2.0 * math.pi / self.cycle
-        self.lag_compensation = lag_compensation
-        lags = [self.omega * u.thrusters[0].time_constant for u in self.units]
-        #: Azimuth lag of each unit's lock behind its design azimuth (rad), ``omega tau``.
-        self.phase_lags = tuple(lag if lag_compensation else 0.0 for lag in lags)
-        self.phase_lag = self.phase_lags[0]
-        self.held_dofs = self.model.dofs
-        self.fixed_names = self.model.fixed_names
-        self.azimuths = azimuths(
-            self.cycle, self.n, self.phases, phase=self.phase, sweep_amplitude=sweep_amplitude
-        )
-        self.alpha0 = sweep_amplitude if sweep_amplitude is not None else self.azimuths[0].alpha0
-        self.Phi, self.Gamma = lifted_cycle_model(
-            self.model.A,
-            self.model.units,
-            self.azimuths,
-            self.n,
-            self.model.fixed,
-            design=self.design_model,
-        )
-        # ---- lag in the design (issue 12) -------------------------------------------------
-        self.lag_in_design = boolean(c.lag_in_design, "lag_in_design")
-        self._lag_a, self._lag_g = 0.0, np.zeros(0)
-        Q_design = self.Q
-        if self.lag_in_design:
-            self.Phi, self.Gamma, self._lag_a, self._lag_g = self._lagged_model()
-            Q_design = np.zeros((self.Phi.shape[0],) * 2)
-            Q_design[:6, :6] = self.Q  # no weight on the force state itself
-        #: Rows of the design state beyond the held DOFs' (1 with the lag in the design).
-        self.lag_states = self.Phi.shape[0] - self.Q.shape[0]
-        # ---- end lag in the design ------------------------------------------------------------
-        self.augmented: AugmentedDesign = stacked_thrust_change_penalty(
-            self.Phi, self.Gamma, Q_design, self.a, self.b, k, self.n, form=c.penalty_form
-        )
-        aug = self.augmented
-        self.lqr: LQRResult = dlqr(aug.Phi, aug.Gamma, aug.Q, aug.R, aug.N)
-        self.K = self.lqr.K
-        self.exact_model_radius, self.lagged_model_radius = self._check_on_exact_models(
-            c.penalty_form
-        )
-        if self.exact_model_radius >= 1.0:
-            warnings.warn(
-                f"split-zoh: the {self.design_model!r} design (phase {self.phase!r}) is unstable "
-                f"on the exact rotating model (spectral radius {self.exact_model_radius:.3f})",
-                UserWarning,
-                stacklevel=2,
-            )
-        fixed_limits = [self.vehicle_thruster(name).max_thrust for name in self.fixed_names]
-        #: Clip of every channel (N): each unit's n levels, then the fixed thrusters.
-        self.channel_limits = np.concatenate([np.repeat(self.unit_limits, self.n), fixed_limits])
-        if sweep_amplitude is not None:
+        self.cycle_s = d.cycle
+        self.held_dofs = d.dofs
+        if d.sweep_amplitude is not None:
             # the sweep streams its angle reference at the control rate
             self.update_period = control_period(c.control_rate_hz)
             self.continuous_time = True
         else:
-            self.update_period = self.cycle / self.n
+            self.update_period = d.cycle / d.n
         self.steady_unit_rates = {
-            u.name: az.rate(0.0) for u, az in zip(self.units, self.azimuths, strict=True)
+            u.name: a.rate(0.0) for u, a in zip(self.units, d.azimuths, strict=True)
         }
-        # start on the phase the design wants at t_0 (issue 12: from 0 the drive would first
-        # spin backwards to reach -pi/n)
+        # start on the phase the design wants at t_0 (from 0 the drive would first spin
+        # backwards to reach -pi/n)
         self.steady_unit_angles = {
-            u.name: az.angle(0.0) - lag
-            for u, az, lag in zip(self.units, self.azimuths, self.phase_lags, strict=True)
+            u.name: a.angle(0.0) - lag
+            for u, a, lag in zip(self.units, d.azimuths, d.phase_lags, strict=True)
         }
         self._reset_state(0.0, {u.name: 0.0 for u in self.units})
 
-    # ---- lag in the design and the exact-model check (issue 12) -----------------------------
-    def _lagged_model(self) -> tuple[np.ndarray, np.ndarray, float, np.ndarray]:
-        """``(Φ_z, Γ_z, a, g)``: the exact rotating model with the force-lag state."""
-        if len(self.units) != 1 or self.sweep_amplitude is not None:
-            raise InputError("lag_in_design needs one azimuth unit and the constant spin")
-        if self.design_model != "exact" or self.lag_compensation:
-            raise InputError(
-                "lag_in_design works with design='exact' and without lag_compensation",
-                "lag_in_design",
-            )
-        if self.model.fixed.shape[1]:
-            raise InputError("lag_in_design: fixed thrusters on the held DOFs are not supported")
-        cols = self.model.units[0]
-        if np.abs(cols.B0).max() > 1e-12 * max(1.0, np.abs(cols.Bc).max()):
-            raise InputError("lag_in_design: the unit's thrust must be normal to its axis")
-        tau = self.unit.thrusters[0].time_constant
-        if tau <= 0 or any(t.time_constant != tau for t in self.unit.thrusters):
-            raise InputError("lag_in_design needs one time constant > 0 for the unit's thrusters")
-        Phi, Gamma = lagged_rotating_zoh(
-            self.model.A,
-            cols.Bc[:, None],
-            cols.Bs[:, None],
-            np.full(self.n, self.cycle / self.n),
-            tau,
-            alpha0=self.azimuths[0].alpha0,
-            rate=self.omega,
-        )
-        a, g = lag_state_update(Phi, Gamma)
-        return Phi, Gamma, a, g
+    # ---- the design, read through (analysis code and tests use these names) ----------------
+    cycle = property(lambda self: self.design.cycle, doc="Δt (s).")
+    n = property(lambda self: self.design.n, doc="Sub-intervals per cycle.")
+    omega = property(lambda self: self.design.omega, doc="Spin 2π/Δt (rad/s).")
+    model = property(lambda self: self.design.model, doc="The held DOFs' model.")
+    Q = property(lambda self: self.design.Q, doc="State weight (p, p).")
+    a = property(lambda self: self.design.a, doc="Level weight (1/N²).")
+    b = property(lambda self: self.design.b, doc="Change weight (1/N²).")
+    Phi = property(lambda self: self.design.Phi, doc="Lifted Φ.")
+    Gamma = property(lambda self: self.design.Gamma, doc="Lifted Γ.")
+    augmented = property(lambda self: self.design.augmented, doc="Eq. 8 augmented model.")
+    lqr = property(lambda self: self.design.lqr, doc="The discrete LQR.")
+    K = property(lambda self: self.design.K, doc="The gain.")
+    lag_states = property(lambda self: self.design.lag_states, doc="Lag states in the design.")
+    azimuths = property(lambda self: self.design.azimuths, doc="Each unit's trajectory.")
+    phases = property(lambda self: self.design.phases, doc="Each unit's phase offset (rad).")
+    phase_lags = property(lambda self: self.design.phase_lags, doc="Lock lags (rad).")
+    phase_lag = property(lambda self: self.design.phase_lags[0], doc="First unit's lock lag.")
+    sweep_amplitude = property(lambda self: self.design.sweep_amplitude, doc="ᾱ (rad) or None.")
+    fixed_names = property(lambda self: self.design.fixed_names, doc="Fixed thrusters used.")
+    unit_limits = property(lambda self: self.design.unit_limits, doc="Unit clips (N).")
+    channel_limits = property(lambda self: self.design.channel_limits, doc="Channel clips (N).")
+    force_limit = property(
+        lambda self: float(self.design.unit_limits[0]), doc="First unit's clip (N): F_max."
+    )
+    exact_model_radius = property(lambda self: self.design.exact_model_radius)
+    lagged_model_radius = property(lambda self: self.design.lagged_model_radius)
 
-    def _check_on_exact_models(self, form: str) -> tuple[float, float]:
-        """Spectral radii of this gain on the exact rotating model without and with the lag
-        (``nan`` where a model does not apply: k units or the sweep for the lagged one)."""
-        k = len(self.units)
-        Phi_e, Gamma_e = lifted_cycle_model(
-            self.model.A, self.model.units, self.azimuths, self.n, self.model.fixed, design="exact"
-        )
-        K = self.K
-        if self.lag_states:  # this gain also reads f; on the lag-free model f stays 0
-            K = np.delete(K, range(6, 6 + self.lag_states), axis=1)
-        aug = stacked_thrust_change_penalty(Phi_e, Gamma_e, self.Q, self.a, self.b, k, self.n, form)
-        exact = float(np.max(np.abs(np.linalg.eigvals(aug.Phi - aug.Gamma @ K))))
-        if self.lag_states:
-            return exact, float(np.max(np.abs(self.lqr.poles)))
-        if k != 1 or self.sweep_amplitude is not None or self.model.fixed.shape[1]:
-            return exact, float("nan")
-        tau = self.unit.thrusters[0].time_constant
-        if tau <= 0:
-            return exact, exact
-        cols = self.model.units[0]
-        Phi_l, Gamma_l = lagged_rotating_zoh(
-            self.model.A,
-            cols.Bc[:, None],
-            cols.Bs[:, None],
-            np.full(self.n, self.cycle / self.n),
-            tau,
-            alpha0=self.azimuths[0].alpha0 - self.phase_lag,
-            rate=self.omega,
-        )
-        Ql = np.zeros((7, 7))
-        Ql[:6, :6] = self.Q
-        aug_l = stacked_thrust_change_penalty(Phi_l, Gamma_l, Ql, self.a, self.b, 1, self.n, form)
-        K_l = np.insert(self.K, 6, 0.0, axis=1)  # the lag-free gain ignores f
-        return exact, float(np.max(np.abs(np.linalg.eigvals(aug_l.Phi - aug_l.Gamma @ K_l))))
-
-    # ---- end lag in the design and the exact-model check ----------------------------------------
-    def vehicle_thruster(self, name: str) -> Thruster:
-        """The vehicle's thruster called ``name``."""
-        return next(t for t in self.vehicle.all_thrusters if t.name == name)
+    @property
+    def alpha0(self) -> float:
+        """The azimuth at the sample instants (rad): ᾱ for the sweep."""
+        d = self.design
+        return d.sweep_amplitude if d.sweep_amplitude is not None else d.azimuths[0].alpha0
 
     # ---- runtime ------------------------------------------------------------------------
     def _reset_state(self, t0: float, angles: dict[str, float]) -> None:
+        d = self.design
         self._t0 = t0
         self._calls = 0
         self._cycle_index = -1
         k = len(self.units)
         self._delay = np.zeros(k)
-        self._u = np.zeros((k, self.n))
-        self._u_fixed = np.zeros(len(self.fixed_names))
+        self._u = np.zeros((k, d.n))
+        self._u_fixed = np.zeros(len(d.fixed_names))
         self._force = 0.0  # the lag state f (N) of a lag-aware design: thrust starts at 0
         locks = []
-        for unit, az, lag in zip(self.units, self.azimuths, self.phase_lags, strict=True):
+        for unit, az, lag in zip(self.units, d.azimuths, d.phase_lags, strict=True):
             lock0 = az.angle(0.0) - lag
             turns = round((angles[unit.name] - lock0) / (2.0 * math.pi))
             locks.append(lock0 + 2.0 * math.pi * turns)
@@ -465,26 +684,25 @@ class SplitZOH(Controller):
     def levels(self, state: np.ndarray, delay: float | ArrayLike) -> np.ndarray:
         """``u[k] = clip(-K [x; x_d], ±limits)`` (N): every channel of one cycle.
 
-        ``delay`` holds each unit's last level of the previous cycle (a number for one unit).
+        ``state`` is the held DOFs' ``[q; q̇]`` (the tracked lag state is appended when the
+        design has one) or the whole design state; ``delay`` holds each unit's last level of
+        the previous cycle (a number for one unit).
         """
         x = np.asarray(state, dtype=float)
-        if self.lag_states and x.shape[0] == self.Q.shape[0]:
+        if self.design.lag_states and x.shape[0] == self.design.state_size:
             x = np.append(x, self._force)  # the tracked lag state
-        x_aug = np.concatenate((x, np.atleast_1d(delay)))
-        return np.clip(-(self.K @ x_aug), -self.channel_limits, self.channel_limits)
-
-    def _delays(self, u: np.ndarray) -> np.ndarray:
-        return u[self.n - 1 : len(self.units) * self.n : self.n].copy()
+        return self.design.levels(x, delay)
 
     def _new_cycle(self, measurement: Measurement) -> None:
+        d = self.design
         state = held_state(measurement, self.held_dofs)
         u = self.levels(state, self._delay)
         k = len(self.units)
-        self._u = u[: k * self.n].reshape(k, self.n)
-        self._u_fixed = u[k * self.n :]
-        self._delay = self._delays(u)
-        if self.lag_states:
-            self._force = self._lag_a * self._force + float(self._lag_g @ u[: self.n])
+        self._u = u[: k * d.n].reshape(k, d.n)
+        self._u_fixed = u[k * d.n :]
+        self._delay = d.delays(u)
+        if d.lag_states:
+            self._force = d.lag_a * self._force + float(d.lag_g @ u[: d.n])
         self.history.append((float(measurement.t), np.array(state), u.copy()))
 
     def _command(self, i: int, angles: list[tuple[float, float]]) -> PlantCommand:
@@ -494,69 +712,57 @@ class SplitZOH(Controller):
             )
             for j, (unit, (angle, rate)) in enumerate(zip(self.units, angles, strict=True))
         }
-        fixed = {name: float(f) for name, f in zip(self.fixed_names, self._u_fixed, strict=True)}
+        fixed = {
+            name: float(f) for name, f in zip(self.design.fixed_names, self._u_fixed, strict=True)
+        }
         return PlantCommand(units=units, fixed=fixed, subinterval=i + 1)
 
     def update(self, measurement: Measurement) -> PlantCommand:
+        d = self.design
         tau = float(measurement.t) - self._t0
-        if self.sweep_amplitude is None:
-            i = self._calls % self.n
+        omega = d.omega
+        if d.sweep_amplitude is None:
+            i = self._calls % d.n
             if i == 0:
                 self._new_cycle(measurement)
             self._calls += 1
-            return self._command(
-                i, [(lock + self.omega * tau, self.omega) for lock in self.alpha_locks]
-            )
-        k = math.floor(tau / self.cycle + 1e-9)
+            return self._command(i, [(lock + omega * tau, omega) for lock in self.alpha_locks])
+        k = math.floor(tau / d.cycle + 1e-9)
         if k != self._cycle_index:
             self._cycle_index = k
             self._new_cycle(measurement)
-        phase_t = tau - k * self.cycle
-        i = min(int(phase_t / (self.cycle / self.n) + 1e-9), self.n - 1)
-        arg = self.omega * phase_t
-        amp = self.sweep_amplitude
+        phase_t = tau - k * d.cycle
+        i = min(int(phase_t / (d.cycle / d.n) + 1e-9), d.n - 1)
+        arg = omega * phase_t
+        amp = d.sweep_amplitude
         refs = []
-        for lock, az in zip(self.alpha_locks, self.azimuths, strict=True):
+        for lock, az in zip(self.alpha_locks, d.azimuths, strict=True):
             # (lock - ᾱ cos φ) + ᾱ cos(arg + φ): for φ = 0 the one-unit expression, bit for bit
             start = amp * math.cos(az.phase)
             refs.append(
                 (
                     lock - start + amp * math.cos(arg + az.phase),
-                    -amp * self.omega * math.sin(arg + az.phase),
+                    -amp * omega * math.sin(arg + az.phase),
                 )
             )
         return self._command(i, refs)
 
     # ---- analysis -----------------------------------------------------------------------
     def predict(self, x0: ArrayLike, cycles: int, delay0: float | ArrayLike = 0.0) -> np.ndarray:
-        """Discrete closed loop of the design model from ``x0``: states at ``t_k`` (cycles+1, 6).
-
-        ``x[k+1] = Φ x[k] + Γ u[k]``, ``u[k] = clip(-K [x[k]; x_d[k]])``, ``x_{d,j}[k+1] =
-        u_{j,n}[k]`` (the same law and clipping as :meth:`update`).
-        """
-        x = np.asarray(x0, dtype=float).copy()
-        if self.lag_states:
-            x = np.append(x, np.zeros(self.lag_states))  # thrust at rest at t_0
-        p = self.Q.shape[0]
-        out = [x[:p].copy()]
-        delay = np.broadcast_to(np.asarray(delay0, dtype=float), (len(self.units),)).copy()
-        for _ in range(int(cycles)):
-            u = self.levels(x, delay)
-            x = self.Phi @ x + self.Gamma @ u
-            delay = self._delays(u)
-            out.append(x[:p].copy())
-        return np.array(out)
+        """:meth:`SplitZOHDesign.predict` of this controller's design."""
+        return self.design.predict(x0, cycles, delay0)
 
     def describe(self) -> dict[str, Any]:
+        d = self.design
         return {
             **super().describe(),
             "alpha0_rad": self.alpha0,
-            "unit_phases_rad": list(self.phases),
-            "lag_compensation_rad": self.phase_lag,
-            "sweep_amplitude_rad": self.sweep_amplitude,
-            "Q_diag": np.diag(self.Q).tolist(),
+            "unit_phases_rad": list(d.phases),
+            "lag_compensation_rad": d.phase_lags[0],
+            "sweep_amplitude_rad": d.sweep_amplitude,
+            "Q_diag": np.diag(d.Q).tolist(),
             "force_limit_N": self.force_limit,
-            "closed_loop_pole_moduli": sorted(float(abs(p)) for p in self.lqr.poles),
-            "exact_model_spectral_radius": self.exact_model_radius,
-            "lagged_model_spectral_radius": self.lagged_model_radius,
+            "closed_loop_pole_moduli": sorted(float(abs(p)) for p in d.lqr.poles),
+            "exact_model_spectral_radius": d.exact_model_radius,
+            "lagged_model_spectral_radius": d.lagged_model_radius,
         }

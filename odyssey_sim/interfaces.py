@@ -20,7 +20,10 @@ package, never the other way.
 from __future__ import annotations
 
 import dataclasses
+import functools
 import math
+import types
+import typing
 from abc import ABC, abstractmethod
 from collections.abc import Mapping
 from dataclasses import dataclass, field
@@ -29,8 +32,8 @@ from typing import Any, ClassVar
 
 import numpy as np
 
+from odyssey_sim import validation
 from odyssey_sim.errors import InputError
-from odyssey_sim.validation import real_number
 from odyssey_sim.vehicles.catalog import DEFAULT_VEHICLE, get_vehicle
 from odyssey_sim.vehicles.spec import AzimuthUnit, VehicleSpec
 
@@ -114,12 +117,86 @@ class PlantCommand:
 DEFAULT_CONTROL_RATE_HZ = 500.0
 
 
+#: The ``option()`` metadata keys a config field is validated from (see :func:`option`).
+BOUND_KEYS: tuple[str, ...] = ("low", "high", "low_open", "high_open")
+
+
 def option(default: Any, help: str, *, cli: bool = True, **metadata: Any) -> Any:
-    """A config field with its help text; ``cli=False`` keeps it off the command line
-    (matrices such as ``Q``). ``choices=(...)`` lists accepted strings."""
+    """A config field with its help text and the rule its value must meet.
+
+    ``cli=False`` keeps it off the command line (matrices such as ``Q``). ``choices=(...)``
+    lists accepted strings; ``low``, ``high`` (bounds, ``None`` = unbounded), ``low_open``,
+    ``high_open`` (exclude them) bound a number. :class:`ControllerConfig` checks every field
+    against these once, when the config is built (:func:`check_field`); the command line
+    derives its flags from the same metadata, so no bound is written twice.
+    """
     if isinstance(default, (list, dict, np.ndarray)):
         raise TypeError("use a tuple for sequence defaults (configs are frozen)")
+    unknown = sorted(set(metadata) - {"choices", *BOUND_KEYS})
+    if unknown:
+        raise TypeError(f"option(): unknown metadata {unknown}")
     return field(default=default, metadata={"help": help, "cli": cli, **metadata})
+
+
+def field_kind(annotation: Any) -> tuple[type, bool]:
+    """``(scalar type, optional)`` of a config field's annotation: ``float``, ``int``,
+    ``str``, ``bool`` or ``object`` (anything else, e.g. a tuple), and whether ``None`` is
+    accepted (``X | None``)."""
+    hint = annotation
+    optional = False
+    if isinstance(hint, types.UnionType) or typing.get_origin(hint) is typing.Union:
+        args = [a for a in typing.get_args(hint) if a is not type(None)]
+        optional = len(args) < len(typing.get_args(hint))
+        hint = args[0] if len(args) == 1 else object
+    return (hint if hint in (float, int, str, bool) else object), optional
+
+
+def check_field(f: dataclasses.Field, kind: type, optional: bool, value: Any) -> Any:
+    """``value`` checked against field ``f``'s type ``kind`` and ``option()`` metadata, in
+    :mod:`odyssey_sim.validation`'s wording (InputError naming the field); a float field's
+    value is returned as a ``float``.
+
+    Bools must be ``True``/``False``, ints real integers (not ``4.0``, not ``True``), floats
+    finite real numbers within the bounds, strings one of ``choices`` when given; a field of
+    any other type (a tuple such as ``Q``) must hold finite numbers where it holds numbers
+    (its shape is the controller's to check: it depends on the held DOFs).
+    """
+    name = f.name
+    meta = f.metadata
+    if value is None and (optional or f.default is None):
+        return None
+    if kind is bool:
+        return validation.boolean(value, name)
+    if kind is int:
+        return validation.integer(value, name, low=meta.get("low"), high=meta.get("high"))
+    if kind is float:
+        bounds = {k: meta[k] for k in BOUND_KEYS if k in meta}
+        return validation.real_number(value, name, **bounds)
+    if kind is str:
+        if meta.get("choices") is not None:
+            return validation.choice(value, name, tuple(meta["choices"]))
+        return value  # free text (e.g. ``dofs``): its own parser words its errors
+    _check_finite_entries(name, value)
+    return value
+
+
+def _check_finite_entries(name: str, value: Any) -> None:
+    """InputError when a numeric (array-like) ``value`` has NaN or inf entries."""
+    if isinstance(value, (str, VehicleSpec)):
+        return
+    try:
+        arr = np.asarray(value, dtype=float)
+    except (TypeError, ValueError):
+        return  # not numbers (e.g. forbidden sectors' unit names): the controller checks it
+    if not np.all(np.isfinite(arr)):
+        raise InputError(f"{name} must be finite, got NaN or inf entries", name)
+
+
+@functools.cache
+def _field_kinds(cls: type) -> tuple[tuple[dataclasses.Field, type, bool], ...]:
+    """Every field of config class ``cls`` with its :func:`field_kind` (resolved once)."""
+    hints = typing.get_type_hints(cls)
+    return tuple((f, *field_kind(hints[f.name])) for f in dataclasses.fields(cls))
 
 
 @dataclass(frozen=True)
@@ -129,6 +206,18 @@ class ControllerConfig:
     vehicle: VehicleSpec | str = option(
         DEFAULT_VEHICLE, "vehicle the design model is built from", cli=False
     )
+
+    def __post_init__(self) -> None:
+        """Check every field once, from its type and ``option()`` metadata (:func:`check_field`);
+        the vehicle must be a :class:`VehicleSpec` or a registered name."""
+        for f, kind, optional in _field_kinds(type(self)):
+            if f.name == "vehicle":
+                get_vehicle(self.vehicle)
+                continue
+            value = getattr(self, f.name)
+            checked = check_field(f, kind, optional, value)
+            if checked is not value:
+                object.__setattr__(self, f.name, checked)
 
     def spec(self) -> VehicleSpec:
         """The vehicle description (a registered name resolved)."""
@@ -250,9 +339,9 @@ def equal_split(unit: AzimuthUnit, total: float) -> tuple[float, ...]:
     return (share,) * len(unit.thrusters)
 
 
-def control_period(rate_hz: object) -> float:
-    """``1 / rate`` (s) of a control rate in Hz, at most 100 kHz."""
-    return 1.0 / real_number(rate_hz, "control_rate_hz", low=0.0, low_open=True, high=1e5)
+def control_period(rate_hz: float) -> float:
+    """``1 / rate`` (s) of a control rate in Hz (the config's field has checked the rate)."""
+    return 1.0 / float(rate_hz)
 
 
 # ---- linear-feedback fast path (issue 13) ----------------------------------------------------

@@ -24,18 +24,14 @@ from __future__ import annotations
 
 import dataclasses
 import importlib
-import math
 import os
 import sys
-import types
 import typing
 from dataclasses import dataclass
 from typing import Any
 
-import numpy as np
-
 from odyssey_sim.errors import InputError
-from odyssey_sim.interfaces import Controller, ControllerConfig
+from odyssey_sim.interfaces import BOUND_KEYS, Controller, ControllerConfig, field_kind
 
 _CONTROLLERS_PACKAGE = "odyssey_sim.controllers"
 #: Registered controllers: name -> (``module:Class``, ``module:ConfigClass``).
@@ -65,7 +61,8 @@ class OptionSpec:
 
     ``name`` (Python), ``flag`` (``--name-with-dashes``), ``kind`` (``float``, ``int``,
     ``str``, ``bool``), ``default``, ``help``, ``choices`` (or ``None``), ``optional`` (the
-    default is ``None``: "derived", e.g. a force limit from the vehicle).
+    default is ``None``: "derived", e.g. a force limit from the vehicle), ``metadata`` (the
+    bounds of :data:`odyssey_sim.interfaces.BOUND_KEYS`).
     """
 
     name: str
@@ -104,32 +101,28 @@ def controller_class(name: str) -> type[Controller]:
 
 
 def _load(name: str) -> type[Controller]:
-    """Import the controller class ``package.module:ClassName`` and check what it is."""
-    module_name, _, class_name = name.partition(":")
-    try:
-        module = importlib.import_module(module_name)
-    except ImportError as exc:
-        raise InputError(f"controller {name!r}: cannot import {module_name!r} ({exc})") from None
+    """Import the controller class ``package.module:ClassName`` and check what it is. A user's
+    module (not :mod:`odyssey_sim.controllers`) is imported by
+    :func:`odyssey_sim.usercode.import_user_module`: a name that does not resolve is an
+    InputError, an exception or ``sys.exit`` at its import a UserCodeError (exit status 3)."""
+    from odyssey_sim.usercode import import_user_module, split_reference
+
+    form = "a registered name or package.module:ClassName"
+    module_name, class_name = split_reference(name, "controller", "controller", form)
+    if module_name == _CONTROLLERS_PACKAGE or module_name.startswith(_CONTROLLERS_PACKAGE + "."):
+        module = importlib.import_module(module_name)  # ours: a failure is our bug
+    else:
+        module = import_user_module(module_name, f"controller {name!r}", "controller")
     cls = getattr(module, class_name, None)
     if not (isinstance(cls, type) and issubclass(cls, Controller)):
         raise InputError(
             f"controller {name!r}: {class_name!r} in {module_name!r} is not a "
-            "odyssey_sim.interfaces.Controller subclass"
+            "odyssey_sim.interfaces.Controller subclass",
+            "controller",
         )
     if not (isinstance(cls.Config, type) and issubclass(cls.Config, ControllerConfig)):
-        raise InputError(f"controller {name!r}: its Config is not a ControllerConfig")
+        raise InputError(f"controller {name!r}: its Config is not a ControllerConfig", "controller")
     return cls
-
-
-def _kind(annotation: Any) -> tuple[type, bool]:
-    """``(scalar type, optional)`` of a config field's annotation."""
-    hint = annotation
-    optional = False
-    if isinstance(hint, types.UnionType) or typing.get_origin(hint) is typing.Union:
-        args = [a for a in typing.get_args(hint) if a is not type(None)]
-        optional = len(args) < len(typing.get_args(hint))
-        hint = args[0] if len(args) == 1 else object
-    return (hint if hint in (float, int, str, bool) else object), optional
 
 
 def controller_config(name: str) -> type[ControllerConfig]:
@@ -148,7 +141,7 @@ def controller_options(name: str) -> list[OptionSpec]:
     for f in dataclasses.fields(config):
         if not f.metadata.get("cli", False):
             continue
-        kind, optional = _kind(hints[f.name])
+        kind, optional = field_kind(hints[f.name])
         if kind is object:
             continue
         out.append(
@@ -160,25 +153,10 @@ def controller_options(name: str) -> list[OptionSpec]:
                 help=f.metadata.get("help", ""),
                 choices=f.metadata.get("choices"),
                 optional=optional,
-                metadata={k: v for k, v in f.metadata.items() if k in ("low", "high", "low_open")},
+                metadata={k: v for k, v in f.metadata.items() if k in BOUND_KEYS},
             )
         )
     return out
-
-
-def _check_finite(key: str, value: object) -> None:
-    if value is None or isinstance(value, str):
-        return
-    if isinstance(value, (int, float)) and not isinstance(value, bool):
-        if not math.isfinite(float(value)):
-            raise InputError(f"{key} must be a finite number, got {value!r}", key)
-        return
-    try:
-        arr = np.asarray(value, dtype=float)
-    except (TypeError, ValueError):
-        return  # not numeric (e.g. a VehicleSpec): the controller validates it
-    if not np.all(np.isfinite(arr)):
-        raise InputError(f"{key} must be finite, got NaN or inf entries", key)
 
 
 def make_controller(name: str, **options: object) -> Controller:
@@ -188,9 +166,10 @@ def make_controller(name: str, **options: object) -> Controller:
     ------
     InputError
         Unknown name (the message lists the known ones), unknown option (``parameter`` names
-        it), NaN/inf option, ``cycle <= 0``, ``n < 1``, ``Q`` not PSD, ``R`` not PD, ...
+        it), an option outside its ``option()`` metadata (NaN/inf, ``cycle <= 0``, ``n < 1``,
+        a bool or int of the wrong type: checked by the config itself,
+        :meth:`odyssey_sim.interfaces.ControllerConfig.__post_init__`), ``Q`` not PSD, ``R``
+        not PD, a held-DOF set the design cannot hold (``dofs``), ...
     """
     cls = controller_class(name)
-    for key, value in options.items():
-        _check_finite(key, value)
     return cls(cls.make_config(**options))

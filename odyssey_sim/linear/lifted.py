@@ -295,6 +295,97 @@ class HeldModel:
         return self.mass @ np.asarray(column)[d:]
 
 
+#: Relative size (of the largest actuator entry) below which an actuator's generalized force on
+#: a DOF counts as none: CSAD's pods give heave exactly 0, the smallest real entry is ~0.1.
+REACH_TOL = 1e-9
+#: Relative smallest singular value of the PBH matrix below which a mode counts as unreached:
+#: a split-ZOH design with n = 2 (two half-turn levels, opposite senses on one axis) gives
+#: ~1e-17, the smallest stabilisable one (n = 3) 2e-4.
+PBH_TOL = 1e-10
+
+
+def dof_reach(model: HeldModel) -> FloatArray:
+    """``(d,)``: each held DOF's largest generalized force per newton (N/N, N m/N) from any
+    actuator at any unit angle (a unit's ``|τ_0 + τ_c cos α + τ_s sin α|`` is nonzero at some
+    ``α`` iff one of the three is)."""
+    cols = [model.generalized(c) for u in model.units for c in (u.B0, u.Bc, u.Bs)]
+    cols += [model.generalized(c) for c in model.fixed.T]
+    if not cols:
+        return np.zeros(len(model.dofs))
+    return np.abs(np.column_stack(cols)).max(axis=1)
+
+
+def unreached_dofs(model: HeldModel) -> tuple[str, ...]:
+    """The held DOFs no actuator acts on at any unit angle (:func:`dof_reach` below
+    :data:`REACH_TOL` of the largest entry): a design can hold them only through their own
+    dynamics (e.g. Odyssey IV's roll, restored by its metacentric height, which the vectored
+    pair's equal split and the cross-body pair on the centreline cannot move)."""
+    reach = dof_reach(model)
+    scale = float(reach.max()) if reach.size else 0.0
+    if scale == 0.0:
+        return tuple(model.dofs)
+    return tuple(d for d, r in zip(model.dofs, reach, strict=True) if not r > REACH_TOL * scale)
+
+
+def check_reachable(model: HeldModel, vehicle: str, controller: str) -> tuple[str, ...]:
+    """The held DOFs no actuator reaches (:func:`unreached_dofs`); InputError (``dofs``) when
+    that is all of them: no actuator of ``vehicle`` acts on any held DOF. Whether the others
+    are held through their own dynamics is the PBH test's to say (:func:`unreached_mode`)."""
+    missing = unreached_dofs(model)
+    if len(missing) == len(model.dofs):
+        raise InputError(
+            f"dofs {','.join(model.dofs)}: no actuator of vehicle {vehicle!r} acts on any of "
+            f"them, so {controller} cannot hold them",
+            "dofs",
+        )
+    return missing
+
+
+def unreached_mode(
+    A: ArrayLike, B: ArrayLike, *, discrete: bool, tol: float = PBH_TOL
+) -> tuple[complex, FloatArray] | None:
+    """The first mode of ``(A, B)`` that is not asymptotically stable and that no input
+    reaches, as ``(λ, w)``; ``None`` when ``(A, B)`` is stabilisable.
+
+    PBH test: ``rank [λI - A, B] < p`` at an eigenvalue with ``|λ| >= 1`` (discrete model) or
+    ``Re λ >= 0`` (continuous). ``w`` (p,) is the left null vector of ``[λI - A, B]``: the
+    combination of states no input can change (``wᴴ A = λ wᴴ``, ``wᴴ B = 0``). ``B`` is scaled
+    to the norm of ``A`` first (the rank does not depend on it), and a mode counts as unreached
+    when the PBH matrix's smallest singular value is below ``tol`` of its largest
+    (:data:`PBH_TOL`).
+    """
+    A_ = finite_matrix(A, "A")
+    B_ = finite_matrix(B, "B")
+    p = A_.shape[0]
+    margin = 1e-9 * max(1.0, float(np.abs(A_).max()))
+    norm_b = float(np.linalg.norm(B_)) if B_.size else 0.0
+    B_ = B_ * (max(1.0, float(np.linalg.norm(A_))) / norm_b) if norm_b > 0.0 else B_
+    for lam in np.linalg.eigvals(A_):
+        unstable = abs(lam) >= 1.0 - margin if discrete else lam.real >= -margin
+        if not unstable:
+            continue
+        pbh = np.hstack([lam * np.eye(p) - A_, B_]) if B_.size else lam * np.eye(p) - A_
+        u, sv, _ = np.linalg.svd(pbh)
+        if sv[-1] <= tol * max(float(sv[0]), 1e-300) or norm_b == 0.0:
+            return complex(lam), u[:, -1]
+    return None
+
+
+def unstabilisable_dof(
+    model: HeldModel, A: ArrayLike, B: ArrayLike, *, discrete: bool
+) -> tuple[complex, str] | None:
+    """:func:`unreached_mode` of a design model on ``[q; q̇]`` of ``model.dofs`` (extra
+    states after those, e.g. a lag state, count for no DOF), with the held DOF its left
+    null vector weighs most (``|w_q|² + |w_q̇|²``); ``None`` when stabilisable."""
+    found = unreached_mode(A, B, discrete=discrete)
+    if found is None:
+        return None
+    lam, w = found
+    d = len(model.dofs)
+    weight = np.abs(w[:d]) ** 2 + np.abs(w[d : 2 * d]) ** 2
+    return lam, model.dofs[int(np.argmax(weight))]
+
+
 # ---- issue 11: a design's held DOFs from an option ------------------------------------------
 #: Every DOF a design may hold, in the 6-DOF pose order ``eta = [X, Y, Z, phi, theta, psi]``.
 ALL_DOFS: tuple[str, ...] = ("X", "Y", "Z", "phi", "theta", "psi")
@@ -330,7 +421,8 @@ def held_model(vehicle: VehicleSpec | str, dofs: Sequence[str] | None = None) ->
     :func:`~odyssey_sim.linear.model.hover_linear_model` at each unit's axis point (a unit
     turning about body ``y`` with its thrust forward at angle 0 pushes ``(cos α, sin α)`` in
     body ``(x, z)``: ``Bc``, ``Bs`` are that model's ``u_U``, ``u_V`` columns), so the one-unit
-    design is the paper's model to the bit. Any other DOFs (a DP vessel's ``(X, Y, psi)``) use
+    design is the paper's model to the bit. Any other DOFs (a DP vessel's ``(X, Y, psi)``), or
+    the vertical plane of a vehicle whose units do not turn about ``-y`` (CSAD's pods), use
     :func:`~odyssey_sim.linear.model.dof_linear_model` and
     :func:`~odyssey_sim.linear.model.thruster_input_matrix`: a unit's column per newton of
     total thrust is the mean of its thrusters' columns (equal split), as a function of its
@@ -338,12 +430,11 @@ def held_model(vehicle: VehicleSpec | str, dofs: Sequence[str] | None = None) ->
     """
     spec = get_vehicle(vehicle)
     dofs = tuple(spec.held_dofs if dofs is None else dofs)
-    if dofs != VERTICAL_PLANE:
+    if dofs != VERTICAL_PLANE or not all(_is_vertical_unit(u) for u in spec.azimuth_units):
         return _general_held_model(spec, dofs)
     units = []
     A = None
     for unit in spec.azimuth_units:
-        _check_vertical_unit(spec, unit)
         model = hover_linear_model(spec, point=unit.axis_point)
         A = model.A if A is None else A
         units.append(UnitColumns(B0=np.zeros(6), Bc=model.B[:, 0], Bs=model.B[:, 1]))
@@ -393,13 +484,11 @@ def _general_held_model(spec: VehicleSpec, dofs: tuple[str, ...]) -> HeldModel:
     return HeldModel(dofs, model.A, tuple(units), fixed, tuple(names), force_input, mass)
 
 
-def _check_vertical_unit(spec: VehicleSpec, unit: object) -> None:
+def _is_vertical_unit(unit: object) -> bool:
+    """A unit of the paper's vertical plane: axis ``-y``, thrust forward at angle 0."""
     axis = np.asarray(unit.axis)
-    ok = abs(abs(axis[1]) - 1.0) < 1e-12 and all(
-        np.allclose(t.direction, (1.0, 0.0, 0.0)) for t in unit.thrusters
+    return bool(
+        abs(abs(axis[1]) - 1.0) < 1e-12
+        and axis[1] < 0
+        and all(np.allclose(t.direction, (1.0, 0.0, 0.0)) for t in unit.thrusters)
     )
-    if not ok or axis[1] > 0:
-        raise InputError(
-            f"vehicle {spec.name!r}: unit {unit.name!r} is not a vertical-plane unit (axis -y, "
-            "thrust forward at angle 0)"
-        )
