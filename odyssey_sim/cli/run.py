@@ -21,6 +21,11 @@ from odyssey_sim.cli import common
 from odyssey_sim.errors import InputError
 
 DEFAULT_RRD = "odyssey-run.rrd"
+#: Default and highest ``--record-hz`` (Hz): ``odyssey_sim.closed_loop.build.DEFAULT_RECORD_HZ``
+#: and ``MAX_RECORD_HZ`` (= the recording writer's ``DEFAULT_MAX_RATE_HZ``), written here so
+#: that ``--help`` imports no MuJoCo or Rerun; ``tests/test_record_rate.py`` keeps them equal.
+DEFAULT_RECORD_HZ = 50.0
+MAX_RECORD_HZ = 1e6
 #: Runs longer than this many physics steps show a progress bar (~2 s of simulation).
 PROGRESS_MIN_STEPS = 500_000
 
@@ -273,6 +278,7 @@ def open_live(args: argparse.Namespace, controller: Any) -> Iterator[Any]:
             connect=args.connect,
             serve=args.serve,
             serve_port=args.serve_port or LIVE_PORT,
+            max_rate_hz=getattr(args, "record_hz", DEFAULT_RECORD_HZ),
         )
     except InputError as exc:
         raise common.reword(exc, LIVE_FLAGS) from None
@@ -370,8 +376,8 @@ def add_parser(sub: Any) -> None:
         "--compiled",
         action=argparse.BooleanOptionalAction,
         default=None,
-        help="step the plant through the numba-compiled loop (same run bit for bit; needs "
-        "odyssey-sim[fast]); default: when numba is installed and the run is long",
+        help="step the plant through the numba-compiled loop (same run bit for bit); "
+        "default: whenever numba is installed",
     )
     run.add_argument(
         "--log-every",
@@ -379,7 +385,23 @@ def add_parser(sub: Any) -> None:
         default=1,
         help="log every N physics steps",
     )
+    run.add_argument(
+        "--record-hz",
+        type=record_rate,
+        default=DEFAULT_RECORD_HZ,
+        metavar="HZ|full",
+        help=f"highest rate (Hz) at which the recording (--rrd, --connect, --serve) keeps the "
+        f"smooth signals and 3-D poses (default {DEFAULT_RECORD_HZ:g} Hz; 'full' keeps every "
+        "logged row; held signals are always lossless; the metrics never depend on it)",
+    )
     run.set_defaults(handler=handle)
+
+
+def record_rate(text: str) -> float | None:
+    """``--record-hz``: ``full`` (every logged row: ``None``) or a rate in (0, 1e6] Hz."""
+    if text.strip().lower() == "full":
+        return None
+    return common.number("--record-hz", low=0.0, low_open=True, high=MAX_RECORD_HZ)(text)
 
 
 def _duration(args: argparse.Namespace) -> float:
@@ -447,6 +469,7 @@ def _run(args, controller, duration, steps, outputs, rrd, metrics_file, live=Non
             spin_up=args.spin_up,
             estimator=args.estimator,
             compiled=args.compiled,
+            record_hz=args.record_hz,
             **({} if live is None else {"observer": live}),  # streamed as it runs
         )
         bar.advance_to(math.ceil(duration))
@@ -455,7 +478,11 @@ def _run(args, controller, duration, steps, outputs, rrd, metrics_file, live=Non
         metrics_file.write_json(metrics)
     if recording is not None and rrd is not None:
         recording.save_recording(
-            result.trajectory, rrd.staged, model=result.model, properties={"metrics": metrics}
+            result.trajectory,
+            rrd.staged,
+            model=result.model,
+            properties={"metrics": metrics},
+            max_rate_hz=args.record_hz,
         )
     outputs.commit()
     print(format_metrics_table([metrics]))

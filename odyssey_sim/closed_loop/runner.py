@@ -70,7 +70,13 @@ from typing import Any
 import mujoco
 import numpy as np
 
-from odyssey_sim.closed_loop.build import MAX_STEPS, OBSERVE_EVERY_S, RunOptions, build_run
+from odyssey_sim.closed_loop.build import (
+    DEFAULT_RECORD_HZ,
+    MAX_STEPS,
+    OBSERVE_EVERY_S,
+    RunOptions,
+    build_run,
+)
 from odyssey_sim.closed_loop.metrics import compute_metrics
 from odyssey_sim.closed_loop.scenarios import Scenario
 from odyssey_sim.closed_loop.trajectory import Trajectory
@@ -81,6 +87,7 @@ from odyssey_sim.plant.mjcf import IDEAL_ACTUATORS
 from odyssey_sim.plant.simulator import DEFAULT_TIMESTEP, Simulator, StepLog
 from odyssey_sim.plant.state import body_velocities, paper_states, poses
 from odyssey_sim.registry import make_controller
+from odyssey_sim.usercode import describe
 from odyssey_sim.vehicles.spec import VehicleSpec, rotate_about
 
 __all__ = [
@@ -293,13 +300,11 @@ class ClosedLoop:
         try:
             out = getattr(self.controller, call)(meas)
         except SystemExit as exc:
-            raise self._user_error(call, f"called sys.exit({exc.code!r})") from None
-        except MemoryError:
+            raise self._user_error(call, describe(exc)) from None
+        except MemoryError:  # the machine's, not the code's (the CLI reports it as such)
             raise
         except Exception as exc:
-            text = _one_line(str(exc))
-            what = f"raised {type(exc).__name__}" + (f": {text}" if text else "")
-            raise self._user_error(call, what) from exc
+            raise self._user_error(call, f"raised {describe(exc)}") from exc
         if call == "update":
             problem = _check_command(out)
             if problem is not None:
@@ -422,6 +427,7 @@ def run_closed_loop(
     observe_every: float = OBSERVE_EVERY_S,
     compiled: bool | None = None,
     integrator: str = "euler",
+    record_hz: float | None = DEFAULT_RECORD_HZ,
 ) -> RunResult:
     """Run ``controller`` against the MuJoCo plant on ``scenario`` and score it.
 
@@ -463,6 +469,9 @@ def run_closed_loop(
         step (the law is evaluated in the compiled loop, same commands bit for bit).
     integrator : the plant's MuJoCo integrator, ``"euler"`` or ``"implicitfast"``
         (:class:`~odyssey_sim.plant.simulator.Simulator`; stable at 10-20 ms steps).
+    record_hz : the rate (Hz) a recording of this run keeps its smooth signals at (``None``:
+        every row), stored in ``trajectory.meta["record_hz"]``; the run and its metrics do not
+        depend on it.
 
     Returns
     -------
@@ -496,6 +505,7 @@ def run_closed_loop(
         compiled=compiled,
         integrator=integrator,
         observe_every=observe_every,
+        record_hz=record_hz,
     )
     return run(controller, options, observer=observer)
 
@@ -551,6 +561,7 @@ def run(
         "timestep_s": dt,
         "thrust_lag": bool(options.thrust_lag),
         "log_every": options.log_every,
+        "record_hz": "every row" if options.record_hz is None else options.record_hz,
         "duration_s": built.duration,
         "update_period_s": loop.period,
         "diverged": diverged,
