@@ -25,6 +25,12 @@ Workers are forked from this process when that is safe (Linux, and no other Pyth
 running), so they start in milliseconds with everything already imported. Otherwise they come
 from a ``forkserver`` that imports :data:`PRELOAD` once (~2 s) and forks each worker from there.
 
+File descriptors: each worker costs this process a few (:data:`FDS_PER_WORKER`, more for a Dask
+``LocalCluster``), so before starting workers :func:`check_descriptors` compares the need with
+``RLIMIT_NOFILE``, raises the soft limit up to the hard one if that is enough, and otherwise
+refuses in one line (:class:`~odyssey_sim.errors.ResourceError`) instead of failing half-way
+with ``EMFILE`` (which is also turned into that error).
+
 The progress bar is `tqdm <https://tqdm.github.io>`_ on stderr: drawn live from the start on a
 terminal; on a non-terminal stream (CI logs) only one final line, so logs stay short.
 """
@@ -32,8 +38,10 @@ terminal; on a non-terminal stream (CI logs) only one final line, so logs stay s
 from __future__ import annotations
 
 import contextlib
+import errno
 import os
 import pickle
+import resource
 import signal
 import sys
 import threading
@@ -49,7 +57,7 @@ from threadpoolctl import threadpool_limits
 from tqdm import tqdm
 
 from odyssey_sim import interrupts
-from odyssey_sim.errors import DivergenceError, InputError
+from odyssey_sim.errors import DivergenceError, InputError, ResourceError
 
 #: Modules the fork server imports once, before forking workers.
 PRELOAD: tuple[str, ...] = (
@@ -67,8 +75,17 @@ TERMINATE_GRACE_S = 0.5
 #: How often the main process wakes up while waiting (progress-bar refresh).
 POLL_S = 0.25
 
-#: Dask scheduler every :func:`parallel_map` uses when given none (:func:`studies_scheduler`).
+#: Dask scheduler every :func:`parallel_map` uses when given none (:func:`studies_scheduler`),
+#: and what errors call it (the CLI's ``--scheduler``).
 _SCHEDULER: str | None = None
+_SCHEDULER_NAME = "scheduler"
+
+#: File descriptors this process holds per pool worker (its pipe end and its sentinel; measured
+#: 2, one spare) and per Dask LocalCluster worker (measured 9 with its nanny's comms), plus a
+#: margin for the command's own files (the interpreter, outputs, a recording, MuJoCo).
+FDS_PER_WORKER = 3
+FDS_PER_DASK_WORKER = 12
+FDS_MARGIN = 64
 
 #: Worker processes alive right now (for :func:`kill_all`).
 _LIVE: dict[int, Any] = {}
@@ -162,15 +179,53 @@ def progress_bar(
 
 
 @contextlib.contextmanager
-def studies_scheduler(address: str | None) -> Iterator[None]:
+def studies_scheduler(address: str | None, name: str = "--scheduler") -> Iterator[None]:
     """Within this context every :func:`parallel_map` that names no scheduler runs on the Dask
-    cluster at ``address`` (``None``: the local process pool). The CLI's ``--scheduler``."""
-    global _SCHEDULER
-    saved, _SCHEDULER = _SCHEDULER, address
+    cluster at ``address`` (``None``: the local process pool). The CLI's ``--scheduler``:
+    ``name`` is what its errors call the address."""
+    global _SCHEDULER, _SCHEDULER_NAME
+    if address is not None and (not isinstance(address, str) or not address.strip()):
+        raise InputError(f"{name} must be an address or 'local', got {address!r}", name)
+    saved = _SCHEDULER, _SCHEDULER_NAME
+    _SCHEDULER, _SCHEDULER_NAME = address, name
     try:
         yield
     finally:
-        _SCHEDULER = saved
+        _SCHEDULER, _SCHEDULER_NAME = saved
+
+
+def _open_descriptors() -> int:
+    try:
+        return len(os.listdir("/proc/self/fd"))
+    except OSError:  # pragma: no cover - no procfs
+        return 16
+
+
+def check_descriptors(workers: int, *, dask: bool = False, name: str = "workers") -> None:
+    """Make sure this process may open the file descriptors ``workers`` workers need (pool
+    workers, or Dask LocalCluster workers with ``dask``): raise the soft ``RLIMIT_NOFILE``
+    up to the hard limit if that suffices, else :class:`ResourceError` naming ``name`` (the
+    CLI's ``--workers``), the need and the limit."""
+    workers = _check_workers(workers, name)
+    per = FDS_PER_DASK_WORKER if dask else FDS_PER_WORKER
+    need = _open_descriptors() + FDS_MARGIN + per * workers
+    soft, hard = resource.getrlimit(resource.RLIMIT_NOFILE)
+    if soft == resource.RLIM_INFINITY or need <= soft:
+        return
+    if hard == resource.RLIM_INFINITY or need <= hard:
+        with contextlib.suppress(ValueError, OSError):
+            resource.setrlimit(resource.RLIMIT_NOFILE, (need, hard))
+            return
+    raise ResourceError(
+        f"{name} {workers} needs about {need} open files ({per} per worker); this process may "
+        f"open {soft} (ulimit -n, hard limit {hard}): ask for fewer workers or raise ulimit -n"
+    )
+
+
+def _check_workers(workers: object, name: str) -> int:
+    from odyssey_sim.validation import integer
+
+    return integer(workers, name, low=1)
 
 
 def _worker_context() -> BaseContext:
@@ -300,6 +355,13 @@ def _start_each(
         )
         try:
             proc.start()
+        except OSError as exc:
+            if exc.errno not in (errno.EMFILE, errno.ENFILE):
+                raise
+            raise ResourceError(
+                f"out of file descriptors after starting {len(into)} of {count} workers "
+                f"({exc.strerror}): ask for fewer workers or raise ulimit -n"
+            ) from None
         finally:
             theirs.close()
         with _LIVE_LOCK:
@@ -378,15 +440,28 @@ def parallel_map(
     the jobs on a Dask cluster instead (an address, or ``"local"`` for a ``LocalCluster`` of
     ``workers`` processes; :func:`odyssey_sim.studies.cluster.cluster_map`).
     """
-    jobs: Sequence[T] = list(items)
-    scheduler = _SCHEDULER if scheduler is None else scheduler
+    if not callable(fn):
+        raise InputError(f"fn must be a callable, got {fn!r}", "fn")
+    try:
+        jobs: Sequence[T] = list(items)
+    except TypeError:
+        raise InputError(f"items must be an iterable, got {items!r}", "items") from None
+    if workers is not None:
+        workers = _check_workers(workers, "workers")
+    name = "scheduler"
+    if scheduler is None:
+        scheduler, name = _SCHEDULER, _SCHEDULER_NAME
     if scheduler is not None:
         from odyssey_sim.studies.cluster import cluster_map  # distributed: heavy, optional path
 
+        if scheduler == "local":
+            check_descriptors(workers or default_workers(), dask=True)
         with progress_bar(len(jobs), label, enabled=progress, stream=stream) as bar:
-            return cluster_map(fn, jobs, scheduler=scheduler, workers=workers, bar=bar)
-    n_workers = default_workers() if workers is None else max(1, int(workers))
+            return cluster_map(fn, jobs, scheduler=scheduler, workers=workers, bar=bar, name=name)
+    n_workers = default_workers() if workers is None else workers
     with progress_bar(len(jobs), label, enabled=progress, stream=stream) as bar:
+        if n_workers > 1 and len(jobs) > 1:
+            check_descriptors(min(n_workers, len(jobs)))
         if n_workers == 1 or len(jobs) <= 1:
             results = []
             for job in jobs:
