@@ -47,6 +47,7 @@ def handle(args: argparse.Namespace) -> int:
     )
     from odyssey_sim.vehicles.catalog import get_vehicle
 
+    run_cli.load_user_code(args)
     vehicle = get_vehicle(args.vehicle)
     paper = tuple(vehicle.held_dofs) == ("X", "Z", "theta") and vehicle.ideal_wrench is not None
     if paper:  # the paper's model: the ideal force (u_U, u_V) at the assembly as inputs

@@ -10,9 +10,31 @@ ratio, the closed-loop bandwidth and the disturbance-to-position sensitivity
 from __future__ import annotations
 
 import argparse
+import math
+import warnings
 from typing import Any
 
 from odyssey_sim.cli import common
+
+#: Fewest measured samples for which the ratio is reported without a warning. The standard
+#: deviation estimated from N independent samples has a relative standard error of about
+#: 1/sqrt(2 N): 5 % at N = 200 (the closed loop's samples are correlated, so the true error is
+#: larger); with the 14 samples of a 45 s run at a 1 s cycle it is 19 % or more, as large as
+#: the effects the ratio is meant to show.
+MIN_SAMPLES = 200
+
+
+def sample_warning(samples: int, period_s: float, transient_s: float) -> str | None:
+    """The one-line warning for a measurement of ``samples`` samples, or ``None``."""
+    if samples >= MIN_SAMPLES:
+        return None
+    error = 1.0 / math.sqrt(2.0 * max(samples, 1))
+    needed = transient_s + MIN_SAMPLES * period_s
+    return (
+        f"noise: only {samples} samples measured, so each measured std (and ratio) is uncertain "
+        f"by about {error:.0%} or more (1/sqrt(2N), more for correlated samples); use at least "
+        f"{MIN_SAMPLES} samples (5 %): --duration {math.ceil(needed):d} or more"
+    )
 
 
 def add_parser(sub: Any) -> None:
@@ -57,22 +79,29 @@ def add_parser(sub: Any) -> None:
 
 
 def handle(args: argparse.Namespace) -> int:
+    from odyssey_sim.cli import run as run_cli
     from odyssey_sim.io.outputs import OutputSet
-    from odyssey_sim.studies.noise import DOFS, noise_study
+    from odyssey_sim.studies.noise import DOFS, TRANSIENT_S, noise_study
 
     common.check_controller(args.controller)
     common.check_scenario(args.scenario)
+    run_cli.load_user_code(args)
+    options = {"lag_in_design": True} if args.lag_in_design else None
+    controller: Any = args.controller
+    if ":" in controller:  # a user's class: built (and its failures reported) before the run
+        controller = run_cli.build_controller(controller, options or {})
+        options = None
     with OutputSet() as outputs:
         json_out = outputs.file(args.json, "--json") if args.json else None
         fig_out = outputs.file(args.figure, "--figure") if args.figure else None
         result = noise_study(
-            args.controller,
+            controller,
             args.estimator,
             scenario=args.scenario,
             duration=args.duration,
             disturbance_std=args.disturbance,
             seed=args.seed,
-            options={"lag_in_design": True} if args.lag_in_design else None,
+            options=options,
         )
         if json_out is not None:
             json_out.write_json(result.to_json())
@@ -85,6 +114,9 @@ def handle(args: argparse.Namespace) -> int:
             fig.savefig(fig_out.staged, dpi=120, format="png")
             plt.close(fig)
         outputs.commit()
+    warning = sample_warning(result.samples, result.period_s, TRANSIENT_S)
+    if warning is not None:
+        warnings.warn(warning, stacklevel=1)
     units = {"X": "m", "Z": "m", "theta": "rad"}
     print(
         f"{result.controller} / {result.estimator}: disturbance {result.disturbance_std_N:g} N, "

@@ -59,7 +59,8 @@ def add_parser(sub: Any) -> None:
         "--vehicle",
         default="odyssey4",
         help="odyssey4 or odyssey4-twin: a vehicle built from the Odyssey IV parameters the "
-        "uncertainty model perturbs (default: odyssey4)",
+        "uncertainty model perturbs, or one your --controllers module registers with them; "
+        "package.module:function is accepted and refused unless so built (default: odyssey4)",
     )
     # the run command's controller flags (e.g. --lag-in-design), each for the controllers
     # that take it
@@ -96,6 +97,11 @@ def preflight(args: argparse.Namespace) -> list[str]:
         raise InputError(
             f"--controllers must not repeat a name, got {args.controllers!r}", "--controllers"
         )
+    run_cli.load_user_code(args, names, "--controllers")
+    if args.workers is not None:
+        from odyssey_sim.studies.parallel import check_descriptors
+
+        check_descriptors(args.workers, dask=args.scheduler == "local", name="--workers")
     common.check_scenario(args.scenario)
     try:
         check_vehicle(args.vehicle)
@@ -128,9 +134,10 @@ def handle(args: argparse.Namespace) -> int:
     from odyssey_sim.io.outputs import OutputSet
     from odyssey_sim.io.tables import format_summary
     from odyssey_sim.studies import montecarlo as mc
+    from odyssey_sim.studies.parallel import studies_scheduler
 
     names = preflight(args)
-    with OutputSet() as outputs:
+    with OutputSet() as outputs, studies_scheduler(args.scheduler, "--scheduler"):
         target = outputs.file(args.json, "--json") if args.json else None
         result = mc.run_monte_carlo(
             names,
@@ -139,7 +146,6 @@ def handle(args: argparse.Namespace) -> int:
             scenario=args.scenario,
             duration=args.duration,
             workers=args.workers,
-            scheduler=args.scheduler,
             progress=True,
             options=controller_options(args, names),
             estimator=args.estimator,

@@ -37,16 +37,49 @@ METRICS_HELP = (
 
 
 # ---- controller options, derived from the controllers' config dataclasses ------------------------
+#: ``--vehicle`` help: what it accepts (every command that takes it).
+VEHICLE_HELP = (
+    "a registered vehicle (see `odyssey-sim vehicles`) or package.module:function, a function "
+    "of your own module returning a VehicleSpec"
+)
+
+
 def add_vehicle_flag(parser: argparse.ArgumentParser) -> None:
-    """``--vehicle NAME``: the registered vehicle the controller is designed for and the plant."""
+    """``--vehicle NAME``: the vehicle the controller is designed for and the plant. Checked in
+    the handler (:func:`load_user_code`), after a ``--controller module:Class`` is imported (a
+    user's module may register the vehicle)."""
     from odyssey_sim.vehicles.catalog import DEFAULT_VEHICLE, vehicle_names
 
     parser.add_argument(
         "--vehicle",
         default=DEFAULT_VEHICLE,
-        choices=vehicle_names(),
-        help="vehicle (see `odyssey-sim vehicles`)",
+        help=f"{VEHICLE_HELP}; registered: {', '.join(vehicle_names())}",
     )
+
+
+def load_user_code(
+    args: argparse.Namespace, controllers: list[str] | None = None, flag: str = "--controller"
+) -> None:
+    """Import every user's ``module:Class`` controller first (its module may register
+    vehicles), then resolve ``--vehicle`` (a ``module:function`` is called here): errors are
+    worded with the flags (InputError for a name that does not resolve, UserCodeError for
+    user code that failed)."""
+    from odyssey_sim.registry import controller_class
+    from odyssey_sim.vehicles.catalog import get_vehicle
+
+    names = controllers if controllers is not None else [getattr(args, "controller", None)]
+    for name in names:
+        if isinstance(name, str) and ":" in name:
+            try:
+                controller_class(name)
+            except InputError as exc:
+                raise common.reword(exc, {"controller": flag}) from None
+    vehicle = getattr(args, "vehicle", None)
+    if vehicle is not None:
+        try:
+            get_vehicle(vehicle)
+        except InputError as exc:
+            raise common.reword(exc, {"vehicle": "--vehicle", "name": "--vehicle"}) from None
 
 
 def _option_specs() -> dict[str, tuple[Any, dict[str, Any]]]:
@@ -167,6 +200,10 @@ def build_controller(name: str, options: dict[str, Any], vehicle: Any = None) ->
     if vehicle is not None:
         options = {**options, "vehicle": vehicle}
     try:
+        if ":" in name:  # a user's class: an exception or sys.exit building it is exit 3
+            from odyssey_sim.usercode import call_user
+
+            return call_user(f"controller {name!r}", "__init__", make_controller, name, **options)
         return make_controller(name, **options)
     except InputError as exc:
         raise common.reword(exc, {**to_flag, "vehicle": "--vehicle"}) from None
@@ -220,7 +257,7 @@ def add_live_flags(parser: argparse.ArgumentParser) -> None:
         "--serve",
         action="store_true",
         help="serve the run from a gRPC server on 127.0.0.1 (the URL is printed; watch it with "
-        "`rerun URL`); it keeps serving after the run until Ctrl-C or --serve-seconds",
+        "`rerun --connect URL`); it keeps serving after the run until Ctrl-C or --serve-seconds",
     )
     g.add_argument(
         "--serve-port",
@@ -282,8 +319,10 @@ def open_live(args: argparse.Namespace, controller: Any) -> Iterator[Any]:
         )
     except InputError as exc:
         raise common.reword(exc, LIVE_FLAGS) from None
-    verb = "serving" if args.serve else "streaming to"
-    print(f"live: {verb} {stream.url} (watch with: rerun {stream.url})", flush=True)
+    if args.serve:
+        print(f"live: serving {stream.url} (watch with: {stream.watch_command()})", flush=True)
+    else:
+        print(f"live: streaming to {stream.url} (the viewer there shows the run)", flush=True)
     try:
         yield stream
     finally:
@@ -348,7 +387,8 @@ def add_parser(sub: Any) -> None:
         "--rrd",
         metavar="PATH",
         type=common.path_text("--rrd"),
-        help=f"Rerun recording path (default {DEFAULT_RRD})",
+        help=f"Rerun recording path (default {DEFAULT_RRD}; none with --connect or --serve "
+        "unless given)",
     )
     out.add_argument("--no-rrd", action="store_true", help="do not write a recording")
     add_live_flags(run)
@@ -413,6 +453,7 @@ def _duration(args: argparse.Namespace) -> float:
 
 def preflight(args: argparse.Namespace) -> tuple[Any, float, int]:
     """Every check of ``run`` that needs no simulation: (controller, duration, steps)."""
+    load_user_code(args)
     duration = _duration(args)
     steps = common.run_steps(duration, args.timestep, flags="--duration")
     rows = steps // args.log_every + 2
@@ -438,7 +479,8 @@ def handle(args: argparse.Namespace) -> int:
     controller, duration, steps = preflight(args)
     with OutputSet() as outputs:
         rrd = None
-        if not args.no_rrd:
+        live_only = args.rrd is None and (args.connect is not None or args.serve)
+        if not args.no_rrd and not live_only:  # streamed live: a file only when --rrd asks
             rrd = outputs.file(DEFAULT_RRD if args.rrd is None else args.rrd, "--rrd")
         metrics_file = None
         if args.metrics is not None:

@@ -70,9 +70,13 @@ def preflight(args: argparse.Namespace) -> tuple[list[float], float]:
     """(cycle times, duration) once every check that needs no simulation has passed."""
     from odyssey_sim.cli.run import build_controller, check_period
     from odyssey_sim.closed_loop.scenarios import get_scenario
+    from odyssey_sim.studies.parallel import check_descriptors
     from odyssey_sim.studies.sweep import parse_cycle_range
 
     common.check_controller(args.controller)
+    run_cli.load_user_code(args)
+    if args.workers is not None:
+        check_descriptors(args.workers, dask=args.scheduler == "local", name="--workers")
     args.scenario = common.scenario_or_vehicle_default(args.scenario, args.vehicle)
     cycles = parse_cycle_range(args.cycle, name="--cycle")
     duration = (
@@ -111,10 +115,11 @@ def handle(args: argparse.Namespace) -> int:
     from odyssey_sim.closed_loop.metrics import acceptable
     from odyssey_sim.io.outputs import OutputSet
     from odyssey_sim.io.tables import format_metrics_table
+    from odyssey_sim.studies.parallel import studies_scheduler
     from odyssey_sim.studies.sweep import parallel_sweep
 
     cycles, duration = preflight(args)
-    with OutputSet() as outputs:
+    with OutputSet() as outputs, studies_scheduler(args.scheduler, "--scheduler"):
         metrics = outputs.file(args.metrics, "--metrics") if args.metrics else None
         runs = parallel_sweep(
             args.controller,
@@ -124,7 +129,6 @@ def handle(args: argparse.Namespace) -> int:
             duration=duration,
             seed=args.seed,
             workers=args.workers,
-            scheduler=args.scheduler,
         )
         if metrics is not None:
             metrics.write_json(runs)

@@ -52,8 +52,11 @@ def add_parser(sub: Any) -> None:
 
 def preflight(args: argparse.Namespace) -> tuple[list[str], tuple[float, ...]]:
     """(vehicles, factors) once every check that needs no simulation has passed."""
+    from odyssey_sim.studies.parallel import check_descriptors
     from odyssey_sim.studies.timescale import VEHICLE_SCENARIOS, check_factors
 
+    if args.workers is not None:
+        check_descriptors(args.workers, name="--workers")
     vehicles = [v.strip() for v in args.vehicles.split(",") if v.strip()]
     if not vehicles or len(set(vehicles)) != len(vehicles):
         raise InputError(

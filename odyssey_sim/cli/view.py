@@ -36,7 +36,10 @@ def add_parser(sub: Any) -> None:
         help=f"one of {', '.join(common.CONTROLLER_NAMES)} or package.module:Class "
         "(default: none, open loop)",
     )
-    p.add_argument("--vehicle", help="vehicle name (default: the controller's, or odyssey4)")
+    p.add_argument(
+        "--vehicle",
+        help=f"{run_cli.VEHICLE_HELP} (default: the controller's, or odyssey4)",
+    )
     p.add_argument(
         "--scenario",
         default=None,
@@ -73,6 +76,9 @@ def add_parser(sub: Any) -> None:
 def handle(args: argparse.Namespace) -> int:
     if args.scenario is not None:
         common.check_scenario(args.scenario)
+    if args.controller is not None:
+        common.check_controller(args.controller)
+    run_cli.load_user_code(args)  # a --controller module first: it may register --vehicle
     options = run_cli.controller_options(args)
     if args.controller is None and options:
         flag = next(f for f, o in run_cli.CONTROLLER_FLAGS.items() if o in options)

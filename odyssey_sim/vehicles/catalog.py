@@ -3,7 +3,12 @@
 A registered vehicle is a *builder* ``parameters -> VehicleSpec`` with its default parameter
 set, so studies can rebuild it from perturbed parameters (:func:`rebuild`). A user's vehicle
 needs no registration: pass its :class:`~odyssey_sim.vehicles.spec.VehicleSpec` to the Python
-API, or :func:`register` it to make it available by name.
+API, :func:`register` it to make it available by name, or name a function of its own module
+as ``package.module:function`` (called with no arguments, it returns the VehicleSpec): every
+command's ``--vehicle`` takes that form. Such a module is imported by
+:func:`odyssey_sim.usercode.import_user_module`: a name that does not resolve is an
+:class:`~odyssey_sim.errors.InputError`, an exception or ``sys.exit`` at its import, in the
+function, or a result that is not a VehicleSpec a :class:`~odyssey_sim.errors.UserCodeError`.
 """
 
 from __future__ import annotations
@@ -34,15 +39,69 @@ _REGISTRY: dict[str, Registration] = {
     "csad": Registration(csad, DEFAULT_CSAD_PARAMS),  # type: ignore[arg-type]
 }
 _CACHE: dict[str, VehicleSpec] = {}
+#: Vehicles built by a user's ``module:function``, by that reference and by the spec's name.
+_USER: dict[str, VehicleSpec] = {}
 
 
 def register(name: str, builder: Callable[[object], VehicleSpec], parameters: object) -> None:
     """Make ``builder(parameters)`` available as vehicle ``name`` (it must build that name)."""
-    spec = builder(parameters)
+    from odyssey_sim.usercode import call_user
+
+    if not isinstance(name, str) or not name.strip() or ":" in name:
+        raise InputError(f"name must be a non-empty vehicle name without ':', got {name!r}", "name")
+    if not callable(builder):
+        raise InputError(
+            f"builder must be a callable parameters -> VehicleSpec, got {builder!r}", "builder"
+        )
+    if parameters is None:
+        raise InputError("parameters must be the builder's parameter set, got None", "parameters")
+    spec = call_user(f"vehicle builder for {name!r}", "builder(parameters)", builder, parameters)
     if not isinstance(spec, VehicleSpec) or spec.name != name:
-        raise InputError(f"builder for {name!r} must return a VehicleSpec named {name!r}")
+        raise InputError(
+            f"builder must return a VehicleSpec named {name!r}, got {_what(spec)}", "builder"
+        )
     _REGISTRY[name] = Registration(builder, parameters)
     _CACHE[name] = spec
+
+
+def _what(value: object) -> str:
+    if isinstance(value, VehicleSpec):
+        return f"a VehicleSpec named {value.name!r}"
+    return f"{type(value).__name__} {value!r}"[:120]
+
+
+def user_vehicle(reference: str) -> VehicleSpec:
+    """The VehicleSpec returned by the user's function ``package.module:function`` (called once
+    with no arguments; the result is kept, also under its own name)."""
+    from odyssey_sim.usercode import call_user, import_user_module, split_reference
+
+    if reference in _USER:
+        return _USER[reference]
+    form = f"a registered vehicle ({', '.join(_REGISTRY)}) or package.module:function"
+    module_name, attribute = split_reference(reference, "vehicle", "vehicle", form)
+    owner = f"vehicle {reference!r}"
+    module = import_user_module(module_name, owner, "vehicle")
+    fn = getattr(module, attribute, None)
+    if not callable(fn) or isinstance(fn, type) and issubclass(fn, VehicleSpec):
+        raise InputError(
+            f"{owner}: {attribute!r} in {module_name!r} is not a function returning a "
+            f"VehicleSpec (got {type(fn).__name__})",
+            "vehicle",
+        )
+    spec = call_user(owner, f"{attribute}()", fn)
+    if not isinstance(spec, VehicleSpec):
+        from odyssey_sim.errors import UserCodeError
+
+        raise UserCodeError(
+            f"{owner}: {attribute}() returned {_what(spec)}, not an "
+            "odyssey_sim.vehicles.spec.VehicleSpec",
+            owner,
+            f"{attribute}()",
+        )
+    _USER[reference] = spec
+    if spec.name not in _REGISTRY:
+        _USER.setdefault(spec.name, spec)
+    return spec
 
 
 def vehicle_names() -> list[str]:
@@ -53,6 +112,10 @@ def vehicle_names() -> list[str]:
 def default_parameters(name: str) -> object:
     """The parameters registered vehicle ``name`` is built from by default."""
     get_vehicle(name)  # an unknown name fails with the usual error
+    if name not in _REGISTRY:  # a user's module:function vehicle: built from no parameters
+        raise InputError(
+            f"vehicle {name!r} is not registered: it has no parameters (register() it)", "vehicle"
+        )
     return _REGISTRY[name].default_parameters
 
 
@@ -60,9 +123,17 @@ def get_vehicle(vehicle: str | VehicleSpec = DEFAULT_VEHICLE) -> VehicleSpec:
     """The registered vehicle ``name`` (a :class:`VehicleSpec` is returned as it is)."""
     if isinstance(vehicle, VehicleSpec):
         return vehicle
+    if isinstance(vehicle, str) and vehicle not in _REGISTRY:
+        if vehicle in _USER:
+            return _USER[vehicle]
+        if ":" in vehicle:
+            return user_vehicle(vehicle)
     if not isinstance(vehicle, str) or vehicle not in _REGISTRY:
         known = ", ".join(_REGISTRY)
-        raise InputError(f"vehicle must be one of {known}; got {vehicle!r}", "vehicle")
+        raise InputError(
+            f"vehicle must be one of {known} or package.module:function; got {vehicle!r}",
+            "vehicle",
+        )
     if vehicle not in _CACHE:
         reg = _REGISTRY[vehicle]
         _CACHE[vehicle] = reg.builder(reg.default_parameters)
@@ -71,6 +142,8 @@ def get_vehicle(vehicle: str | VehicleSpec = DEFAULT_VEHICLE) -> VehicleSpec:
 
 def rebuild(vehicle: VehicleSpec, parameters: object) -> VehicleSpec:
     """``vehicle`` rebuilt from other ``parameters`` (a perturbed plant of the same design)."""
+    if not isinstance(vehicle, VehicleSpec):
+        raise InputError(f"vehicle must be a VehicleSpec, got {_what(vehicle)}", "vehicle")
     reg = _REGISTRY.get(vehicle.name)
     if reg is None:
         raise InputError(
