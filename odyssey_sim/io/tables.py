@@ -14,6 +14,7 @@ from typing import TYPE_CHECKING
 
 from odyssey_sim.closed_loop.metrics import POSE_STATES, acceptable
 from odyssey_sim.closed_loop.trajectory import POSE_NAMES
+from odyssey_sim.errors import InputError
 
 if TYPE_CHECKING:  # annotation only: io does not import the studies layer at run time
     from odyssey_sim.studies.montecarlo import MonteCarloResult
@@ -25,8 +26,54 @@ def _fmt(x: float | None, spec: str = ".2f") -> str:
     return "-" if x is None else format(x, spec)
 
 
+#: Keys every run's metrics must have to be a row of :func:`format_metrics_table`.
+METRIC_KEYS: tuple[str, ...] = (
+    "controller",
+    "cycle_s",
+    "peak_thrust_N",
+    "thrust_effort_Ns",
+    "azimuth_travel_rad",
+    "thrust_reversals",
+    "diverged",
+)
+
+
+def _check_runs(runs: object) -> Sequence[Mapping[str, object]]:
+    """``runs`` if it is a sequence of metrics mappings with :data:`METRIC_KEYS`; InputError
+    (parameter ``runs``) naming what is wrong otherwise."""
+    if isinstance(runs, (str, bytes, Mapping)) or not isinstance(runs, Sequence):
+        raise InputError(
+            f"runs must be a sequence of metrics mappings (one per run), got "
+            f"{type(runs).__name__}",
+            "runs",
+        )
+    for i, m in enumerate(runs):
+        if not isinstance(m, Mapping):
+            raise InputError(
+                f"runs[{i}] must be a metrics mapping, got {type(m).__name__}", "runs"
+            )
+        missing = [k for k in METRIC_KEYS if k not in m]
+        if missing:
+            raise InputError(f"runs[{i}] lacks the metrics {', '.join(missing)}", "runs")
+        for key in ("settling_time_s", "overshoot"):
+            if m.get(key) is not None and not isinstance(m[key], Mapping):
+                raise InputError(
+                    f"runs[{i}][{key!r}] must be a mapping of DOF -> value, got "
+                    f"{type(m[key]).__name__}",
+                    "runs",
+                )
+    return runs
+
+
 def format_summary(result: MonteCarloResult) -> str:
     """The text summary printed by ``odyssey-sim robustness``."""
+    from odyssey_sim.studies.montecarlo import MonteCarloResult
+
+    if not isinstance(result, MonteCarloResult):
+        raise InputError(
+            f"result must be a MonteCarloResult (run_monte_carlo), got {type(result).__name__}",
+            "result",
+        )
     lines = [
         f"Monte Carlo: {result.n_samples} samples x {len(result.controllers)} controllers, "
         f"vehicle {result.vehicle!r}, scenario {result.scenario!r}, {result.duration:g} s, "
@@ -143,6 +190,7 @@ def format_metrics_table(runs: Sequence[Mapping[str, object]]) -> str:
     acceptable`: no divergence and every held DOF settled). A DOF a run does not hold shows
     ``-``.
     """
+    runs = _check_runs(runs)
     dofs = _held(runs)
     columns = (
         [("controller", 20), ("cycle_s", 7)]

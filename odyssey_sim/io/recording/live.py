@@ -15,8 +15,12 @@ Two ways to reach a viewer (Rerun 0.41):
   missing viewer is a clear error rather than ten silent seconds of retries.
 * ``serve=True`` — a gRPC server in this process (``rr.GrpcServerSink``) on ``127.0.0.1:port``
   (loopback only: nothing is exposed beyond this machine); a viewer connects with
-  ``rerun URL``. The server buffers everything sent (up to ``server_memory_limit``), so a viewer
-  that connects late still gets the whole run. It stops when the stream is closed.
+  ``rerun --connect URL`` (:meth:`LiveStream.watch_command`). Not ``rerun URL``: a viewer
+  started that way first opens its own server on the default port 9876, which is the port
+  served here by default, and then shows nothing; with ``--connect`` it takes a free port for
+  its own server (``rerun --help``, rerun-sdk 0.41). The server buffers everything sent (up to
+  ``server_memory_limit``), so a viewer that connects late still gets the whole run. It stops
+  when the stream is closed.
 
 A run's values do not depend on streaming: the runner steps the same schedule in blocks.
 """
@@ -30,6 +34,7 @@ from collections.abc import Mapping
 
 import rerun as rr
 
+from odyssey_sim import validation
 from odyssey_sim.closed_loop.trajectory import Trajectory
 from odyssey_sim.errors import InputError
 from odyssey_sim.io.recording import scene, series
@@ -116,8 +121,25 @@ class LiveStream:
         max_rate_hz: float | None = series.DEFAULT_MAX_RATE_HZ,
         server_memory_limit: str = "1GiB",
     ) -> None:
+        if not isinstance(vehicle, VehicleSpec):
+            raise InputError(
+                f"vehicle must be an odyssey_sim.vehicles.spec.VehicleSpec, got {vehicle!r}",
+                "vehicle",
+            )
+        validation.boolean(ideal_wrench, "ideal_wrench")
+        validation.boolean(serve, "serve")
+        if connect is not None and not isinstance(connect, str):
+            raise InputError(f"connect must be a URL or None, got {connect!r}", "connect")
+        if not isinstance(application_id, str) or not application_id:
+            raise InputError(
+                f"application_id must be a non-empty string, got {application_id!r}",
+                "application_id",
+            )
+        if max_rate_hz is not None:
+            validation.positive_number(max_rate_hz, "max_rate_hz")
         if (connect is None) == (not serve):
             raise InputError("give exactly one of connect=URL and serve=True", "connect")
+        self.served = serve
         model = load_model(vehicle, ideal_wrench=ideal_wrench)
         units = tuple(u.name for u in vehicle.azimuth_units)
         thrusters = tuple(t.name for t in vehicle.all_thrusters)
@@ -140,13 +162,28 @@ class LiveStream:
         self.writer.begin()
         self.blocks = 0
 
+    def watch_command(self) -> str:
+        """The shell command that shows this stream: for a served stream a viewer that connects
+        to it (``rerun --connect URL``: its own server then takes a free port instead of the
+        9876 this one may hold); for ``connect`` the viewer is already there (``rerun``)."""
+        return f"rerun --connect {self.url}" if self.served else "rerun"
+
     def __call__(self, block: Trajectory) -> None:
         """Send a block of rows (the runner's observer call)."""
+        if not isinstance(block, Trajectory):
+            raise InputError(f"block must be a Trajectory, got {type(block).__name__}", "block")
         self.writer.rows(block)
         self.blocks += 1
 
     def finish(self, traj: Trajectory, properties: Mapping[str, object] | None = None) -> None:
         """After the run: set-points, the CG trail and the properties of the whole ``traj``."""
+        if not isinstance(traj, Trajectory):
+            raise InputError(f"traj must be a Trajectory, got {type(traj).__name__}", "traj")
+        if properties is not None and not isinstance(properties, Mapping):
+            raise InputError(
+                f"properties must be a mapping or None, got {type(properties).__name__}",
+                "properties",
+            )
         groups = property_groups(
             traj,
             properties,

@@ -44,7 +44,14 @@ def check_writable(path: str | Path) -> Path:
 
 
 def check_trajectory(traj: Trajectory) -> None:
-    """:class:`InputError` unless every field has the shape its names imply."""
+    """:class:`InputError` unless ``traj`` is a Trajectory whose every field has the shape its
+    names imply."""
+    if not isinstance(traj, Trajectory):
+        raise InputError(
+            f"traj must be an odyssey_sim.closed_loop.trajectory.Trajectory, got "
+            f"{type(traj).__name__}",
+            "traj",
+        )
     n = len(traj)
     if n < 1:
         raise InputError("cannot record an empty trajectory (no samples)", "traj")
@@ -178,8 +185,18 @@ def save_recording(
     InputError : unwritable/missing destination folder, malformed trajectory, or a model
         without the trajectory's bodies, hinges, sites and actuators.
     """
-    dest = check_writable(path)
     check_trajectory(traj)
+    if not isinstance(path, (str, Path)) or not str(path).strip():
+        raise InputError(f"path must be a file path (str or Path), got {path!r}", "path")
+    if model is not None and not isinstance(model, mujoco.MjModel):
+        raise InputError(
+            f"model must be a mujoco.MjModel or None, got {type(model).__name__}", "model"
+        )
+    if properties is not None and not isinstance(properties, Mapping):
+        raise InputError(
+            f"properties must be a mapping or None, got {type(properties).__name__}", "properties"
+        )
+    dest = check_writable(path)
     if max_rate_hz is not None and not (
         isinstance(max_rate_hz, (int, float)) and np.isfinite(max_rate_hz) and max_rate_hz > 0
     ):
