@@ -1,7 +1,8 @@
 """LQR design (continuous and discrete) and the thrust-change penalty of eq. 8.
 
-Both regulators are thin, validating wrappers of python-control (:func:`control.lqr`, and
-:func:`control.dlqr`'s scipy route taken directly; no Riccati solver is written here). They minimise
+Both regulators are thin, validating wrappers of python-control's routes without slycot
+(:func:`control.lqr` and :func:`control.dlqr`: scipy's Riccati solvers, called directly so that
+a design does not import python-control, ~1.2 s; no Riccati solver is written here). They minimise
 
 .. math::
 
@@ -18,15 +19,18 @@ channels, with the delay state ``x_{p+1}[k+1] = u_n[k]``.
 from __future__ import annotations
 
 from dataclasses import dataclass
-from typing import Literal
+from sys import modules as _loaded_modules
+from typing import TYPE_CHECKING, Literal
 
-import control
 import numpy as np
 import scipy.linalg
 from numpy.typing import ArrayLike, NDArray
 
 from odyssey_sim.errors import InputError
 from odyssey_sim.validation import finite_matrix
+
+if TYPE_CHECKING:
+    import control
 
 FloatArray = NDArray[np.float64]
 
@@ -110,7 +114,10 @@ def _validate(
 
 def _unpack(args: tuple, discrete: bool) -> tuple[tuple, float | None]:
     """``(A, B, Q, R[, N])`` or ``(sys, Q, R[, N])`` → ``((A, B, Q, R, N), dt)``."""
-    if args and isinstance(args[0], control.StateSpace):
+    # python-control is imported only where a caller already has (its import costs ~1.2 s: it
+    # pulls in matplotlib.pyplot and scipy.signal); without it no argument is a StateSpace
+    control = _loaded_modules.get("control")
+    if args and control is not None and isinstance(args[0], control.StateSpace):
         sys = args[0]
         if discrete and not sys.isdtime():
             raise InputError("dlqr needs a discrete-time StateSpace (sys.dt > 0)")
@@ -149,9 +156,15 @@ def lqr(*args: ArrayLike | control.StateSpace, N: ArrayLike | None = None) -> LQ
     """
     (A, B, Q, R, N_), dt = _unpack(args + (() if N is None else (N,)), discrete=False)
     A, B, Q, R, N_ = _validate(A, B, Q, R, N_, "A")
+    # control.lqr's route without slycot (control.mateqn.care with a cross weight), called
+    # directly so that a design does not import python-control: the same solver and the same
+    # operations, so the same bits.
     try:
-        K, S, E = control.lqr(A, B, Q, R, N_)
-    except Exception as exc:  # python-control raises ControlArgument / LinAlgError variants
+        E_ = np.eye(A.shape[0])
+        S = scipy.linalg.solve_continuous_are(A, B, Q, R, s=N_, e=E_)
+        K = np.linalg.solve(R, B.T @ S @ E_ + N_.T)
+        E, _ = scipy.linalg.eig(A - B @ K, E_)
+    except Exception as exc:  # scipy raises LinAlgError / ValueError variants
         raise InputError(
             f"LQR has no stabilising solution for these (A, B, Q, R, N): {exc}"
         ) from exc

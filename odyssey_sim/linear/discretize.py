@@ -35,7 +35,6 @@ from __future__ import annotations
 import math
 from collections.abc import Callable, Sequence
 
-import control
 import numpy as np
 from numpy.typing import ArrayLike, NDArray
 from scipy.integrate import quad_vec
@@ -117,6 +116,8 @@ def zoh(A: ArrayLike, B: ArrayLike, dt: float) -> tuple[FloatArray, FloatArray]:
     B = _input_matrix(B, A.shape[0], "B")
     dt = _positive_scalar(dt, "dt")
     p, m = B.shape
+    import control  # on use only: importing it costs ~1.2 s
+
     sysc = control.ss(A, B, np.eye(p), np.zeros((p, m)))
     sysd = control.sample_system(sysc, dt, method="zoh")
     return np.asarray(sysd.A, dtype=float), np.asarray(sysd.B, dtype=float)

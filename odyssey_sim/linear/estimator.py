@@ -32,7 +32,6 @@ from __future__ import annotations
 from collections.abc import Mapping
 from dataclasses import dataclass
 
-import control
 import numpy as np
 from numpy.typing import ArrayLike, NDArray
 
@@ -133,6 +132,8 @@ def steady_state_gain(
     # on the clone, which the Riccati solver accepts, but a zero row of QN with a zero row of
     # A can make it singular)
     QN = Qd + 1e-18 * np.eye(n)
+    import control  # on use only: importing it costs ~1.2 s
+
     L, P, _ = control.dlqe(F, np.eye(n), H, QN, R)
     return np.asarray(L, dtype=float), np.asarray(P, dtype=float)
 

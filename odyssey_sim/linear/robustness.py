@@ -17,7 +17,6 @@ from __future__ import annotations
 import math
 from dataclasses import dataclass
 
-import control
 import numpy as np
 from numpy.typing import ArrayLike, NDArray
 from scipy.optimize import brentq, minimize_scalar
@@ -304,6 +303,8 @@ def loop_margins(
     m = B_.shape[1]
     w = _frequency_grid(A_, dt) if omega is None else np.asarray(omega, dtype=float)
     sys_dt = 0 if dt is None else dt
+    import control  # on use only: importing it costs ~1.2 s
+
     gm, pm, wpc, wgc, dm, dgm, dpm = (np.empty(m) for _ in range(7))
     for j in range(m):
         others = [c for c in range(m) if c != j]
