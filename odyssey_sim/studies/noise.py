@@ -38,12 +38,14 @@ predicted ratio shows how much that matters.
 
 from __future__ import annotations
 
+from collections.abc import Callable
 from dataclasses import dataclass, field
+from typing import Any
 
 import numpy as np
 from scipy.linalg import solve_discrete_lyapunov
 
-from odyssey_sim.closed_loop.build import RunOptions, build_run
+from odyssey_sim.closed_loop.build import BuiltRun, RunOptions, build_run
 from odyssey_sim.closed_loop.estimation import (
     DEFAULT_DISTURBANCE_STD,
     ESTIMATORS,
@@ -237,6 +239,22 @@ def hover_start(scenario: Scenario) -> Scenario:
     )
 
 
+def measurement_run(
+    controller: Controller,
+    estimator: str,
+    scenario: Scenario,
+    duration: float,
+    seed: int = 0,
+    on_command: Callable[[Any], None] | None = None,
+) -> BuiltRun:
+    """The measured run, built (not started): :func:`hover_start` of ``scenario``, ``duration``
+    s, sensor noise and estimator seeded by ``seed``, ``on_command`` after every command."""
+    options = RunOptions(
+        scenario=hover_start(scenario), duration=duration, seed=seed, estimator=estimator
+    )
+    return build_run(controller, options, log=False, start_loop=False, on_command=on_command)
+
+
 def measure(
     controller: Controller,
     estimator: str,
@@ -268,10 +286,7 @@ def measure(
         w = disturbance_std * rng.standard_normal(2)
         sim.set_body_wrench((float(w[0]), 0.0, float(w[1])))
 
-    options = RunOptions(
-        scenario=hover_start(scenario), duration=duration, seed=seed, estimator=estimator
-    )
-    built = build_run(controller, options, log=False, start_loop=False, on_command=disturb)
+    built = measurement_run(controller, estimator, scenario, duration, seed, disturb)
     loop = built.loop
     h_box.append(float(controller.cycle_s) if lifted else loop.period)
     loop.start()
