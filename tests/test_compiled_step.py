@@ -1,4 +1,6 @@
-"""The numba-compiled step loop gives the same trajectory as ``Simulator.step``, bit for bit."""
+"""The numba-compiled step loop gives the same trajectory as the NumPy reference, bit for bit.
+
+The reference is ``Simulator(compiled=False).step`` (:meth:`Hydrodynamics.solve` every step)."""
 
 from __future__ import annotations
 
@@ -15,10 +17,9 @@ from odyssey_sim.interfaces import PlantCommand as KeyedCommand
 from odyssey_sim.interfaces import UnitCommand
 from odyssey_sim.plant import compiled_step
 from odyssey_sim.plant.hydrodynamics import HydroSwitches
+from odyssey_sim.plant.mjcf import IDEAL_ACTUATORS
 from odyssey_sim.plant.simulator import Simulator, StepLog
 from odyssey_sim.registry import make_controller
-
-pytest.importorskip("numba", reason="numba is not installed (optional compiled step loop)")
 
 
 def _drive(sim: Simulator, step, every: int) -> StepLog:
@@ -54,9 +55,10 @@ def _drive(sim: Simulator, step, every: int) -> StepLog:
     ],
 )
 def test_same_trajectory_bitwise(current, hydro, every) -> None:
-    ref = Simulator(current=current, hydro=hydro)
+    ref = Simulator(current=current, hydro=hydro, compiled=False)
+    assert not ref.compiled
     log_ref = _drive(ref, ref.step, every)
-    sim = Simulator(current=current, hydro=hydro)  # the stepper runs the simulator's own loop
+    sim = Simulator(current=current, hydro=hydro, compiled=False)
     stepper = compiled_step.CompiledStepper(sim)
     log = _drive(sim, stepper.step, every)
     assert log.rows == log_ref.rows > 0
@@ -88,7 +90,8 @@ def test_two_units_bitwise() -> None:
         return np.concatenate((sim.data.qpos, sim.data.qvel, sim.data.act))
 
     np.testing.assert_array_equal(
-        drive(Simulator("odyssey4-twin", compiled=True)), drive(Simulator("odyssey4-twin"))
+        drive(Simulator("odyssey4-twin", compiled=True)),
+        drive(Simulator("odyssey4-twin", compiled=False)),
     )
 
 
@@ -165,7 +168,7 @@ def test_compiled_option_checked() -> None:
 
 
 def test_bad_nsteps_refused() -> None:
-    stepper = compiled_step.CompiledStepper(Simulator())
+    stepper = compiled_step.CompiledStepper(Simulator(compiled=False))
     with pytest.raises(ValueError, match="nsteps"):
         stepper.step(-1)
 
@@ -185,5 +188,42 @@ def test_surface_vessel_restoring_matches() -> None:
         sim.step(1000)
         return np.concatenate((sim.data.qpos, sim.data.qvel))
 
-    plain, fast = drive(Simulator("csad")), drive(Simulator("csad", compiled=True))
+    plain = drive(Simulator("csad", compiled=False))
+    fast = drive(Simulator("csad", compiled=True))
     np.testing.assert_array_equal(fast, plain)
+
+
+def test_feedback_without_compiled_loop_bitwise() -> None:
+    """``step_compiled`` on a simulator without the compiled loop evaluates the same law by
+    its Python reference: the same commands and trajectory, bit for bit."""
+    ctrl = make_controller("direct-lqr")
+    fb = ctrl.linear_feedback()
+
+    def run(sim: Simulator) -> tuple[np.ndarray, np.ndarray]:
+        sim = Simulator(ideal_wrench=True, compiled=sim)
+        sim.reset(np.array([0.5, -0.3, 0.1, 0.0, 0.05, 0.0]))
+        ids = [sim.model.actuator(IDEAL_ACTUATORS[a]).id for a in fb.axes]
+        fast = compiled_step.FeedbackRun(np.array(fb.K), fb.limit, ids, 1200)
+        log = StepLog(sim.model, 1200)
+        assert sim.step_compiled(1000, log, fast) == 1000
+        return fast.out[: fast.row], log.qpos[: log.rows]
+
+    out_c, q_c = run(True)
+    out_p, q_p = run(False)
+    np.testing.assert_array_equal(out_c, out_p)
+    np.testing.assert_array_equal(q_c, q_p)
+
+
+def test_coefficients_record_by_name() -> None:
+    """The loop's coefficients are one record whose fields are read by name."""
+    sim = Simulator(current=(0.2, -0.1), compiled=False)
+    rec = compiled_step.coefficients(sim.hydro)[0]
+    h = sim.hydro
+    np.testing.assert_array_equal(rec["added_mass"], h.m_added)
+    np.testing.assert_array_equal(rec["linear_damping"], h.d_linear)
+    np.testing.assert_array_equal(rec["quadratic_damping"], h.d_quadratic)
+    np.testing.assert_array_equal(rec["current"], h.current_world_mj)
+    np.testing.assert_array_equal(rec["fins"][: rec["n_fins"]], np.array(h.fins))
+    assert rec["m_total_inv"] == h.m_total_inv.ctypes.data
+    assert (rec["added_mass_on"], rec["damping_on"], rec["buoyancy_on"]) == (1, 1, 1)
+    assert rec["restoring_on"] == 0

@@ -192,14 +192,14 @@ def test_tumbling_impulse_is_conserved_in_mujoco():
 
 
 def test_energy_test_has_teeth_mujoco_without_munk_terms():
-    """The same MuJoCo run with the Munk/Coriolis terms removed breaks energy conservation."""
-    sim = vacuum_sim()
+    """The same MuJoCo run with the Munk/Coriolis terms removed breaks energy conservation
+    (on the NumPy reference step, whose wrench is replaced)."""
+    sim = odyssey_simulator(P, hydro=INERTIA_ONLY, thrust_lag=False, compiled=False)
+    sim.model.opt.gravity[:] = 0.0
     no_munk = Hydrodynamics(
         sim.model, sim.vehicle.hull, switches=HydroSwitches(False, False, False, False)
     )  # wrench without any added-mass term
-    hydro = sim.hydro
-    hydro.wrench = no_munk.wrench  # keep the added-mass inertia, drop its velocity terms
-    hydro.apply = lambda data: data.qfrc_applied.__setitem__(slice(None), hydro.solve(data)[1])
+    sim.hydro._wrench = no_munk._wrench  # keep the added-mass inertia, drop its velocity terms
     drift = rel_drift(energy(tumble_mujoco(sim)))
     print(f"MuJoCo without Munk terms: energy drift {100 * drift:.1f} %")
     assert drift > 0.05

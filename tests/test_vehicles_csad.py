@@ -156,12 +156,10 @@ def test_csad_energy_is_conserved_and_the_test_has_teeth():
         sim = Simulator("csad", thrust_lag=False, hydro=INERTIA_ONLY, timestep=dt)
         sim.model.opt.gravity[:] = 0.0
         drifts.append(energy_drift(tumble(sim, NU_CSAD), m))
-    bad = csad_sim(hydro=INERTIA_ONLY, timestep=0.001)
+    bad = csad_sim(hydro=INERTIA_ONLY, timestep=0.001, compiled=False)  # the NumPy reference
     bad.model.opt.gravity[:] = 0.0
     no_munk = Hydrodynamics(bad.model, bad.vehicle.hull, switches=HydroSwitches(*(False,) * 4))
-    hydro = bad.hydro
-    hydro.wrench = no_munk.wrench
-    hydro.apply = lambda data: data.qfrc_applied.__setitem__(slice(None), hydro.solve(data)[1])
+    bad.hydro._wrench = no_munk._wrench
     drift_bad = energy_drift(tumble(bad, NU_CSAD), m)
     print(f"CSAD energy drift {drifts} (2 ms, 1 ms); without Munk terms {drift_bad:.3f}")
     assert drifts[0] < 0.03

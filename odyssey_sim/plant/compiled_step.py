@@ -1,59 +1,87 @@
-"""The plant step loop compiled with numba, calling MuJoCo's C API directly.
+"""The plant step loop compiled with numba, calling MuJoCo's C API directly (the default path).
 
-One Python call runs ``K`` physics steps of exactly the loop of
+One call runs ``K`` physics steps of exactly the loop of
 :meth:`odyssey_sim.plant.simulator.Simulator.step`::
 
     drive rate commands (slew clip)  ->  mj_step1  ->  mj_fwdActuation
         ->  hydrodynamic generalized force into qfrc_applied  ->  mj_step2  [-> log row]
 
-with the same floating-point operations in the same order as :meth:`Drive.rate` of every unit
-and the
-generated ``Hydrodynamics.apply`` (coefficients passed in as arrays, entries that the generated
-code drops zeroed the same way), so the trajectory is the same bit for bit
-(``tests/test_compiled_step.py``).
+with the same floating-point operations in the same order as the NumPy reference
+(:meth:`Drive.rate` of every unit, :meth:`Hydrodynamics.wrench` and :meth:`Hydrodynamics.solve`),
+so the trajectory is the same bit for bit (``tests/test_compiled_step.py``). The numba source is
+:mod:`odyssey_sim.plant.step_kernel`, split into one helper per piece of the reference; it takes
+the vehicle's coefficients as one structure (:data:`COEFFICIENTS`, a NumPy record), where the
+MuJoCo fields live (:data:`VIEWS`) and this call's inputs and outputs (:data:`CALL`).
 
 MuJoCo is reached through the wheel's own shared library (``libmujoco.so.*`` next to the
-bindings, loaded process-wide so numba links ``mj_step1`` & co. by symbol name), with the
+bindings, loaded process-wide so the loop links ``mj_step1`` & co. by symbol name), with the
 ``mjModel*`` / ``mjData*`` pointers of ``MjModel._address`` / ``MjData._address``; every field
-the loop touches (``ctrl``, ``qpos``, ``qvel``, ``xmat``, ``qfrc_*``, ``actuator_force``,
-warning counters) is passed as the NumPy view the bindings give, so no struct offsets are hard-
-coded. ``d.time`` has no array view: the loop keeps its own copy advanced by ``+= timestep``
-after each ``mj_step2``, the same operation MuJoCo's integrator performs (checked against
-``d.time`` after every call).
+the loop touches is addressed through the NumPy view the bindings give, so no struct offsets
+are hard-coded. ``d.time`` has no array view: the loop keeps its own copy advanced by ``+=
+timestep`` after each ``mj_step2``, the same operation MuJoCo's integrator performs (checked
+against ``d.time`` after every call).
 
 Optionally the loop also evaluates a linear state feedback before every step
 (:class:`FeedbackRun`, ``u = sat(-K x)`` on the paper state), so a continuous-time linear
 controller such as direct LQR runs with no Python call per physics step.
 
+Loading (why a run pays almost nothing for the compiled loop)
+-------------------------------------------------------------
+numba's own cache loads through numba's dispatcher: importing numba (~0.2 s) and building its
+typing and target registries on the first call (~0.3 s) cost a process ~0.5 s before the first
+step, which made a process's first compiled run 2-8x slower than the next ones. Here the loop is
+compiled once as a C function (``numba.cfunc``) and its machine code (an object file) is cached
+by this module; a later process maps it with llvmlite alone and calls it through :mod:`ctypes`
+(~5 ms, no numba import). The cache file is checked (a SHA-256 of its code, and a key of the
+kernel source, record layouts, numba/llvmlite/Python versions and host CPU) before use: a
+corrupt, stale, unreadable or unwritable cache means a recompile (one warning line when the
+result cannot be saved), and when the loop cannot be compiled at all the simulator steps with
+the NumPy reference instead (one warning line). Cache folder: ``$NUMBA_CACHE_DIR/odyssey_sim``
+when that variable is set, else ``__pycache__`` next to this module, else the user's cache
+folder.
+
 Limits: a MuJoCo *error* (not a warning) inside the loop would unwind through compiled frames
-(none occurs for this model). The machine code is cached on disk by numba (``cache=True``):
-~2.5 s to compile in the first process, a fraction of that to load in later ones. This module
-imports without numba: :data:`AVAILABLE` is then ``False`` and :class:`CompiledStepper` raises
-:class:`ImportError` naming the missing package.
+(none occurs for this model). The loop holds the GIL while it runs.
 """
 
 from __future__ import annotations
 
+import ctypes
 import glob
+import hashlib
+import importlib.metadata
 import importlib.util
+import json
+import logging
 import os
+import platform
+import sys
+import tempfile
 
 import mujoco
 import numpy as np
 
 from odyssey_sim.errors import InputError
 
-#: numba is an optional dependency (``pip install "odyssey-sim[fast]"``), imported on first use
-#: only: importing it costs ~0.5 s, which a plain run must not pay.
+#: Whether the compiled loop can be used: numba (a core dependency) is installed. A process
+#: pays for it only when a compiled simulator is built (~5 ms from the cache).
 AVAILABLE = importlib.util.find_spec("numba") is not None
 
 __all__ = [
     "AVAILABLE",
+    "CALL",
+    "COEFFICIENTS",
     "CompiledStepper",
     "FeedbackRun",
-    "hydro_coefficients",
+    "KernelUnavailable",
+    "VIEWS",
+    "coefficients",
+    "load_kernel",
+    "loaded",
     "mujoco_library_path",
 ]
+
+_LOG = logging.getLogger(__name__)
 
 #: Warnings that mean a blow-up (MuJoCo resets the data on them); same set as the simulator.
 _BAD_WARNINGS = (
@@ -61,6 +89,91 @@ _BAD_WARNINGS = (
     int(mujoco.mjtWarning.mjWARN_BADQPOS),
     int(mujoco.mjtWarning.mjWARN_BADQVEL),
 )
+#: Most fin pairs a hull may have in the compiled loop's coefficient record.
+MAX_FINS = 8
+
+_f8, _i8 = np.float64, np.int64
+#: The vehicle's hydrodynamic coefficients, MuJoCo body frame (one record per simulator).
+COEFFICIENTS = np.dtype(
+    [
+        ("added_mass", _f8, (6, 6)),  # M_A (zeros with added mass off)
+        ("linear_damping", _f8, (6, 6)),
+        ("quadratic_damping", _f8, (6,)),
+        ("restoring", _f8, (6, 3)),  # columns (Z, phi, theta) of FLIP6 G (surface vessel)
+        ("fins", _f8, (MAX_FINS, 3)),  # (1/2 rho S C_La, 1/2 rho S C_D, x_f) per fin pair
+        ("center_of_buoyancy", _f8, (3,)),
+        ("current", _f8, (3,)),  # world frame
+        ("buoyancy", _f8),
+        ("m_total_inv", _i8),  # address of the (nv, nv) inverse of M_b + M_A
+        ("n_fins", _i8),
+        ("added_mass_on", _i8),
+        ("damping_on", _i8),
+        ("buoyancy_on", _i8),
+        ("restoring_on", _i8),
+    ],
+    align=True,
+)
+#: Addresses of the MuJoCo fields (and drive indices) the loop touches (one per simulator).
+VIEWS = np.dtype(
+    [
+        (name, _i8)
+        for name in (
+            "model",
+            "data",
+            "ctrl",
+            "qpos",
+            "qvel",
+            "hull_xmat",
+            "qfrc_actuator",
+            "qfrc_passive",
+            "qfrc_bias",
+            "qfrc_applied",
+            "actuator_force",
+            "external_wrench",
+            "scratch",
+            "drives",
+            "hinges",
+            "nq",
+            "nv",
+            "nu",
+            "n_units",
+        )
+    ]
+    + [("warnings", _i8, (3,))],
+    align=True,
+)
+#: One call: inputs (steps, time, drive commands, log and feedback buffers) and results.
+CALL = np.dtype(
+    [
+        ("nsteps", _i8),
+        ("t", _f8),
+        ("dt", _f8),
+        ("servo_mode", _i8),
+        ("servo_par", _i8),
+        ("log_on", _i8),
+        ("log_every", _i8),
+        ("log_rows", _i8),
+        ("log_pending", _i8),
+        ("log_t", _i8),
+        ("log_qpos", _i8),
+        ("log_qvel", _i8),
+        ("log_force", _i8),
+        ("fb_on", _i8),
+        ("fb_rows", _i8),
+        ("fb_gain", _i8),
+        ("fb_limit", _f8),
+        ("fb_ctrl", _i8),
+        ("fb_out", _i8),
+        ("fb_row", _i8),
+        ("fb_bad", _i8),
+        ("done", _i8),
+    ],
+    align=True,
+)
+
+
+class KernelUnavailable(RuntimeError):
+    """The compiled loop could neither be loaded from the cache nor compiled."""
 
 
 def mujoco_library_path() -> str:
@@ -75,64 +188,220 @@ def mujoco_library_path() -> str:
     return found[-1]
 
 
-def _dense(matrix: np.ndarray) -> np.ndarray:
-    """``matrix`` with the entries zeroed that the generated ``apply`` drops (``_lin``)."""
-    out = np.array(matrix, dtype=float)
-    scale = float(np.abs(out).max()) if out.size else 0.0
-    if scale > 0:
-        out[np.abs(out) <= 1e-14 * scale] = 0.0
-    else:
-        out[:] = 0.0
-    return np.ascontiguousarray(out)
+def _address(array: np.ndarray) -> int:
+    if not (array.flags.c_contiguous or array.ndim == 0):
+        raise ValueError("the compiled loop needs C-contiguous arrays")
+    return int(array.ctypes.data)
 
 
-def hydro_coefficients(hydro) -> dict[str, np.ndarray]:
-    """The coefficient arrays of a :class:`~odyssey_sim.plant.hydrodynamics.Hydrodynamics`,
-    in the form the compiled loop takes (MuJoCo body frame)."""
+def coefficients(hydro) -> np.ndarray:
+    """The :data:`COEFFICIENTS` record of a :class:`~odyssey_sim.plant.hydrodynamics.Hydrodynamics`
+    (a 1-element array; it refers to ``hydro.m_total_inv``, which must stay alive)."""
     sw = hydro.switches
-    fins = np.array(hydro.fins, dtype=float).reshape(-1, 3)
+    if len(hydro.fins) > MAX_FINS:
+        raise KernelUnavailable(f"the compiled loop takes at most {MAX_FINS} fin pairs")
+    rec = np.zeros(1, dtype=COEFFICIENTS)
+    r = rec[0]
+    r["added_mass"] = hydro.m_added
+    r["linear_damping"] = hydro.d_linear
+    r["quadratic_damping"] = hydro.d_quadratic
     restoring = sw.buoyancy and hydro.restoring_mj is not None
-    flags = np.array(
-        [sw.added_mass, sw.damping, len(fins) > 0, sw.buoyancy, restoring], dtype=np.int64
-    )
-    scal = np.array([hydro.buoyancy_force, *hydro.cb_mj, *hydro.current_world_mj], dtype=float)
-    return {
-        "flags": flags,
-        "scalars": scal,
-        "fins": np.ascontiguousarray(fins),
-        "restoring": _dense(hydro.restoring_mj) if restoring else np.zeros((6, 3)),
-        "m_added": _dense(hydro.m_added),
-        "m_added_c": _dense(hydro.m_added[:, :3]),
-        "d_linear": _dense(hydro.d_linear),
-        "d_quadratic": np.ascontiguousarray(hydro.d_quadratic, dtype=float),
-        "m_total_inv": _dense(hydro.m_total_inv),
-    }
+    if restoring:
+        r["restoring"] = hydro.restoring_mj
+    for k, fin in enumerate(hydro.fins):
+        r["fins"][k] = fin
+    r["n_fins"] = len(hydro.fins)
+    r["center_of_buoyancy"] = hydro.cb_mj
+    r["current"] = hydro.current_world_mj
+    r["buoyancy"] = hydro.buoyancy_force
+    r["m_total_inv"] = _address(hydro.m_total_inv)
+    r["added_mass_on"] = sw.added_mass
+    r["damping_on"] = sw.damping
+    r["buoyancy_on"] = sw.buoyancy
+    r["restoring_on"] = restoring
+    return rec
 
 
-def _build_kernel():
-    """The compiled loop (:mod:`odyssey_sim.plant.step_kernel`, imported on first use)."""
-    from odyssey_sim.plant import step_kernel
+# ---- loading: machine code from our cache, else compiled once by numba ------------------------
+_KERNEL = None  # the ctypes function, once loaded
+_ENGINE = None  # keeps the mapped machine code alive
+_WARNED = False
+_CFUNC = ctypes.PYFUNCTYPE(ctypes.c_int64, ctypes.c_void_p, ctypes.c_void_p, ctypes.c_void_p)
+_MAGIC = b"odyssey-sim step kernel 1\n"
 
-    return step_kernel.run
 
-
-_KERNEL = None
+def _warn_once(message: str) -> None:
+    global _WARNED
+    if not _WARNED:
+        _WARNED = True
+        _LOG.warning("odyssey-sim: %s", message)
 
 
 def loaded() -> bool:
-    """Whether this process has already compiled or loaded the loop (no cost to use it)."""
+    """Whether this process has already loaded the loop (no cost to use it)."""
     return _KERNEL is not None
 
 
-def _kernel():
+def _kernel_source() -> bytes:
+    spec = importlib.util.find_spec("odyssey_sim.plant.step_kernel")
+    with open(spec.origin, "rb") as fh:
+        return fh.read()
+
+
+def _cache_key(llvm) -> str:
+    parts = [
+        _kernel_source(),
+        repr((COEFFICIENTS.descr, VIEWS.descr, CALL.descr)).encode(),
+        importlib.metadata.version("numba").encode(),
+        importlib.metadata.version("llvmlite").encode(),
+        sys.version.encode(),
+        platform.machine().encode(),
+        llvm.get_host_cpu_name().encode(),
+        llvm.get_host_cpu_features().flatten().encode(),
+        os.path.basename(mujoco_library_path()).encode(),
+    ]
+    return hashlib.sha256(b"\0".join(parts)).hexdigest()
+
+
+def _cache_dirs() -> list[str]:
+    env = os.environ.get("NUMBA_CACHE_DIR")
+    if env:
+        return [os.path.join(env, "odyssey_sim")]
+    user = os.environ.get("XDG_CACHE_HOME") or os.path.join(os.path.expanduser("~"), ".cache")
+    return [
+        os.path.join(os.path.dirname(os.path.abspath(__file__)), "__pycache__"),
+        os.path.join(user, "odyssey-sim"),
+    ]
+
+
+def _read_cache(path: str, key: str) -> tuple[str, bytes] | None:
+    """``(symbol, object code)`` of a valid cache file, else None (missing, corrupt, stale)."""
+    try:
+        with open(path, "rb") as fh:
+            blob = fh.read()
+        if not blob.startswith(_MAGIC):
+            return None
+        header, _, code = blob[len(_MAGIC) :].partition(b"\n")
+        meta = json.loads(header)
+        if meta.get("key") != key or meta.get("sha256") != hashlib.sha256(code).hexdigest():
+            return None
+        return str(meta["symbol"]), code
+    except (OSError, ValueError, KeyError, TypeError, AttributeError):
+        return None
+
+
+def _write_cache(folder: str, name: str, key: str, symbol: str, code: bytes) -> None:
+    """Write atomically (temp file + rename); raises OSError when the folder refuses it."""
+    os.makedirs(folder, exist_ok=True)
+    header = json.dumps({"key": key, "symbol": symbol, "sha256": hashlib.sha256(code).hexdigest()})
+    fd, tmp = tempfile.mkstemp(prefix=".step_kernel-", dir=folder)
+    try:
+        with os.fdopen(fd, "wb") as fh:
+            fh.write(_MAGIC + header.encode() + b"\n" + code)
+        os.chmod(tmp, 0o644)  # readable like the bytecode next to it (mkstemp makes 0600)
+        os.replace(tmp, os.path.join(folder, name))
+    except BaseException:
+        try:
+            os.unlink(tmp)
+        except OSError:
+            pass
+        raise
+
+
+def _stand_ins() -> dict[str, object]:
+    """Symbols numba's C-function wrapper refers to on paths the loop never takes (error
+    reporting, reference counts of NumPy-owned arrays). The loop runs with the GIL held, so
+    acquiring it is a no-op; numba, when imported, registers its own (equivalent) ones."""
+    noop = ctypes.CFUNCTYPE(None, ctypes.c_void_p)(lambda _p: None)
+    names = ("numba_gil_ensure", "numba_gil_release", "NRT_MemInfo_call_dtor")
+    return {name: noop for name in names}
+
+
+_KEEP: list[object] = []  # ctypes callbacks registered with LLVM stay alive
+
+
+def _map_object(llvm, symbol: str, code: bytes):
+    """Map cached machine code into the process with llvmlite; returns the ctypes function."""
+    global _ENGINE
+    for name, fn in _stand_ins().items():
+        if not llvm.address_of_symbol(name):
+            _KEEP.append(fn)
+            llvm.add_symbol(name, ctypes.cast(fn, ctypes.c_void_p).value)
+    tm = llvm.Target.from_default_triple().create_target_machine()
+    engine = llvm.create_mcjit_compiler(llvm.parse_assembly(""), tm)
+    engine.add_object_file(llvm.ObjectFileRef.from_data(code))
+    engine.finalize_object()
+    address = engine.get_function_address(symbol)
+    if not address:
+        raise KernelUnavailable(f"cached step loop has no symbol {symbol}")
+    _ENGINE = engine
+    return _CFUNC(address)
+
+
+def _compile(llvm) -> tuple[str, bytes | None, object]:
+    """Compile with numba: ``(symbol, object code or None, ctypes function)``."""
+    try:
+        from odyssey_sim.plant import step_kernel
+
+        cf = step_kernel.build()
+    except Exception as exc:  # numba missing, or a compile error
+        raise KernelUnavailable(f"cannot compile the step loop ({exc})") from exc
+    _KEEP.append(cf)
+    try:  # numba's own target machine and final module: the code numba just mapped
+        lib = cf._library
+        code = bytes(lib._codegen._tm.emit_object(lib._final_module))
+    except Exception:  # a numba without these internals: usable, not cacheable
+        code = None
+    return cf.native_name, code, _CFUNC(cf.address)
+
+
+def load_kernel():
+    """The compiled loop as a ctypes function ``run(Coefficients*, Views*, Call*) -> steps``:
+    mapped from the cache, else compiled (and cached). Raises :class:`KernelUnavailable`."""
     global _KERNEL
-    if _KERNEL is None:
-        if not AVAILABLE:
-            raise ImportError(
-                "odyssey_sim.plant.compiled_step needs numba (pip install 'numba>=0.68')"
+    if _KERNEL is not None:
+        return _KERNEL
+    if not AVAILABLE:
+        raise KernelUnavailable("the compiled step loop needs numba (pip install 'numba>=0.68')")
+    import llvmlite.binding as llvm
+
+    llvm.initialize_native_target()
+    llvm.initialize_native_asmprinter()
+    llvm.load_library_permanently(mujoco_library_path())
+    key = _cache_key(llvm)
+    name = f"step_kernel-{key[:24]}.bin"
+    folders = _cache_dirs()
+    for folder in folders:
+        found = _read_cache(os.path.join(folder, name), key)
+        if found is not None:
+            try:
+                _KERNEL = _map_object(llvm, *found)
+                return _KERNEL
+            except Exception:  # unusable despite its checksum: recompile
+                pass
+    symbol, code, fn = _compile(llvm)
+    if code is None:
+        _warn_once("the compiled step loop cannot be cached with this numba; compiled per process")
+    else:
+        errors = []
+        for folder in folders:
+            try:
+                _write_cache(folder, name, key, symbol, code)
+                break
+            except OSError as exc:
+                errors.append(f"{folder}: {exc.strerror or exc}")
+        else:
+            _warn_once(
+                "cannot save the compiled step loop (" + "; ".join(errors) + "); it is "
+                "compiled again in every process"
             )
-        _KERNEL = _build_kernel()
+    _KERNEL = fn
     return _KERNEL
+
+
+def note_fallback(reason: Exception) -> None:
+    """One warning line: the simulator steps with the NumPy reference (same run, slower)."""
+    _warn_once(f"{reason}; stepping with the NumPy reference instead (same results, slower)")
 
 
 class CompiledStepper:
@@ -141,42 +410,56 @@ class CompiledStepper:
     It reads the simulator's current command (servo reference, rate, command time) and
     hydrodynamic coefficients at each :meth:`step` call, so it can be interleaved with
     ``sim.apply_command``, ``sim.set_body_wrench`` and ``sim.reset``. Same signature and
-    divergence behaviour as ``Simulator.step``.
+    divergence behaviour as ``Simulator.step``. Raises :class:`KernelUnavailable` when the loop
+    can be neither loaded nor compiled.
     """
 
     def __init__(self, sim) -> None:
         self.sim = sim
-        self._run = _kernel()
+        self._run = load_kernel()
         m, d = sim.model, sim.data
-        self._m_ptr = int(m._address)
-        self._d_ptr = int(d._address)
-        self._coef = hydro_coefficients(sim.hydro)
-        self._xmat = d.xmat  # (nbody, 9) view
-        self._bad = np.array(_BAD_WARNINGS, dtype=np.int64)
+        hydro = sim.hydro
+        self._coef = coefficients(hydro)
+        self._hydro = hydro  # owns m_total_inv and external_wrench, addressed by the records
+        self._scratch = np.zeros(24 + 2 * m.nv)
         self._drives = np.array([u.drive_id for u in sim.units], dtype=np.int64)
         self._hinges = np.array([u.qpos for u in sim.units], dtype=np.int64)
-        self._empty2 = np.empty((0, 0))
-        self._empty1 = np.empty(0)
-        self._no_ids = np.empty(0, dtype=np.int64)
+        self._mode = np.zeros(len(sim.units), dtype=np.int64)
+        self._par = np.zeros((len(sim.units), 5))
+        self._xmat = d.xmat  # (nbody, 9) view
+        self._warn = d.warning.number  # strided int32 view of the warning counters
+        views = np.zeros(1, dtype=VIEWS)
+        v = views[0]
+        v["model"], v["data"] = int(m._address), int(d._address)
+        for field in ("ctrl", "qpos", "qvel", "qfrc_actuator", "qfrc_passive", "qfrc_bias"):
+            v[field] = _address(getattr(d, field))
+        v["qfrc_applied"] = _address(d.qfrc_applied)
+        v["actuator_force"] = _address(d.actuator_force)
+        v["hull_xmat"] = _address(d.xmat[hydro.hull_id])
+        v["external_wrench"] = _address(hydro.external_wrench)
+        v["scratch"] = _address(self._scratch)
+        v["drives"], v["hinges"] = _address(self._drives), _address(self._hinges)
+        v["nq"], v["nv"], v["nu"], v["n_units"] = m.nq, m.nv, m.nu, len(sim.units)
+        base = int(self._warn.ctypes.data)
+        stride = int(self._warn.strides[0])
+        v["warnings"] = [base + stride * w for w in _BAD_WARNINGS]
+        self._views = views
+        self._call = np.zeros(1, dtype=CALL)
+        self._empty = np.zeros((1, 1))
+        self._no_ids = np.zeros(1, dtype=np.int64)
 
-    def _servo(self) -> tuple[np.ndarray, np.ndarray]:
+    def _servo(self) -> None:
         """Per unit: the drive's mode (0 rate, 1 angle ramp) and its parameters."""
-        drives = [u.drive for u in self.sim.units]
-        mode = np.array([int(dr.angle_ref is not None) for dr in drives], dtype=np.int64)
-        par = np.array(
-            [
-                [
-                    0.0 if dr.angle_ref is None else dr.angle_ref,
-                    dr.rate_ref,
-                    dr.t_cmd,
-                    dr.kp,
-                    dr.limit,
-                ]
-                for dr in drives
-            ],
-            dtype=float,
-        ).reshape(len(drives), 5)
-        return mode, par
+        for k, u in enumerate(self.sim.units):
+            dr = u.drive
+            self._mode[k] = int(dr.angle_ref is not None)
+            self._par[k] = (
+                0.0 if dr.angle_ref is None else dr.angle_ref,
+                dr.rate_ref,
+                dr.t_cmd,
+                dr.kp,
+                dr.limit,
+            )
 
     def step(self, nsteps: int = 1, log=None, feedback: FeedbackRun | None = None) -> int:
         """Advance ``nsteps`` physics steps (see :meth:`Simulator.step`); return the steps done.
@@ -188,74 +471,41 @@ class CompiledStepper:
         if isinstance(nsteps, bool) or not isinstance(nsteps, (int, np.integer)) or nsteps < 0:
             raise InputError(f"nsteps must be an integer >= 0, got {nsteps!r}")
         sim = self.sim
-        d, c = sim.data, self._coef
-        mode, par = self._servo()
+        d = sim.data
+        self._servo()
+        call = self._call
+        k = call[0]
+        k["nsteps"], k["t"], k["dt"] = int(nsteps), float(d.time), sim.dt
+        k["servo_mode"], k["servo_par"] = _address(self._mode), _address(self._par)
         if log is None:
-            log_on, every, rows, pending = False, 1, 0, 0
-            lt, lq, lv, lf = self._empty1, self._empty2, self._empty2, self._empty2
+            k["log_on"], k["log_every"], k["log_rows"], k["log_pending"] = 0, 1, 0, 0
         else:
-            log_on, every, rows, pending = True, log.every, log.rows, log.pending
-            lt, lq, lv, lf = log.t, log.qpos, log.qvel, log.force
-            if rows + (pending + nsteps) // every > lt.shape[0]:
+            if log.rows + (log.pending + nsteps) // log.every > log.t.shape[0]:
                 raise InputError("the step log is too small for this many steps")
+            k["log_on"], k["log_every"] = 1, log.every
+            k["log_rows"], k["log_pending"] = log.rows, log.pending
+            k["log_t"], k["log_qpos"] = _address(log.t), _address(log.qpos)
+            k["log_qvel"], k["log_force"] = _address(log.qvel), _address(log.force)
         if feedback is None:
-            fb = (False, self._empty2, 0.0, self._no_ids, self._empty2, 0)
+            k["fb_on"] = 0
         else:
             if feedback.row + nsteps > feedback.out.shape[0]:
                 raise InputError("the feedback log is too small for this many steps")
-            fb = (True, feedback.gain, feedback.limit, feedback.ctrl, feedback.out, feedback.row)
-        t0 = float(d.time)
-        done, rows, pending, t_end, fb_row, fb_bad = self._run(
-            self._m_ptr,
-            self._d_ptr,
-            int(nsteps),
-            t0,
-            sim.dt,
-            self._drives,
-            self._hinges,
-            int(sim.hydro.hull_id),
-            mode,
-            par,
-            d.ctrl,
-            d.qpos,
-            d.qvel,
-            self._xmat,
-            d.qfrc_actuator,
-            d.qfrc_passive,
-            d.qfrc_bias,
-            d.qfrc_applied,
-            d.actuator_force,
-            d.warning.number,
-            self._bad,
-            sim.hydro.external_wrench,
-            c["flags"],
-            c["scalars"],
-            c["fins"],
-            c["restoring"],
-            c["m_added"],
-            c["m_added_c"],
-            c["d_linear"],
-            c["d_quadratic"],
-            c["m_total_inv"],
-            log_on,
-            every,
-            rows,
-            pending,
-            lt,
-            lq,
-            lv,
-            lf,
-            *fb,
-        )
+            k["fb_on"], k["fb_rows"] = 1, feedback.gain.shape[0]
+            k["fb_gain"], k["fb_limit"] = _address(feedback.gain), feedback.limit
+            k["fb_ctrl"], k["fb_out"] = _address(feedback.ctrl), _address(feedback.out)
+            k["fb_row"] = feedback.row
+        done = int(self._run(self._coef.ctypes.data, self._views.ctypes.data, call.ctypes.data))
         if log is not None:
-            log.rows, log.pending = int(rows), int(pending)
+            log.rows, log.pending = int(k["log_rows"]), int(k["log_pending"])
         if feedback is not None:
-            feedback.row, feedback.bad = int(fb_row), bool(fb_bad)
+            feedback.row, feedback.bad = int(k["fb_row"]), bool(k["fb_bad"])
         sim._check_divergence()
         # MuJoCo advances d.time by the same "+= timestep" the loop mirrors
+        t_end = float(k["t"])
         if done == nsteps and d.time != t_end:
             raise RuntimeError(f"compiled step lost time sync: {d.time!r} vs {t_end!r}")
-        return int(done)
+        return done
 
 
 class FeedbackRun:
@@ -274,7 +524,7 @@ class FeedbackRun:
         if self.gain.ndim != 2 or self.gain.shape[1] != 6:
             raise InputError(f"feedback gain must be (r, 6), got shape {self.gain.shape}")
         self.limit = float(limit)
-        self.ctrl = np.asarray(ctrl_ids, dtype=np.int64)
+        self.ctrl = np.ascontiguousarray(ctrl_ids, dtype=np.int64)
         if self.ctrl.shape != (self.gain.shape[0],):
             raise InputError("feedback needs one actuator index per gain row")
         self.out = np.zeros((int(capacity), self.gain.shape[0]))

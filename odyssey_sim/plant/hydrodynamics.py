@@ -140,12 +140,13 @@ class Hydrodynamics:
         m_added_full = np.zeros((self.nv, self.nv))
         m_added_full[:6, :6] = m_a
         self.m_added_full = m_added_full
-        self.m_total_inv = np.linalg.inv(m_body + m_added_full)
+        #: ``(M_b + M_A)^-1``, its round-off entries (<= 1e-14 of the largest, standing for
+        #: exact zeros) set to zero
+        self.m_total_inv = _without_roundoff(np.linalg.inv(m_body + m_added_full))
         self.m_locked_inv = np.linalg.inv((m_body + m_added_full)[:6, :6])
         #: External body wrench [force; moment] at the CG, MuJoCo body frame (N, N m): a
         #: disturbance that, unlike ``xfrc_applied``, the added-mass inertia acts on too.
         self.external_wrench = np.zeros(6)
-        self._apply_fast = _compile_apply(self)
 
     @staticmethod
     def _body_mass_matrix(model: mujoco.MjModel) -> np.ndarray:
@@ -174,35 +175,52 @@ class Hydrodynamics:
         pos : world position of the CG (MuJoCo frame, m); only the waterplane restoring of a
             surface vessel uses it (default: at the equilibrium height).
         """
+        v_r = np.asarray(v_body, dtype=float) - _rot_t(rot, self.current_world_mj)
+        return self._wrench(rot, v_r, np.asarray(w_body, dtype=float), pos, np.zeros(6))
+
+    def _wrench(
+        self,
+        rot: np.ndarray,
+        v_r: np.ndarray,
+        w_body: np.ndarray,
+        pos: np.ndarray | None,
+        g: np.ndarray,
+    ) -> np.ndarray:
+        """:meth:`wrench` added to ``g`` (in place), from the relative velocity ``v_r``.
+
+        Every sum runs in a fixed order (:func:`_matvec`, the cross products written out by
+        ``np.cross``) so that the compiled loop (:mod:`odyssey_sim.plant.step_kernel`,
+        ``hydro_wrench``) reproduces it bit for bit.
+        """
         sw = self.switches
-        v_r = v_body - rot.T @ self.current_world_mj
         nu_r = np.concatenate((v_r, w_body))
-        g = np.zeros(6)
+        ma = self.m_added
         if sw.added_mass:
-            mom = self.m_added @ nu_r
+            mom = _matvec(ma, nu_r)
             p_lin, h_ang = mom[:3], mom[3:]
             # -C_A(nu_r) nu_r and -M_A [ -w x v_r ; 0 ] (rotation of the body frame)
             g[:3] -= np.cross(w_body, p_lin)
             g[3:] -= np.cross(w_body, h_ang) + np.cross(v_r, p_lin)
-            g += self.m_added[:, :3] @ np.cross(w_body, v_r)
+            c = np.cross(w_body, v_r)
+            g += ma[:, 0] * c[0] + ma[:, 1] * c[1] + ma[:, 2] * c[2]
         if sw.damping:
-            g -= self.d_linear @ nu_r + self.d_quadratic * np.abs(nu_r) * nu_r
+            g -= _matvec(self.d_linear, nu_r) + self.d_quadratic * np.abs(nu_r) * nu_r
         for lift_gain, drag_gain, fin_x in self.fins:
             # MuJoCo z up: local fin heave velocity w_f = v_z + (w x r_f)_z = v_z - x_f w_y
             w_f = v_r[2] - fin_x * w_body[1]
             f_z = -(lift_gain * abs(v_r[0]) + drag_gain * abs(w_f)) * w_f
             g[2] += f_z
-            g[4] += -fin_x * f_z
+            g[4] -= fin_x * f_z
         if sw.buoyancy:
             f_b = self.buoyancy_force * rot[2, :]  # R^T (0, 0, B)
             g[:3] += f_b
             g[3:] += np.cross(self.cb_mj, f_b)
         if sw.buoyancy and self.restoring_mj is not None:
             heave = 0.0 if pos is None else -float(pos[2])
-            eta = np.array(
-                [heave, np.arctan2(rot[2, 1], rot[2, 2]), np.arcsin(np.clip(rot[2, 0], -1, 1))]
-            )
-            g -= self.restoring_mj @ eta
+            phi = math.atan2(rot[2, 1], rot[2, 2])
+            theta = math.asin(min(1.0, max(-1.0, rot[2, 0])))
+            r = self.restoring_mj
+            g -= r[:, 0] * heave + r[:, 1] * phi + r[:, 2] * theta
         return g
 
     def solve(
@@ -210,147 +228,62 @@ class Hydrodynamics:
     ) -> tuple[np.ndarray, np.ndarray]:
         """Generalized acceleration with added mass as inertia, and the matching applied force.
 
-        Reference implementation with NumPy (readable; :meth:`apply` is the fast scalar twin,
-        tested against this). Needs ``qfrc_actuator``, ``qfrc_passive``, ``qfrc_bias`` and
-        ``xmat`` up to date (after ``mj_step1`` + ``mj_fwdActuation``, or ``mj_forward``).
-        Returns ``(qacc, qfrc_applied)``. With ``lock_assembly`` the hinge acceleration is held
-        at zero (the servo as a rigid lock: the assembly's inertia then moves with the hull).
+        The NumPy reference of the step (readable; used to linearize, and by :meth:`apply`):
+        the compiled loop is its twin, bit for bit. Needs ``qfrc_actuator``, ``qfrc_passive``,
+        ``qfrc_bias`` and ``xmat`` up to date (after ``mj_step1`` + ``mj_fwdActuation``, or
+        ``mj_forward``). Returns ``(qacc, qfrc_applied)``. With ``lock_assembly`` the hinge
+        acceleration is held at zero (the servo as a rigid lock: the assembly's inertia then
+        moves with the hull).
         """
         rot = data.xmat[self.hull_id].reshape(3, 3)
         qvel = data.qvel
-        g = self.wrench(rot, rot.T @ qvel[:3], qvel[3:6], data.qpos[:3]) + self.external_wrench
+        v_r = _rot_t(rot, qvel[:3] - self.current_world_mj)
+        g = self._wrench(rot, v_r, qvel[3:6].copy(), data.qpos[:3], self.external_wrench.copy())
         f_mj = data.qfrc_actuator + data.qfrc_passive - data.qfrc_bias
         rhs = f_mj.copy()
-        rhs[:3] = rot.T @ f_mj[:3]
+        rhs[:3] = _rot_t(rot, f_mj[:3])
         rhs[:6] += g
         if lock_assembly:
             acc_body = np.zeros(self.nv)
             acc_body[:6] = self.m_locked_inv @ rhs[:6]
         else:
-            acc_body = self.m_total_inv @ rhs
-        qfrc = -self.m_added_full @ acc_body
-        qfrc[:6] += g
-        qfrc[:3] = rot @ qfrc[:3]
+            acc_body = _matvec(self.m_total_inv, rhs)
+        qfrc = np.zeros(self.nv)
+        q = g - _matvec(self.m_added, acc_body[:6])
+        qfrc[:3] = _rot(rot, q[:3])
+        qfrc[3:6] = q[3:]
         qacc = acc_body.copy()
-        qacc[:3] = rot @ acc_body[:3]
+        qacc[:3] = _rot(rot, acc_body[:3])
         return qacc, qfrc
 
     def apply(self, data: mujoco.MjData) -> None:
-        """Write this step's hydrodynamic generalized force into ``data.qfrc_applied``.
-
-        Same mathematics as :meth:`solve`, run by straight-line scalar code generated once in
-        :func:`_compile_apply` with this vehicle's coefficients inlined: for 3- and 6-vectors
-        NumPy's per-call overhead (``np.cross`` alone costs ~10 us) would dominate the step.
-        """
-        self._apply_fast(data)
+        """Write this step's hydrodynamic generalized force into ``data.qfrc_applied`` (the
+        NumPy reference, :meth:`solve`; the compiled loop does the same in machine code)."""
+        data.qfrc_applied[:] = self.solve(data)[1]
 
 
-def _lin(matrix: np.ndarray, row: int, names: tuple[str, ...]) -> str:
-    """Source of ``sum_j matrix[row, j] * names[j]`` over the non-zero entries."""
-    scale = float(np.abs(matrix).max()) if matrix.size else 0.0
-    terms = [
-        f"({float(c)!r}) * {names[j]}"
-        for j, c in enumerate(matrix[row])
-        if abs(c) > 1e-14 * scale and scale > 0
-    ]
-    return " + ".join(terms) if terms else "0.0"
+def _without_roundoff(matrix: np.ndarray) -> np.ndarray:
+    """``matrix`` with the entries of at most 1e-14 times its largest magnitude set to 0."""
+    out = np.array(matrix, dtype=float)
+    scale = float(np.abs(out).max()) if out.size else 0.0
+    out[np.abs(out) <= 1e-14 * scale] = 0.0
+    return out
 
 
-def _compile_apply(h: Hydrodynamics):
-    """Generate the scalar fast path of :meth:`Hydrodynamics.apply` for ``h``'s coefficients."""
-    sw = h.switches
-    nu = ("ur", "vr", "wr", "wx", "wy", "wz")
-    lines = [
-        "def apply(data):",
-        f"    r00, r01, r02, r10, r11, r12, r20, r21, r22 = data.xmat[{h.hull_id}].tolist()",
-        "    qv = data.qvel.tolist()",
-        "    vx, vy, vz, wx, wy, wz = qv[0], qv[1], qv[2], qv[3], qv[4], qv[5]",
-        "    dx = vx - ({!r}); dy = vy - ({!r}); dz = vz - ({!r})".format(
-            *(float(c) for c in h.current_world_mj)
-        ),
-        "    ur = r00 * dx + r10 * dy + r20 * dz",
-        "    vr = r01 * dx + r11 * dy + r21 * dz",
-        "    wr = r02 * dx + r12 * dy + r22 * dz",
-        "    g0, g1, g2, g3, g4, g5 = ext.tolist()",
-    ]
-    ma = h.m_added
-    if sw.added_mass:
-        for i, name in enumerate(("px", "py", "pz", "hx", "hy", "hz")):
-            lines.append(f"    {name} = {_lin(ma, i, nu)}")
-        lines += [
-            "    g0 -= wy * pz - wz * py",
-            "    g1 -= wz * px - wx * pz",
-            "    g2 -= wx * py - wy * px",
-            "    g3 -= (wy * hz - wz * hy) + (vr * pz - wr * py)",
-            "    g4 -= (wz * hx - wx * hz) + (wr * px - ur * pz)",
-            "    g5 -= (wx * hy - wy * hx) + (ur * py - vr * px)",
-            "    c0 = wy * wr - wz * vr; c1 = wz * ur - wx * wr; c2 = wx * vr - wy * ur",
-        ]
-        for i in range(6):
-            lines.append(f"    g{i} += {_lin(ma[:, :3], i, ('c0', 'c1', 'c2'))}")
-    if sw.damping:
-        for i in range(6):
-            dq = float(h.d_quadratic[i])
-            lines.append(
-                f"    g{i} -= {_lin(h.d_linear, i, nu)} + ({dq!r}) * abs({nu[i]}) * {nu[i]}"
-            )
-    for lift_gain, drag_gain, fin_x in h.fins:
-        lines += [
-            f"    wf = wr - ({fin_x!r}) * wy",
-            f"    fz = -(({lift_gain!r}) * abs(ur) + ({drag_gain!r}) * abs(wf)) * wf",
-            "    g2 += fz",
-            f"    g4 -= ({fin_x!r}) * fz",
-        ]
-    if sw.buoyancy:
-        b = float(h.buoyancy_force)
-        bx, by, bz = (float(c) for c in h.cb_mj)
-        lines += [
-            f"    fbx = ({b!r}) * r20; fby = ({b!r}) * r21; fbz = ({b!r}) * r22",
-            "    g0 += fbx; g1 += fby; g2 += fbz",
-            f"    g3 += ({by!r}) * fbz - ({bz!r}) * fby",
-            f"    g4 += ({bz!r}) * fbx - ({bx!r}) * fbz",
-            f"    g5 += ({bx!r}) * fby - ({by!r}) * fbx",
-        ]
-    if sw.buoyancy and h.restoring_mj is not None:
-        lines += [
-            "    ez = -data.qpos[2]",
-            "    ephi = atan2(r21, r22)",
-            "    eth = asin(min(1.0, max(-1.0, r20)))",
-        ]
-        for i in range(6):
-            lines.append(f"    g{i} -= {_lin(h.restoring_mj, i, ('ez', 'ephi', 'eth'))}")
-    nv = h.nv
-    lines += [
-        "    act = data.qfrc_actuator.tolist()",
-        "    pas = data.qfrc_passive.tolist()",
-        "    bias = data.qfrc_bias.tolist()",
-    ]
-    for i in range(nv):
-        lines.append(f"    f{i} = act[{i}] + pas[{i}] - bias[{i}]")
-    lines += [
-        "    b0 = r00 * f0 + r10 * f1 + r20 * f2 + g0",
-        "    b1 = r01 * f0 + r11 * f1 + r21 * f2 + g1",
-        "    b2 = r02 * f0 + r12 * f1 + r22 * f2 + g2",
-        "    b3 = f3 + g3; b4 = f4 + g4; b5 = f5 + g5",
-    ]
-    for i in range(6, nv):
-        lines.append(f"    b{i} = f{i}")
-    rhs = tuple(f"b{i}" for i in range(nv))
-    for i in range(nv):
-        lines.append(f"    a{i} = {_lin(h.m_total_inv, i, rhs)}")
-    acc = tuple(f"a{i}" for i in range(6))
-    for i in range(6):
-        lines.append(f"    q{i} = g{i} - ({_lin(ma, i, acc)})")
-    rest = ", 0.0" * (nv - 6)
-    lines += [
-        "    data.qfrc_applied[:] = ("
-        "r00 * q0 + r01 * q1 + r02 * q2, r10 * q0 + r11 * q1 + r12 * q2, "
-        f"r20 * q0 + r21 * q1 + r22 * q2, q3, q4, q5{rest})",
-    ]
-    namespace: dict[str, object] = {
-        "ext": h.external_wrench,
-        "atan2": math.atan2,
-        "asin": math.asin,
-    }
-    exec("\n".join(lines), namespace)  # noqa: S102 - generated from our own coefficients
-    return namespace["apply"]
+def _matvec(matrix: np.ndarray, x: np.ndarray) -> np.ndarray:
+    """``matrix @ x`` with each row summed left to right from 0.0 (BLAS sums in its own order,
+    which a compiled loop could not reproduce bit for bit)."""
+    out = np.zeros(matrix.shape[0])
+    for j in range(matrix.shape[1]):
+        out += matrix[:, j] * x[j]
+    return out
+
+
+def _rot(rot: np.ndarray, v: np.ndarray) -> np.ndarray:
+    """``rot @ v`` (3-vector) summed left to right."""
+    return rot[:, 0] * v[0] + rot[:, 1] * v[1] + rot[:, 2] * v[2]
+
+
+def _rot_t(rot: np.ndarray, v: np.ndarray) -> np.ndarray:
+    """``rot.T @ v`` (3-vector) summed left to right."""
+    return rot[0] * v[0] + rot[1] * v[1] + rot[2] * v[2]

@@ -36,7 +36,8 @@ import numpy as np
 
 from odyssey_sim.conventions import FLIP, pitch_quat_mj, quat_to_rotation
 from odyssey_sim.errors import DivergenceError, InputError
-from odyssey_sim.interfaces import Measurement, PlantCommand
+from odyssey_sim.interfaces import LinearFeedback, Measurement, PlantCommand
+from odyssey_sim.plant import compiled_step
 from odyssey_sim.plant.compiled_step import CompiledStepper
 from odyssey_sim.plant.drive import Drive
 from odyssey_sim.plant.hydrodynamics import Hydrodynamics, HydroSwitches
@@ -193,9 +194,11 @@ class Simulator:
         velocity servo, the stiffest term, becomes unconditionally stable, so 10-20 ms steps
         stay stable; the split hydrodynamic step works with either). Convergence of both:
         ``benchmarks/bench_timestep.py``.
-    compiled : run :meth:`step`'s loop compiled (:mod:`odyssey_sim.plant.compiled_step`, needs
-        the optional numba; the same trajectory bit for bit, ~3x faster, ~2 s to compile once
-        per process).
+    compiled : run :meth:`step`'s loop compiled (:mod:`odyssey_sim.plant.compiled_step`: the
+        same trajectory bit for bit as the NumPy reference, ~10x faster; ~5 ms to load from its
+        cache, ~3 s to compile the first time). ``None`` (default): whenever numba is installed
+        (:data:`~odyssey_sim.plant.compiled_step.AVAILABLE`). When the loop can be neither
+        loaded nor compiled the simulator steps with the NumPy reference (one warning line).
     """
 
     def __init__(
@@ -208,7 +211,7 @@ class Simulator:
         hydro: HydroSwitches | None = None,
         ideal_wrench: bool = False,
         mjcf_path: str | Path | None = None,
-        compiled: bool = False,
+        compiled: bool | None = None,
         integrator: str = "euler",
     ) -> None:
         self.vehicle = get_vehicle(vehicle)
@@ -243,7 +246,16 @@ class Simulator:
         self._ideal = (
             tuple(self.model.actuator(n).id for n in IDEAL_ACTUATORS) if ideal_wrench else ()
         )
-        self._compiled = CompiledStepper(self) if compiled else None
+        if compiled is None:
+            compiled = compiled_step.AVAILABLE
+        elif not isinstance(compiled, bool):
+            raise InputError(f"compiled must be True, False or None, got {compiled!r}", "compiled")
+        self._compiled: CompiledStepper | None = None
+        if compiled:
+            try:
+                self._compiled = CompiledStepper(self)
+            except compiled_step.KernelUnavailable as exc:
+                compiled_step.note_fallback(exc)
         self.reset()
 
     # ---- state ----------------------------------------------------------------------------
@@ -495,19 +507,42 @@ class Simulator:
             log.drop_after_reset(first_row)
             raise
 
+    @property
+    def compiled(self) -> bool:
+        """Whether :meth:`step` runs the compiled loop (else the NumPy reference)."""
+        return self._compiled is not None
+
     def step_compiled(self, nsteps: int, log: StepLog | None, feedback) -> int:
-        """:meth:`step` through the compiled loop with a linear state feedback evaluated before
-        every step (:class:`~odyssey_sim.plant.compiled_step.FeedbackRun`); needs
-        ``compiled=True``. Returns the steps done."""
-        if self._compiled is None:
-            raise InputError("step_compiled needs a Simulator built with compiled=True")
+        """:meth:`step` with a linear state feedback evaluated before every step
+        (:class:`~odyssey_sim.plant.compiled_step.FeedbackRun`), inside the compiled loop (or,
+        on a simulator without it, by its reference :meth:`LinearFeedback.evaluate` in Python:
+        the same commands bit for bit). Returns the steps done."""
         first_row = None if log is None else log.rows
         try:
-            return self._compiled.step(nsteps, log, feedback)
+            if self._compiled is not None:
+                return self._compiled.step(nsteps, log, feedback)
+            return self._step_feedback(nsteps, log, feedback)
         except DivergenceError:
             if log is not None:
                 log.drop_after_reset(first_row)
             raise
+
+    def _step_feedback(self, nsteps: int, log: StepLog | None, feedback) -> int:
+        """:meth:`step_compiled` without the compiled loop: the reference, one step a call."""
+        law = LinearFeedback(K=tuple(map(tuple, feedback.gain)), limit=feedback.limit, axes=())
+        ctrl, ids = self.data.ctrl, feedback.ctrl.tolist()
+        feedback.bad = False
+        for done in range(nsteps):
+            u = law.evaluate(self.paper_state())
+            feedback.out[feedback.row] = u
+            for i, v in zip(ids, u, strict=True):
+                ctrl[i] = v
+            if not all(map(math.isfinite, u)):
+                feedback.bad = True  # a non-finite command ends the run before it is applied
+                return done
+            feedback.row += 1
+            self.step(1, log)
+        return nsteps
 
     def _check_divergence(self) -> None:
         """Raise on MuJoCo's bad-state warnings or a non-finite state.

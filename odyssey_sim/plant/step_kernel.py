@@ -1,10 +1,23 @@
-"""The numba kernel of :mod:`odyssey_sim.plant.compiled_step` (imported only on first use).
+"""The numba source of the compiled step loop (:mod:`odyssey_sim.plant.compiled_step`).
 
-Importing this module imports numba (~0.5 s) and loads MuJoCo's shared library process-wide so
-the kernel links ``mj_step1``, ``mj_fwdActuation`` and ``mj_step2`` by symbol name
-(``ExternalFunction``). Being a module-level function with no closure, numba caches its
-machine code on disk (``cache=True``): compiled once (~3 s), loaded by later processes. The
-loop and what it computes are documented in :mod:`odyssey_sim.plant.compiled_step`.
+Imported only to *compile* the loop (importing numba costs ~0.2 s, compiling ~3 s): a process
+that finds the machine code in the cache never imports this module or numba. :func:`build`
+compiles :func:`run` as a C-callable function (``numba.cfunc``) of three record pointers, the
+layouts of :mod:`odyssey_sim.plant.compiled_step`:
+
+* ``Coefficients`` — the vehicle's hydrodynamic coefficients, one structure;
+* ``Views`` — where the MuJoCo fields the loop touches live (addresses of the bindings' NumPy
+  views, so no struct offset is hard-coded), and the per-unit drive indices;
+* ``Call`` — this call's steps, time, drive commands, log and feedback; the loop writes its
+  results (steps done, rows, time, ...) back into it.
+
+The loop is split into the helpers below, each the twin of one piece of the NumPy reference
+(same floating-point operations in the same order, so the trajectory is the same bit for bit):
+:func:`drive_rates` (:meth:`Drive.rate`), :func:`feedback` (:meth:`LinearFeedback.evaluate` on
+:func:`~odyssey_sim.plant.state.paper_state`), :func:`hydro_wrench`
+(:meth:`Hydrodynamics.wrench`) and :func:`added_mass_solve` (:meth:`Hydrodynamics.solve`).
+MuJoCo's ``mj_step1``, ``mj_fwdActuation`` and ``mj_step2`` are linked by symbol name from the
+wheel's shared library, loaded process-wide.
 """
 
 from __future__ import annotations
@@ -13,10 +26,10 @@ import math
 
 import llvmlite.binding as llvm
 import numba
-import numpy as np
-from numba import types
+from numba import carray, types
+from numba.extending import intrinsic
 
-from odyssey_sim.plant.compiled_step import mujoco_library_path
+from odyssey_sim.plant.compiled_step import CALL, COEFFICIENTS, VIEWS, mujoco_library_path
 
 llvm.load_library_permanently(mujoco_library_path())
 _SIG = types.void(types.uint64, types.uint64)  # (const mjModel*, mjData*)
@@ -24,250 +37,303 @@ step1 = types.ExternalFunction("mj_step1", _SIG)
 fwd_actuation = types.ExternalFunction("mj_fwdActuation", _SIG)
 step2 = types.ExternalFunction("mj_step2", _SIG)
 
+_COEF = numba.from_dtype(COEFFICIENTS)
+_VIEWS = numba.from_dtype(VIEWS)
+_CALL = numba.from_dtype(CALL)
+#: ``int64 run(const Coefficients*, const Views*, Call*)``; returns the steps done.
+SIGNATURE = types.int64(types.CPointer(_COEF), types.CPointer(_VIEWS), types.CPointer(_CALL))
+_JIT = {"error_model": "numpy", "fastmath": False, "inline": "always"}
 
-@numba.njit(cache=True, fastmath=False, error_model="numpy")
-def run(  # noqa: PLR0913 - one flat signature for the compiled loop
-    m_ptr,
-    d_ptr,
-    nsteps,
-    t,
-    dt,
-    drives,
-    hinge_qpos,
-    hull,
-    servo_mode,
-    servo_par,
-    ctrl,
-    qpos,
-    qvel,
-    xmat,
-    qfrc_actuator,
-    qfrc_passive,
-    qfrc_bias,
-    qfrc_applied,
-    actuator_force,
-    warn_number,
-    bad_warnings,
-    ext,
-    flags,
-    scal,
-    fins,
-    rest,
-    ma,
-    ma_c,
-    dl,
-    dq,
-    minv,
-    log_on,
-    log_every,
-    log_rows,
-    log_pending,
-    log_t,
-    log_qpos,
-    log_qvel,
-    log_force,
-    fb_on,
-    fb_gain,
-    fb_limit,
-    fb_ctrl,
-    fb_out,
-    fb_row,
-):
-    nv = qvel.shape[0]
-    nq = qpos.shape[0]
-    nu_ = actuator_force.shape[0]
-    added, damping, fin, buoy = flags[0] != 0, flags[1] != 0, flags[2] != 0, flags[3] != 0
-    restoring = flags[4] != 0
-    b_force = scal[0]
-    bx, by, bz = scal[1], scal[2], scal[3]
-    cx, cy, cz = scal[4], scal[5], scal[6]
-    n_units = drives.shape[0]
-    warn0 = 0
-    for w in bad_warnings:
-        warn0 += warn_number[w]
-    nu_r = np.empty(6)
-    mom = np.empty(6)
-    g = np.empty(6)
-    b = np.empty(nv)
-    a = np.empty(nv)
-    rows = log_rows
-    pending = log_pending
-    done = 0
-    fb_bad = False
-    n_fb = fb_gain.shape[0]
-    xs = np.empty(6)
-    for _ in range(nsteps):
-        if fb_on:  # ---- LinearFeedback.evaluate on paper_state (same operation order) ----
-            w_, x_, y_, z_ = qpos[3], qpos[4], qpos[5], qpos[6]
-            n2 = w_ * w_ + x_ * x_ + y_ * y_ + z_ * z_
-            q20 = 2 * (x_ * z_ - w_ * y_) / n2
-            q21 = 2 * (y_ * z_ + w_ * x_) / n2
-            q22 = 1 - 2 * (x_ * x_ + y_ * y_) / n2
-            phi_ = math.atan2(q21, q22)
-            xs[0] = qpos[0]
-            xs[1] = -qpos[2]
-            xs[2] = -math.asin(min(1.0, max(-1.0, -q20)))
-            xs[3] = qvel[0]
-            xs[4] = -qvel[2]
-            xs[5] = -qvel[4] * math.cos(phi_) - -qvel[5] * math.sin(phi_)
-            sq = 0.0
+
+def _pointer_intrinsic(dtype):
+    """An intrinsic turning an int64 address into a typed pointer (for ``carray``)."""
+
+    @intrinsic
+    def as_pointer(typingctx, address):
+        sig = types.CPointer(dtype)(types.int64)
+
+        def codegen(context, builder, signature, args):
+            return builder.inttoptr(args[0], context.get_value_type(types.CPointer(dtype)))
+
+        return sig, codegen
+
+    return as_pointer
+
+
+_f64 = _pointer_intrinsic(types.float64)
+_i64 = _pointer_intrinsic(types.int64)
+_i32 = _pointer_intrinsic(types.int32)
+
+
+def f64(address, shape):
+    return carray(_f64(address), shape)
+
+
+def i64(address, shape):
+    return carray(_i64(address), shape)
+
+
+f64 = numba.njit(**_JIT)(f64)
+i64 = numba.njit(**_JIT)(i64)
+
+
+@numba.njit(**_JIT)
+def _i32_at(address):
+    return carray(_i32(address), (1,))[0]
+
+
+@numba.njit(**_JIT)
+def warnings_count(v):
+    """Sum of MuJoCo's bad-state warning counters (it resets the data when one rises)."""
+    total = 0
+    for k in range(3):
+        total += _i32_at(v.warnings[k])
+    return total
+
+
+@numba.njit(**_JIT)
+def drive_rates(v, k, ctrl, qpos):
+    """:meth:`odyssey_sim.plant.drive.Drive.rate` of every unit, written into ``ctrl``."""
+    drives = i64(v.drives, (v.n_units,))
+    hinges = i64(v.hinges, (v.n_units,))
+    mode = i64(k.servo_mode, (v.n_units,))
+    par = f64(k.servo_par, (v.n_units, 5))  # angle_ref, rate_ref, t_cmd, kp, limit
+    t = k.t
+    for u in range(v.n_units):
+        a_rate = par[u, 1]
+        if mode[u] == 0:
+            rate = a_rate
+        else:
+            ref = par[u, 0] + a_rate * (t - par[u, 2])
+            rate = a_rate + par[u, 3] * (ref - qpos[hinges[u]])
+        limit = par[u, 4]
+        if rate > limit:
+            rate = limit
+        elif rate < -limit:
+            rate = -limit
+        ctrl[drives[u]] = rate
+
+
+@numba.njit(**_JIT)
+def feedback(k, ctrl, qpos, qvel, xs):
+    """``u = sat(-K x)`` on the paper state (:class:`FeedbackRun`), into ``ctrl`` and the
+    feedback log; ``False`` for a non-finite command (then not applied)."""
+    n_fb = k.fb_rows
+    gain = f64(k.fb_gain, (n_fb, 6))
+    ids = i64(k.fb_ctrl, (n_fb,))
+    out = f64(k.fb_out + 8 * n_fb * k.fb_row, (n_fb,))
+    # odyssey_sim.plant.state._pose_terms (the entries the paper state uses)
+    w_, x_, y_, z_ = qpos[3], qpos[4], qpos[5], qpos[6]
+    n2 = w_ * w_ + x_ * x_ + y_ * y_ + z_ * z_
+    r20 = 2 * (x_ * z_ - w_ * y_) / n2
+    r21 = 2 * (y_ * z_ + w_ * x_) / n2
+    r22 = 1 - 2 * (x_ * x_ + y_ * y_) / n2
+    phi = math.atan2(r21, r22)
+    xs[0] = qpos[0]
+    xs[1] = -qpos[2]
+    xs[2] = -math.asin(min(1.0, max(-1.0, -r20)))
+    xs[3] = qvel[0]
+    xs[4] = -qvel[2]
+    xs[5] = -qvel[4] * math.cos(phi) - -qvel[5] * math.sin(phi)
+    # odyssey_sim.interfaces.LinearFeedback.evaluate
+    sq = 0.0
+    for i in range(n_fb):
+        s = 0.0
+        for j in range(6):
+            s += gain[i, j] * xs[j]
+        out[i] = -s
+        sq += s * s
+    limit = k.fb_limit
+    if limit > 0.0:
+        mag = math.sqrt(sq)
+        if mag > limit:
             for i in range(n_fb):
-                s = 0.0
-                for j in range(6):
-                    s += fb_gain[i, j] * xs[j]
-                fb_out[fb_row, i] = -s
-                sq += s * s
-            if fb_limit > 0.0:
-                mag = math.sqrt(sq)
-                if mag > fb_limit:
-                    for i in range(n_fb):
-                        fb_out[fb_row, i] = fb_out[fb_row, i] * (fb_limit / mag)
-            for i in range(n_fb):
-                v = fb_out[fb_row, i]
-                if not math.isfinite(v):
-                    fb_bad = True
-                ctrl[fb_ctrl[i]] = v
-            if fb_bad:  # a non-finite command ends the run before it is applied
-                break
-            fb_row += 1
-        # ---- Drive.rate of every unit; servo_par rows: angle_ref, rate_ref, t_cmd, kp, limit
-        for k in range(n_units):
-            a_ref = servo_par[k, 0]
-            a_rate = servo_par[k, 1]
-            t_cmd = servo_par[k, 2]
-            kp = servo_par[k, 3]
-            limit = servo_par[k, 4]
-            if servo_mode[k] == 0:
-                rate = a_rate
-            else:
-                ref = a_ref + a_rate * (t - t_cmd)
-                rate = a_rate + kp * (ref - qpos[hinge_qpos[k]])
-            if rate > limit:
-                rate = limit
-            elif rate < -limit:
-                rate = -limit
-            ctrl[drives[k]] = rate
-        step1(m_ptr, d_ptr)
-        fwd_actuation(m_ptr, d_ptr)
-        # ---- Hydrodynamics.apply (same operation order as the generated code) ----
-        r00 = xmat[hull, 0]
-        r01 = xmat[hull, 1]
-        r02 = xmat[hull, 2]
-        r10 = xmat[hull, 3]
-        r11 = xmat[hull, 4]
-        r12 = xmat[hull, 5]
-        r20 = xmat[hull, 6]
-        r21 = xmat[hull, 7]
-        r22 = xmat[hull, 8]
-        wx, wy, wz = qvel[3], qvel[4], qvel[5]
-        dx = qvel[0] - cx
-        dy = qvel[1] - cy
-        dz = qvel[2] - cz
-        ur = r00 * dx + r10 * dy + r20 * dz
-        vr = r01 * dx + r11 * dy + r21 * dz
-        wr = r02 * dx + r12 * dy + r22 * dz
-        nu_r[0] = ur
-        nu_r[1] = vr
-        nu_r[2] = wr
-        nu_r[3] = wx
-        nu_r[4] = wy
-        nu_r[5] = wz
+                out[i] = out[i] * (limit / mag)
+    ok = True
+    for i in range(n_fb):
+        if not math.isfinite(out[i]):
+            ok = False
+        ctrl[ids[i]] = out[i]
+    return ok
+
+
+@numba.njit(**_JIT)
+def matvec(m, x, rows, cols, out):
+    """``out = m x`` summed left to right from 0.0 (the reference's column accumulation)."""
+    for i in range(rows):
+        s = 0.0
+        for j in range(cols):
+            s += m[i, j] * x[j]
+        out[i] = s
+
+
+@numba.njit(**_JIT)
+def hydro_wrench(c, rot, qpos, qvel, ext, nu_r, g):
+    """:meth:`Hydrodynamics.wrench` plus the external wrench, into ``g`` (and ``nu_r``)."""
+    wx, wy, wz = qvel[3], qvel[4], qvel[5]
+    dx = qvel[0] - c.current[0]
+    dy = qvel[1] - c.current[1]
+    dz = qvel[2] - c.current[2]
+    ur = rot[0] * dx + rot[3] * dy + rot[6] * dz
+    vr = rot[1] * dx + rot[4] * dy + rot[7] * dz
+    wr = rot[2] * dx + rot[5] * dy + rot[8] * dz
+    nu_r[0], nu_r[1], nu_r[2], nu_r[3], nu_r[4], nu_r[5] = ur, vr, wr, wx, wy, wz
+    for i in range(6):
+        g[i] = ext[i]
+    ma = c.added_mass
+    if c.added_mass_on:
+        mom = nu_r[6:12]
+        matvec(ma, nu_r, 6, 6, mom)
+        px, py, pz, hx, hy, hz = mom[0], mom[1], mom[2], mom[3], mom[4], mom[5]
+        g[0] -= wy * pz - wz * py
+        g[1] -= wz * px - wx * pz
+        g[2] -= wx * py - wy * px
+        g[3] -= (wy * hz - wz * hy) + (vr * pz - wr * py)
+        g[4] -= (wz * hx - wx * hz) + (wr * px - ur * pz)
+        g[5] -= (wx * hy - wy * hx) + (ur * py - vr * px)
+        c0 = wy * wr - wz * vr
+        c1 = wz * ur - wx * wr
+        c2 = wx * vr - wy * ur
         for i in range(6):
-            g[i] = ext[i]
-        if added:
-            for i in range(6):
-                s = 0.0
-                for j in range(6):
-                    s += ma[i, j] * nu_r[j]
-                mom[i] = s
-            px, py, pz, hx, hy, hz = mom[0], mom[1], mom[2], mom[3], mom[4], mom[5]
-            g[0] -= wy * pz - wz * py
-            g[1] -= wz * px - wx * pz
-            g[2] -= wx * py - wy * px
-            g[3] -= (wy * hz - wz * hy) + (vr * pz - wr * py)
-            g[4] -= (wz * hx - wx * hz) + (wr * px - ur * pz)
-            g[5] -= (wx * hy - wy * hx) + (ur * py - vr * px)
-            c0 = wy * wr - wz * vr
-            c1 = wz * ur - wx * wr
-            c2 = wx * vr - wy * ur
-            for i in range(6):
-                g[i] += ma_c[i, 0] * c0 + ma_c[i, 1] * c1 + ma_c[i, 2] * c2
-        if damping:
-            for i in range(6):
-                s = 0.0
-                for j in range(6):
-                    s += dl[i, j] * nu_r[j]
-                g[i] -= s + dq[i] * abs(nu_r[i]) * nu_r[i]
-        if fin:
-            for k in range(fins.shape[0]):
-                fin_x = fins[k, 2]
-                wf = wr - fin_x * wy
-                fz = -(fins[k, 0] * abs(ur) + fins[k, 1] * abs(wf)) * wf
-                g[2] += fz
-                g[4] -= fin_x * fz
-        if buoy:
-            fbx = b_force * r20
-            fby = b_force * r21
-            fbz = b_force * r22
-            g[0] += fbx
-            g[1] += fby
-            g[2] += fbz
-            g[3] += by * fbz - bz * fby
-            g[4] += bz * fbx - bx * fbz
-            g[5] += bx * fby - by * fbx
-        if restoring:  # waterplane G: heave, roll, pitch from the floating equilibrium
-            ez = -qpos[2]
-            ephi = np.arctan2(r21, r22)
-            eth = np.arcsin(min(1.0, max(-1.0, r20)))
-            for i in range(6):
-                g[i] -= rest[i, 0] * ez + rest[i, 1] * ephi + rest[i, 2] * eth
-        f0 = qfrc_actuator[0] + qfrc_passive[0] - qfrc_bias[0]
-        f1 = qfrc_actuator[1] + qfrc_passive[1] - qfrc_bias[1]
-        f2 = qfrc_actuator[2] + qfrc_passive[2] - qfrc_bias[2]
-        b[0] = r00 * f0 + r10 * f1 + r20 * f2 + g[0]
-        b[1] = r01 * f0 + r11 * f1 + r21 * f2 + g[1]
-        b[2] = r02 * f0 + r12 * f1 + r22 * f2 + g[2]
-        for i in range(3, 6):
-            b[i] = (qfrc_actuator[i] + qfrc_passive[i] - qfrc_bias[i]) + g[i]
-        for i in range(6, nv):
-            b[i] = qfrc_actuator[i] + qfrc_passive[i] - qfrc_bias[i]
-        for i in range(nv):
-            s = 0.0
-            for j in range(nv):
-                s += minv[i, j] * b[j]
-            a[i] = s
-        q = mom  # reuse the buffer: mom is not needed any more
+            g[i] += ma[i, 0] * c0 + ma[i, 1] * c1 + ma[i, 2] * c2
+    if c.damping_on:
+        dl = c.linear_damping
+        dq = c.quadratic_damping
         for i in range(6):
             s = 0.0
             for j in range(6):
-                s += ma[i, j] * a[j]
-            q[i] = g[i] - s
-        qfrc_applied[0] = r00 * q[0] + r01 * q[1] + r02 * q[2]
-        qfrc_applied[1] = r10 * q[0] + r11 * q[1] + r12 * q[2]
-        qfrc_applied[2] = r20 * q[0] + r21 * q[1] + r22 * q[2]
-        qfrc_applied[3] = q[3]
-        qfrc_applied[4] = q[4]
-        qfrc_applied[5] = q[5]
-        for i in range(6, nv):
-            qfrc_applied[i] = 0.0
-        step2(m_ptr, d_ptr)
-        t += dt
+                s += dl[i, j] * nu_r[j]
+            g[i] -= s + dq[i] * abs(nu_r[i]) * nu_r[i]
+    fins = c.fins
+    for f in range(c.n_fins):
+        fin_x = fins[f, 2]
+        wf = wr - fin_x * wy
+        fz = -(fins[f, 0] * abs(ur) + fins[f, 1] * abs(wf)) * wf
+        g[2] += fz
+        g[4] -= fin_x * fz
+    if c.buoyancy_on:
+        b = c.buoyancy
+        bx, by, bz = c.center_of_buoyancy[0], c.center_of_buoyancy[1], c.center_of_buoyancy[2]
+        fbx = b * rot[6]
+        fby = b * rot[7]
+        fbz = b * rot[8]
+        g[0] += fbx
+        g[1] += fby
+        g[2] += fbz
+        g[3] += by * fbz - bz * fby
+        g[4] += bz * fbx - bx * fbz
+        g[5] += bx * fby - by * fbx
+    if c.restoring_on:  # waterplane G: heave, roll, pitch from the floating equilibrium
+        rest = c.restoring
+        ez = -qpos[2]
+        ephi = math.atan2(rot[7], rot[8])
+        eth = math.asin(min(1.0, max(-1.0, rot[6])))
+        for i in range(6):
+            g[i] -= rest[i, 0] * ez + rest[i, 1] * ephi + rest[i, 2] * eth
+
+
+@numba.njit(**_JIT)
+def added_mass_solve(c, v, rot, g, act, pas, bias, applied, b, a):
+    """:meth:`Hydrodynamics.solve`: ``qfrc_applied`` such that MuJoCo's acceleration solves
+    ``(M + J^T M_A J) qacc = f`` (``b``, ``a``: scratch of ``nv``)."""
+    nv = v.nv
+    minv = f64(c.m_total_inv, (nv, nv))
+    f0 = act[0] + pas[0] - bias[0]
+    f1 = act[1] + pas[1] - bias[1]
+    f2 = act[2] + pas[2] - bias[2]
+    b[0] = rot[0] * f0 + rot[3] * f1 + rot[6] * f2 + g[0]
+    b[1] = rot[1] * f0 + rot[4] * f1 + rot[7] * f2 + g[1]
+    b[2] = rot[2] * f0 + rot[5] * f1 + rot[8] * f2 + g[2]
+    for i in range(3, 6):
+        b[i] = (act[i] + pas[i] - bias[i]) + g[i]
+    for i in range(6, nv):
+        b[i] = act[i] + pas[i] - bias[i]
+    matvec(minv, b, nv, nv, a)
+    ma = c.added_mass
+    q = b  # reuse: b is not needed any more
+    for i in range(6):
+        s = 0.0
+        for j in range(6):
+            s += ma[i, j] * a[j]
+        q[i] = g[i] - s
+    applied[0] = rot[0] * q[0] + rot[1] * q[1] + rot[2] * q[2]
+    applied[1] = rot[3] * q[0] + rot[4] * q[1] + rot[5] * q[2]
+    applied[2] = rot[6] * q[0] + rot[7] * q[1] + rot[8] * q[2]
+    applied[3] = q[3]
+    applied[4] = q[4]
+    applied[5] = q[5]
+    for i in range(6, nv):
+        applied[i] = 0.0
+
+
+@numba.njit(**_JIT)
+def log_row(v, k, qpos, qvel, force):
+    r = k.log_rows
+    f64(k.log_t, (r + 1,))[r] = k.t
+    row_q = f64(k.log_qpos + 8 * v.nq * r, (v.nq,))
+    row_v = f64(k.log_qvel + 8 * v.nv * r, (v.nv,))
+    row_f = f64(k.log_force + 8 * v.nu * r, (v.nu,))
+    for i in range(v.nq):
+        row_q[i] = qpos[i]
+    for i in range(v.nv):
+        row_v[i] = qvel[i]
+    for i in range(v.nu):
+        row_f[i] = force[i]
+    k.log_rows = r + 1
+
+
+def run(coefficients, views, call):
+    """``Call.nsteps`` plant steps: [feedback ->] drives -> mj_step1 -> mj_fwdActuation ->
+    hydrodynamics -> mj_step2 [-> log row]; stops early on a MuJoCo reset or a non-finite
+    feedback command. Returns the steps done."""
+    c = carray(coefficients, (1,))[0]
+    v = carray(views, (1,))[0]
+    k = carray(call, (1,))[0]
+    nq, nv, nu = v.nq, v.nv, v.nu
+    ctrl = f64(v.ctrl, (nu,))
+    qpos = f64(v.qpos, (nq,))
+    qvel = f64(v.qvel, (nv,))
+    rot = f64(v.hull_xmat, (9,))
+    act = f64(v.qfrc_actuator, (nv,))
+    pas = f64(v.qfrc_passive, (nv,))
+    bias = f64(v.qfrc_bias, (nv,))
+    applied = f64(v.qfrc_applied, (nv,))
+    force = f64(v.actuator_force, (nu,))
+    ext = f64(v.external_wrench, (6,))
+    scratch = f64(v.scratch, (24 + 2 * nv,))
+    nu_r = scratch[0:12]
+    g = scratch[12:18]
+    xs = scratch[18:24]
+    b = scratch[24 : 24 + nv]
+    a = scratch[24 + nv : 24 + 2 * nv]
+    warn0 = warnings_count(v)
+    done = 0
+    k.fb_bad = 0
+    for _ in range(k.nsteps):
+        if k.fb_on:
+            if not feedback(k, ctrl, qpos, qvel, xs):
+                k.fb_bad = 1  # a non-finite command ends the run before it is applied
+                break
+            k.fb_row += 1
+        drive_rates(v, k, ctrl, qpos)
+        step1(v.model, v.data)
+        fwd_actuation(v.model, v.data)
+        hydro_wrench(c, rot, qpos, qvel, ext, nu_r, g)
+        added_mass_solve(c, v, rot, g, act, pas, bias, applied, b, a)
+        step2(v.model, v.data)
+        k.t += k.dt
         done += 1
-        warn = 0
-        for w in bad_warnings:
-            warn += warn_number[w]
-        if warn != warn0:  # MuJoCo reset the data: stop at the last good row
+        if warnings_count(v) != warn0:  # MuJoCo reset the data: stop at the last good row
             break
-        if log_on:
-            pending += 1
-            if pending == log_every:
-                log_t[rows] = t
-                for i in range(nq):
-                    log_qpos[rows, i] = qpos[i]
-                for i in range(nv):
-                    log_qvel[rows, i] = qvel[i]
-                for i in range(nu_):
-                    log_force[rows, i] = actuator_force[i]
-                rows += 1
-                pending = 0
-    return done, rows, pending, t, fb_row, fb_bad
+        if k.log_on:
+            k.log_pending += 1
+            if k.log_pending == k.log_every:
+                log_row(v, k, qpos, qvel, force)
+                k.log_pending = 0
+    k.done = done
+    return done
+
+
+def build():
+    """Compile :func:`run`; returns the numba ``cfunc`` (``.address``, ``._library``)."""
+    return numba.cfunc(SIGNATURE, error_model="numpy", fastmath=False)(run)
