@@ -1,6 +1,7 @@
 """Gymnasium environments (optional extra ``[rl]``): ``import odyssey_sim.envs`` registers
 ``OdysseyHover-v0`` (the default vehicle) and ``OdysseyHover-<vehicle>-v0`` for every
-registered vehicle, all :class:`~odyssey_sim.envs.hover.OdysseyHoverEnv`."""
+registered vehicle, all :class:`~odyssey_sim.envs.hover.OdysseyHoverEnv` on that vehicle and,
+unless ``scenario=`` is given, the vehicle's own default scenario (``surface-dp`` for csad)."""
 
 from __future__ import annotations
 
