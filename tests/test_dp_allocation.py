@@ -90,3 +90,59 @@ def test_twin_holds_station(allocation: str) -> None:
     r = run_closed_loop(c, "default", duration=20.0)
     assert not r.diverged
     assert all(v is not None for v in r.metrics["settling_time_s"].values())
+
+
+# ---- vehicles dp-allocation can or cannot use: one InputError line, never a NumPy error -------
+def _variant(name: str, **changes):
+    import dataclasses
+
+    from odyssey_sim.vehicles.catalog import get_vehicle
+
+    return dataclasses.replace(get_vehicle("odyssey4"), name=name, **changes)
+
+
+@pytest.mark.parametrize("vehicle", ["odyssey4", "odyssey4-twin", "csad"])
+def test_every_catalog_vehicle_gets_a_stable_vessel_loop(vehicle: str) -> None:
+    c = make_controller("dp-allocation", vehicle=vehicle)
+    A_cl = c.model.A - c.model.force_input @ c.basis @ c.K
+    assert np.max(np.linalg.eigvals(A_cl).real) < 0.0
+
+
+def test_a_vehicle_without_azimuth_units_is_refused_in_one_line() -> None:
+    """Odyssey IV without its vectored pair: the cross-body pair cannot push X, Z or pitch."""
+    from odyssey_sim.errors import InputError
+
+    spec = _variant("no-units", azimuth_units=())
+    with pytest.raises(InputError, match="^dofs X,Z,theta: no actuator of vehicle 'no-units'") as e:
+        make_controller("dp-allocation", vehicle=spec)
+    assert e.value.parameter == "dofs" and "\n" not in str(e.value)
+
+
+def test_a_vehicle_without_thrusters_is_refused_in_one_line() -> None:
+    from odyssey_sim.errors import InputError
+
+    spec = _variant("bare", azimuth_units=(), fixed_thrusters=())
+    for dofs in (None, "Y,psi", "all"):
+        with pytest.raises(InputError, match="no actuator of vehicle 'bare' acts on any"):
+            make_controller("dp-allocation", vehicle=spec, dofs=dofs)
+
+
+def test_only_fixed_thrusters_hold_what_they_reach() -> None:
+    """The cross-body pair alone holds sway and yaw (two thrusters, two DOFs: U = I)."""
+    spec = _variant("cross-only", azimuth_units=(), held_dofs=("Y", "psi"))
+    c = make_controller("dp-allocation", vehicle=spec)
+    assert c.basis.shape == (2, 2) and c.unit_names == ()
+    A_cl = c.model.A - c.model.force_input @ c.basis @ c.K
+    assert np.max(np.linalg.eigvals(A_cl).real) < 0.0
+    # the update law runs with no unit at all
+    from odyssey_sim.interfaces import Measurement
+
+    m = Measurement(
+        t=0.0,
+        state=np.zeros(6),
+        pose=np.array([0.0, 0.2, 0.0, 0.0, 0.0, 0.1]),
+        pose_rate=np.zeros(6),
+    )
+    cmd = c.update(m)
+    assert cmd.units == {} and set(cmd.fixed) == {"cross_bow", "cross_stern"}
+    assert any(abs(f) > 0 for f in cmd.fixed.values())
