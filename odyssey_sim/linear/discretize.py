@@ -37,7 +37,6 @@ from collections.abc import Callable, Sequence
 
 import numpy as np
 from numpy.typing import ArrayLike, NDArray
-from scipy.integrate import quad_vec
 from scipy.linalg import expm
 
 from odyssey_sim.errors import InputError
@@ -322,6 +321,8 @@ def rotating_zoh(
     w = _widths(widths, None)
     if not callable(alpha):
         raise InputError("alpha must be a callable alpha(t) -> angle (rad)")
+    from scipy.integrate import quad_vec  # on use only: importing it costs ~0.3 s
+
     ends = np.cumsum(w)
     starts = ends - w
     blocks = []
