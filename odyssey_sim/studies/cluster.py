@@ -37,7 +37,9 @@ futures complete.
 from __future__ import annotations
 
 import asyncio
+import concurrent.futures
 import contextlib
+import logging
 import socket
 import threading
 import time
@@ -138,6 +140,23 @@ def probe(address: str, *, name: str = "scheduler", timeout: float = CONNECT_TIM
 
 
 @contextlib.contextmanager
+def _quiet_logs() -> Iterator[None]:
+    """Dask's own loggers silenced: what goes wrong is reported once, in one line, by us (its
+    client logs a traceback at ERROR when the scheduler goes away)."""
+    names = ["distributed", "tornado", "asyncio"] + [
+        n for n in logging.root.manager.loggerDict if n.startswith(("distributed.", "tornado."))
+    ]
+    saved = {n: logging.getLogger(n).level for n in names}
+    for n in names:
+        logging.getLogger(n).setLevel(logging.CRITICAL + 1)
+    try:
+        yield
+    finally:
+        for n, level in saved.items():
+            logging.getLogger(n).setLevel(level)
+
+
+@contextlib.contextmanager
 def connect(
     scheduler: str, workers: int | None = None, *, name: str = "scheduler"
 ) -> Iterator[Any]:
@@ -177,10 +196,10 @@ def connect(
 
 
 def _lost(name: str, scheduler: str, exc: BaseException | None = None) -> WorkerError:
-    detail = f" ({type(exc).__name__}: {str(exc)[:80]})" if exc is not None and str(exc) else ""
+    text = " ".join(str(exc).split()) if exc is not None else ""
+    detail = f" ({type(exc).__name__}: {text[:80]})" if text else ""
     return WorkerError(
-        f"{name} {scheduler}: lost the connection to the Dask scheduler during the study"
-        f"{detail}"
+        f"{name} {scheduler}: lost the connection to the Dask scheduler during the study{detail}"
     )
 
 
@@ -209,7 +228,7 @@ def cluster_map(
     :data:`NO_WORKERS_S` or the scheduler gone: :class:`WorkerError`."""
     from distributed import wait
 
-    with connect(scheduler, workers, name=name) as client:
+    with _quiet_logs(), connect(scheduler, workers, name=name) as client:
         futures = client.map(_Job(fn), list(jobs), pure=False)
         pending = set(futures)
         idle_since: float | None = None
@@ -245,9 +264,9 @@ def cluster_map(
                     )
             try:
                 return client.gather(futures)
-            except (OSError, asyncio.CancelledError) as exc:
+            except (OSError, concurrent.futures.CancelledError) as exc:
                 raise _lost(name, scheduler, exc) from None
-        except (OSError, asyncio.CancelledError) as exc:  # CommClosedError is an OSError
+        except (OSError, concurrent.futures.CancelledError) as exc:  # CommClosedError: OSError
             raise _lost(name, scheduler, exc) from None
         finally:
             with contextlib.suppress(Exception):
