@@ -843,14 +843,15 @@ class _NaNAfter:
 
 
 @pytest.mark.parametrize("k", [0, 3])
-def test_nan_command_is_divergence_not_nan_metrics(k):
+def test_nan_command_is_the_controllers_error_not_nan_metrics(k):
+    """A non-finite command is the controller's failure (UserCodeError naming the call and
+    the time, CLI exit 3), not a plant divergence and never NaN metrics."""
     from odyssey_sim.closed_loop.runner import run_closed_loop
+    from odyssey_sim.errors import UserCodeError
 
-    r = run_closed_loop(_NaNAfter.make(k), "default", duration=2.0)
-    assert r.diverged
-    m = _strict_json(r.metrics)
-    assert m["diverged"] is True and m["peak_thrust_N"] is not None
-    assert np.all(np.isfinite(r.trajectory.state))
+    with pytest.raises(UserCodeError, match=r"'nan-after'.*update returned a non-finite") as e:
+        run_closed_loop(_NaNAfter.make(k), "default", duration=2.0)
+    assert e.value.time == pytest.approx(0.1 * k)
 
 
 # ---- interrupted runs leave nothing behind ------------------------------------------------------
