@@ -10,6 +10,7 @@ import subprocess
 import sys
 import textwrap
 
+import numpy as np
 import pytest
 from odyssey_plant import odyssey_command
 
@@ -132,3 +133,11 @@ def test_cli_exit_status_3_and_one_line(tmp_path):
         assert len(lines) == 1 and "Traceback" not in r.stderr, r.stderr
         assert what in lines[0] and "update" in lines[0] and "at t = " in lines[0], lines[0]
         assert not list(tmp_path.glob("*.rrd"))
+
+
+def test_numpy_thrust_vectors_are_numbers_too():
+    ok = Scripted(_unit(np.array([10.0, 10.0])))
+    r = run_closed_loop(ok, "default", duration=1.0)
+    assert not r.diverged and r.trajectory.thrust_cmd[-1, :2].tolist() == [10.0, 10.0]
+    with pytest.raises(UserCodeError, match="not a sequence of numbers"):
+        run_closed_loop(Scripted(_unit(np.ones((2, 1)))), "default", duration=1.0)

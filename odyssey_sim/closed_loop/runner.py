@@ -178,7 +178,10 @@ def _check_command(cmd: object) -> str | None:
     for name, uc in cmd.units.items():
         if not isinstance(uc, UnitCommand):
             return f"returned a unit command for {name!r} that is not a UnitCommand: {uc!r}"
-        if not isinstance(uc.thrust, (tuple, list)) or not all(_is_real(v) for v in uc.thrust):
+        seq = isinstance(uc.thrust, (tuple, list)) or (
+            isinstance(uc.thrust, np.ndarray) and uc.thrust.ndim == 1
+        )
+        if not seq or not all(_is_real(v) for v in uc.thrust):
             return f"returned thrust for unit {name!r} that is not a sequence of numbers: " + repr(
                 uc.thrust
             )
