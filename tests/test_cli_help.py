@@ -81,7 +81,7 @@ def test_light_constants_match_the_sources():
     from odyssey_sim.registry import list_controllers
     from odyssey_sim.studies.montecarlo import DEFAULT_CONTROLLERS
 
-    assert tuple(list_controllers()) == common.CONTROLLER_NAMES
+    assert common.controller_names() == tuple(list_controllers())
     # the robustness study's default set is the paper's three designs
     assert DEFAULT_CONTROLLERS == ("direct-lqr", "nonlinear-thruster", "split-zoh")
     assert common.DEFAULT_TIMESTEP == DEFAULT_TIMESTEP
@@ -98,7 +98,7 @@ def test_run_help_lists_names_and_defaults(capsys):
 
     assert cli.main(["run", "--help"]) == 0
     text = " ".join(capsys.readouterr().out.split())
-    for name in (*common.CONTROLLER_NAMES, *list_scenarios()):
+    for name in (*common.controller_names(), *list_scenarios()):
         assert name in text.replace("- ", "-"), name
     for default in (
         "(default: split-zoh)",

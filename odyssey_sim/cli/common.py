@@ -2,12 +2,15 @@
 
 Everything here is light (no MuJoCo, Rerun, matplotlib or python-control import), so that
 ``odyssey-sim CMD --help`` stays fast and works without a usable OpenGL or matplotlib backend.
-The names the help text lists (controllers, the default physics step) are therefore written
-here as constants; ``tests/test_cli_help.py`` pins them to the registry and the simulator.
+Controller names come from the registry (:func:`controller_names`) and every controller
+option's bounds from its config's ``option()`` metadata (the config checks them,
+:class:`odyssey_sim.interfaces.ControllerConfig`): neither is mirrored here. The default
+physics step and the runner's step limit are written here as constants (their owners import
+MuJoCo); ``tests/test_cli_help.py`` pins them to the simulator and the runner.
 
-Limits (:data:`LIMITS` and the ``MAX_*`` constants) bound every size a user can ask for, and
-are checked before any work starts, with a message that names the flag and the limit: an
-absurd request is refused in milliseconds instead of running for hours or eating the memory.
+The ``MAX_*`` constants bound every size of a run or study a user can ask for, and are checked
+before any work starts, with a message that names the flag and the limit: an absurd request is
+refused in milliseconds instead of running for hours or eating the memory.
 """
 
 from __future__ import annotations
@@ -20,13 +23,6 @@ from typing import Any
 from odyssey_sim import validation
 from odyssey_sim.errors import InputError
 
-#: Registered controller names (``odyssey_sim.registry.CONTROLLERS``; pinned by a test).
-CONTROLLER_NAMES: tuple[str, ...] = (
-    "direct-lqr",
-    "nonlinear-thruster",
-    "split-zoh",
-    "dp-allocation",
-)
 #: ``odyssey_sim.plant.simulator.DEFAULT_TIMESTEP`` (s; pinned by a test).
 DEFAULT_TIMESTEP = 0.002
 
@@ -37,15 +33,6 @@ MAX_STEPS = 2_000_000
 MAX_LOG_ROWS = 2_000_000
 #: Most physics steps of a whole study (sweep, robustness): ~1e9 steps is ~1 h on 2 cores.
 MAX_STUDY_STEPS = 1_000_000_000
-#: Longest cycle time (s): 40x the paper's longest (2.5 s); beyond it the discrete design
-#: overflows (``expm(A dt)``) long before it means anything.
-MAX_CYCLE_S = 100.0
-#: Most sub-intervals per cycle (split-ZOH ``--n``): the design costs one matrix exponential
-#: per sub-interval.
-MAX_SUBINTERVALS = 1000
-#: Largest split-ZOH input weight (--a, --b): 1e10 x the paper's a = 1e-4; at ~1e308 the
-#: design's weight matrix overflows (an eigenvalue solver error, not a message).
-MAX_WEIGHT = 1e6
 #: Longest physics step (s).
 MAX_TIMESTEP_S = 1.0
 #: Most Monte Carlo samples.
@@ -182,11 +169,19 @@ def scenario_or_vehicle_default(scenario: str | None, vehicle: Any) -> str:
     return scenario
 
 
+def controller_names() -> tuple[str, ...]:
+    """The registered controller names (:data:`odyssey_sim.registry.CONTROLLERS`, light to
+    import: it imports no controller)."""
+    from odyssey_sim.registry import list_controllers
+
+    return tuple(list_controllers())
+
+
 def check_controller(name: str, flag: str = "--controller") -> None:
     """A registered controller name or a ``package.module:Class`` (checked by the registry when
     built), else InputError naming ``flag`` and the choices."""
     if ":" not in name:
-        validation.choice(name, flag, CONTROLLER_NAMES)
+        validation.choice(name, flag, controller_names())
 
 
 def run_steps(duration: float, timestep: float, *, flags: str = "--duration") -> int:

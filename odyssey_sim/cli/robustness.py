@@ -28,7 +28,7 @@ def add_parser(sub: Any) -> None:
     )
     p.add_argument(
         "--controllers",
-        default=",".join(common.CONTROLLER_NAMES),
+        default=",".join(common.controller_names()),
         help="comma-separated controller names",
     )
     p.add_argument(
@@ -87,7 +87,7 @@ def preflight(args: argparse.Namespace) -> list[str]:
     names = [c.strip() for c in args.controllers.split(",") if c.strip()]
     if not names:
         raise InputError(
-            f"--controllers must list one or more of {', '.join(common.CONTROLLER_NAMES)}; "
+            f"--controllers must list one or more of {', '.join(common.controller_names())}; "
             f"got {args.controllers!r}",
             "--controllers",
         )

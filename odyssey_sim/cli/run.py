@@ -108,10 +108,22 @@ CONTROLLER_FLAGS: dict[str, str] = {spec.flag: name for name, (spec, _) in _opti
 
 
 def _flag_type(spec: Any) -> Callable[[str], Any]:
-    meta = {k: spec.metadata[k] for k in ("low", "high", "low_open") if k in spec.metadata}
-    if spec.kind is int:
-        return common.integer(spec.flag, low=meta.get("low"), high=meta.get("high"))
-    return common.number(spec.flag, **meta)
+    """argparse ``type`` of a numeric controller option: the text as the option's number type
+    (an int option's ``2.5`` as a float), else the text itself. The config checks the value,
+    once, from its ``option()`` metadata (bounds, integer, finite), and the error is worded with
+    the flag by :func:`build_controller`; the bounds are not checked here a second time."""
+    kinds = (int, float) if spec.kind is int else (float,)
+
+    def parse(text: str) -> Any:
+        for kind in kinds:
+            try:
+                return kind(text)
+            except ValueError:
+                pass
+        return text
+
+    parse.__name__ = spec.kind.__name__
+    return parse
 
 
 def add_controller_flags(parser: argparse.ArgumentParser, exclude: tuple[str, ...] = ()) -> None:
@@ -210,21 +222,20 @@ def build_controller(name: str, options: dict[str, Any], vehicle: Any = None) ->
 
 
 def check_period(controller: Any, timestep: float) -> None:
-    """A cyclic controller's update period must be at least the physics step (named in flags);
-    a continuous-time law is sampled every step instead, as the runner does."""
-    period = getattr(controller, "update_period", None)
-    if getattr(controller, "continuous_time", False):
-        return
-    if period is not None and period < timestep * (1.0 - 1e-9):
-        raise InputError(
-            f"--cycle / --n give a controller update period of {period:g} s, shorter than the "
-            f"physics step --timestep {timestep:g} s",
-            "--cycle",
-        )
+    """The runner's period rule (:func:`odyssey_sim.closed_loop.runner.update_period`, its one
+    owner: a discrete design's period must be at least the physics step, a continuous-time
+    law is sampled every step), checked before the run and worded with the flags."""
+    from odyssey_sim.closed_loop.runner import update_period
+
+    try:
+        update_period(controller, timestep)
+    except InputError as exc:
+        raise InputError(f"--cycle / --n / --timestep {timestep:g} s: {exc}", "--cycle") from None
 
 
 def check_cycle_fits(options: dict[str, Any], duration: float) -> None:
-    """At least one cycle in the run: ``--cycle`` must not exceed the run length."""
+    """At least one cycle in the run: ``--cycle`` must not exceed the run length (the run's
+    rule; the cycle's own bounds are its config's, checked when the controller is built)."""
     cycle = options.get("cycle")
     if cycle is not None and cycle > duration:
         raise InputError(
@@ -362,7 +373,7 @@ def add_parser(sub: Any) -> None:
     run.add_argument(
         "--controller",
         default="split-zoh",
-        help=f"one of {', '.join(common.CONTROLLER_NAMES)}",
+        help=f"one of {', '.join(common.controller_names())}",
     )
     add_vehicle_flag(run)
     run.add_argument(
@@ -466,8 +477,8 @@ def preflight(args: argparse.Namespace) -> tuple[Any, float, int]:
         )
     common.check_controller(args.controller)
     options = controller_options(args)
-    check_cycle_fits(options, duration)
     controller = build_controller(args.controller, options, vehicle=args.vehicle)
+    check_cycle_fits(options, duration)
     check_period(controller, args.timestep)
     check_live(args)
     return controller, duration, steps

@@ -11,7 +11,6 @@ from typing import Any
 
 from odyssey_sim.cli import common
 from odyssey_sim.cli import run as run_cli
-from odyssey_sim.errors import InputError
 
 
 def add_parser(sub: Any) -> None:
@@ -31,8 +30,8 @@ def add_parser(sub: Any) -> None:
     sweep.add_argument(
         "--cycle",
         default="0.6:1.6:0.1",
-        help="cycle times (s): start:stop:step (stop inclusive) or a,b,c; each in "
-        f"(0, {common.MAX_CYCLE_S:g}], at most {MAX_SWEEP_POINTS} of them",
+        help="cycle times (s): start:stop:step (stop inclusive) or a,b,c; each within the "
+        f"controller's --cycle bounds and the run length, at most {MAX_SWEEP_POINTS} of them",
     )
     sweep.add_argument(
         "--scenario",
@@ -68,7 +67,7 @@ def add_parser(sub: Any) -> None:
 
 def preflight(args: argparse.Namespace) -> tuple[list[float], float]:
     """(cycle times, duration) once every check that needs no simulation has passed."""
-    from odyssey_sim.cli.run import build_controller, check_period
+    from odyssey_sim.cli.run import build_controller, check_cycle_fits, check_period
     from odyssey_sim.closed_loop.scenarios import get_scenario
     from odyssey_sim.studies.parallel import check_descriptors
     from odyssey_sim.studies.sweep import parse_cycle_range
@@ -85,19 +84,12 @@ def preflight(args: argparse.Namespace) -> tuple[list[float], float]:
     steps = common.run_steps(duration, common.DEFAULT_TIMESTEP)
     common.study_steps(len(cycles), steps, "sweep --cycle x --duration")
     for cycle in cycles:
-        if cycle > min(common.MAX_CYCLE_S, duration):
-            high = min(common.MAX_CYCLE_S, duration)
-            raise InputError(
-                f"--cycle times must be in (0, {high:g}] s (at most {common.MAX_CYCLE_S:g} s "
-                f"and at least one cycle in the {duration:g} s run), got {cycle:g}",
-                "--cycle",
-            )
-        check_period(
-            build_controller(
-                args.controller, {"cycle": cycle, **_options(args)}, vehicle=args.vehicle
-            ),
-            common.DEFAULT_TIMESTEP,
-        )
+        # the cycle's bounds are its config's (checked as each design is built), the fit in
+        # the run and the period rule the run command's: one owner each
+        options = {"cycle": cycle, **_options(args)}
+        controller = build_controller(args.controller, options, vehicle=args.vehicle)
+        check_cycle_fits(options, duration)
+        check_period(controller, common.DEFAULT_TIMESTEP)
     return cycles, duration
 
 

@@ -33,7 +33,7 @@ def add_parser(sub: Any) -> None:
     )
     p.add_argument(
         "--controller",
-        help=f"one of {', '.join(common.CONTROLLER_NAMES)} or package.module:Class "
+        help=f"one of {', '.join(common.controller_names())} or package.module:Class "
         "(default: none, open loop)",
     )
     p.add_argument(
@@ -101,9 +101,9 @@ def handle(args: argparse.Namespace) -> int:
             options["vehicle"] = vehicle
     controller = None
     if args.controller is not None:
+        controller = run_cli.build_controller(args.controller, options)
         if args.duration is not None:
             run_cli.check_cycle_fits(options, args.duration)
-        controller = run_cli.build_controller(args.controller, options)
     shown = vehicle or (controller.vehicle if controller is not None else get_vehicle())
     args.scenario = common.scenario_or_vehicle_default(args.scenario, shown)
     if not os.environ.get("DISPLAY") and not os.environ.get("WAYLAND_DISPLAY"):
