@@ -225,3 +225,65 @@ def test_serve_port_in_use_is_refused(tmp_path, monkeypatch, capsys):
         assert cli.main(["run", "--duration", "0.2", "--serve", "--serve-port", str(port)]) == 2
     assert "--serve-port" in capsys.readouterr().err
     assert list(tmp_path.iterdir()) == []
+
+
+# ---- the printed hint works as printed; a live run writes no .rrd unless --rrd asks ------------
+@pytest.mark.slow
+def test_serve_hint_works_as_printed_and_no_default_rrd(tmp_path):
+    port = free_port()
+    argv = ["run", "--duration", "1", "--serve", "--serve-port", str(port)]
+    run = subprocess.Popen(
+        [sys.executable, "-m", "odyssey_sim.cli", *argv, "--serve-seconds", "3"],
+        cwd=tmp_path,
+        env=ENV,
+        stdout=subprocess.PIPE,
+        stderr=subprocess.PIPE,
+        text=True,
+    )
+    client = None
+    try:
+        first = run.stdout.readline()  # "live: serving URL (watch with: rerun --connect URL)"
+        hint = first.split("watch with: ", 1)[1].rstrip().rstrip(")")
+        assert hint == f"rerun --connect rerun+http://127.0.0.1:{port}/proxy", first
+        # the command exactly as printed (its own server on a free port, not 9876), saving
+        client = subprocess.Popen(
+            [str(RERUN), *hint.split()[1:], "--save", str(tmp_path / "got.rrd")],
+            env=ENV,
+            stdout=subprocess.DEVNULL,
+            stderr=subprocess.DEVNULL,
+        )
+        out, err = run.communicate(timeout=120)
+        assert run.returncode == 0, err
+        client.wait(timeout=20)  # it stops when our server goes away
+    finally:
+        for proc in (run, client):
+            if proc is not None:
+                stop(proc)
+    assert "/world/hull" in received(tmp_path / "got.rrd")
+    assert sorted(p.name for p in tmp_path.iterdir()) == ["got.rrd"]  # no odyssey-run.rrd
+    assert "recording written" not in out
+
+
+def test_connect_writes_no_default_rrd(tmp_path, monkeypatch, capsys):
+    port = free_port()
+    saved = tmp_path / "server" / "got.rrd"
+    saved.parent.mkdir()
+    server = subprocess.Popen(
+        [str(RERUN), "--port", str(port), "--bind", "127.0.0.1", "--save", str(saved)],
+        env=ENV,
+        stdout=subprocess.DEVNULL,
+        stderr=subprocess.DEVNULL,
+    )
+    work = tmp_path / "work"
+    work.mkdir()
+    monkeypatch.chdir(work)
+    try:
+        wait_for_port(port)
+        url = f"rerun+http://127.0.0.1:{port}/proxy"
+        assert cli.main(["run", "--duration", "0.5", "--connect", url]) == 0
+        assert list(work.iterdir()) == []  # streamed, not also written to odyssey-run.rrd
+        assert cli.main(["run", "--duration", "0.5", "--connect", url, "--rrd", "r.rrd"]) == 0
+        assert [p.name for p in work.iterdir()] == ["r.rrd"]  # unless --rrd asks
+    finally:
+        stop(server)
+    assert f"live: streaming to {url}" in capsys.readouterr().out
