@@ -71,3 +71,33 @@ def test_each_vehicle_runs_its_own_default_scenario(tmp_path):
     argv = ["run", "--vehicle", "csad", "--controller", "dp-allocation", "--duration", "2"]
     assert cli.main([*argv, "--no-rrd", "--metrics", str(out)]) == 0
     assert set(json.loads(out.read_text())["settling_time_s"]) == {"X", "Y", "psi"}
+
+
+def test_dofs_without_theta_runs_and_scores_the_held_set(tmp_path):
+    """``--dofs X,Z``: a design on surge and heave that settles both (it ended in a traceback
+    while the split-ZOH design assumed a six-entry state)."""
+    out = tmp_path / "m.json"
+    argv = ["run", "--controller", "split-zoh", "--dofs", "X,Z", "--no-rrd", "--metrics"]
+    assert cli.main([*argv, str(out)]) == 0
+    metrics = json.loads(out.read_text())
+    assert set(metrics["settling_time_s"]) == {"X", "Z"}
+    assert all(t is not None for t in metrics["settling_time_s"].values())
+
+
+@pytest.mark.parametrize("controller", ["split-zoh", "dp-allocation"])
+def test_a_held_set_no_actuator_reaches_is_one_line_naming_the_flag(controller, capsys):
+    status = cli.main(["run", "--controller", controller, "--dofs", "phi", "--no-rrd"])
+    err = capsys.readouterr().err
+    assert status == 2 and err.count("\n") == 1
+    assert err.startswith("odyssey-sim: error: --dofs phi: no actuator of vehicle 'odyssey4'")
+
+
+def test_numeric_flags_leave_the_bounds_to_the_config(capsys):
+    """A flag parses its number only; the config's ``option()`` metadata words the refusal
+    (integers refuse ``2.5``, the sweep amplitude its bound ``pi``)."""
+    assert cli.main(["run", "--n", "2.5", "--no-rrd"]) == 2
+    assert "--n must be an integer in [1, 1000], got 2.5" in capsys.readouterr().err
+    assert cli.main(["run", "--sweep-amplitude", "4", "--no-rrd"]) == 2
+    assert "--sweep-amplitude must be a finite number in (0, 3.14159]" in capsys.readouterr().err
+    assert cli.main(["run", "--cycle", "fast", "--no-rrd"]) == 2
+    assert "--cycle must be a finite number in (0, 100], got 'fast'" in capsys.readouterr().err
