@@ -39,7 +39,7 @@ from __future__ import annotations
 import dataclasses
 from collections.abc import Callable, Mapping
 from dataclasses import dataclass, field
-from typing import Any
+from typing import TYPE_CHECKING, Any
 
 import numpy as np
 
@@ -54,6 +54,9 @@ from odyssey_sim.plant.simulator import DEFAULT_TIMESTEP, INTEGRATORS, Simulator
 from odyssey_sim.validation import boolean, choice, integer, real_number
 from odyssey_sim.vehicles.catalog import DEFAULT_VEHICLE, get_vehicle, rebuild
 from odyssey_sim.vehicles.spec import VehicleSpec
+
+if TYPE_CHECKING:
+    from odyssey_sim.closed_loop.runner import ClosedLoop
 
 __all__ = [
     "BuiltRun",
@@ -263,22 +266,21 @@ class BuiltRun:
     n_steps: int
     held: tuple[str, ...]
     start: StartState
-    loop: Any = None  # ClosedLoop (runner imports this module)
+    loop: ClosedLoop | None = None
     log: bool = True
     fast: bool = True
-    on_command: Callable[[Any], None] | None = None
-    _extras: dict[str, Any] = field(default_factory=dict)
+    on_command: Callable[[ClosedLoop], None] | None = None
 
     @property
     def dt(self) -> float:
         """The physics step (s)."""
         return self.sim.dt
 
-    def restart(self, seed: int | None = None, start: StartState | None = None) -> Any:
+    def restart(self, seed: int | None = None, start: StartState | None = None) -> ClosedLoop:
         """A fresh :class:`ClosedLoop` on this run's simulator, the plant reset to ``start``
         (default: the run's start state), noise and estimator seeded by ``seed`` (default
         ``options.seed``). Returns the loop (not yet started)."""
-        from odyssey_sim.closed_loop.runner import ClosedLoop
+        from odyssey_sim.closed_loop.runner import ClosedLoop  # the runner imports this module
 
         seed = self.options.seed if seed is None else integer(seed, "seed", low=0)
         sc, sim, ctrl = self.scenario, self.sim, self.controller
@@ -315,7 +317,7 @@ def build_run(
     log: bool = True,
     fast: bool = True,
     start_loop: bool = True,
-    on_command: Callable[[Any], None] | None = None,
+    on_command: Callable[[ClosedLoop], None] | None = None,
 ) -> BuiltRun:
     """Build the closed loop of ``controller`` (``None``: commands come from outside, e.g. an
     agent) with ``options`` (module docstring).
