@@ -5,9 +5,8 @@ The repository keeps them in its top-level ``controllers/`` folder; ``pyproject.
 folder into the package (``package-dir``), so the one importable name is
 ``odyssey_sim.controllers``: importing the folder as a top-level ``controllers`` is refused, so
 that no module exists under two names. The interface lives in :mod:`odyssey_sim.interfaces`
-and the names in :mod:`odyssey_sim.registry` (``direct-lqr``, ``nonlinear-thruster``,
-``split-zoh``, ``dp-allocation``); the concrete modules are not imported here, so importing the
-package stays light.
+and the names in :mod:`odyssey_sim.registry` (its ``CONTROLLERS``, the one list of them); the
+concrete modules are not imported here, so importing the package stays light.
 """
 
 if __name__ != "odyssey_sim.controllers":
