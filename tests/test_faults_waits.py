@@ -258,3 +258,109 @@ def test_parallel_map_types_are_checked() -> None:
     with pytest.raises(InputError, match="--scheduler must be an address"):
         with parallel.studies_scheduler(5):  # type: ignore[arg-type]
             pass
+
+
+# ---- Ctrl-C while a user controller holds the GIL in compiled code -------------------------------
+STUCK = """
+import sys
+
+import numba
+
+from odyssey_sim.controllers.direct_lqr import DirectLQR
+
+
+@numba.njit  # nopython and nogil=False: the GIL stays held and no signal is ever checked
+def spin(n):
+    x = 0.0
+    for i in range(n):
+        x = x * 0.999999 + 1e-3 * (i & 7)
+    return x
+
+
+class Stuck(DirectLQR):
+    def __init__(self, config):
+        spin(10)  # compiled first
+        sys.stderr.write("stuck\\n")
+        sys.stderr.flush()
+        spin(400_000_000_000)  # minutes
+"""
+
+
+@pytest.mark.slow
+def test_sigint_ends_a_command_stuck_in_c_holding_the_gil(tmp_path) -> None:
+    (tmp_path / "stuck_gil.py").write_text(STUCK)
+    proc = subprocess.Popen(
+        [*CLI, "run", "--controller", "stuck_gil:Stuck", "--duration", "1", "--rrd", "r.rrd"],
+        cwd=tmp_path,
+        stderr=subprocess.PIPE,
+        stdout=subprocess.DEVNULL,
+        text=True,
+        start_new_session=True,
+    )
+    try:
+        assert proc.stderr.readline().strip() == "stuck"
+        time.sleep(0.3)
+        sent = time.monotonic()
+        os.kill(proc.pid, signal.SIGINT)  # the main process alone, as `timeout -s INT` does
+        proc.wait(timeout=20)
+        elapsed = time.monotonic() - sent
+        err = proc.stderr.read()
+    finally:
+        if proc.poll() is None:
+            os.killpg(proc.pid, signal.SIGKILL)
+            proc.wait()
+    assert elapsed < 2.5, elapsed  # the thread watchdog alone cannot run: it took minutes
+    assert proc.returncode == -signal.SIGKILL
+    assert _one_line(err).startswith("odyssey-sim: interrupted; the process did not stop")
+    assert list(tmp_path.iterdir()) == [tmp_path / "stuck_gil.py"]  # no output, no staged file
+
+
+def test_normal_interrupt_is_unchanged_and_the_watchdog_leaves(tmp_path) -> None:
+    proc = subprocess.Popen(
+        [*CLI, "run", "--duration", "300", "--no-rrd"],
+        cwd=tmp_path,
+        stderr=subprocess.PIPE,
+        stdout=subprocess.DEVNULL,
+        text=True,
+        start_new_session=True,
+    )
+    try:
+        deadline = time.monotonic() + 30
+        while not _watchdog_children(proc.pid):
+            assert time.monotonic() < deadline and proc.poll() is None, "no watchdog child"
+            time.sleep(0.02)
+        child = _watchdog_children(proc.pid)[0]
+        os.kill(proc.pid, signal.SIGINT)
+        proc.wait(timeout=10)
+        err = proc.stderr.read()
+    finally:
+        if proc.poll() is None:
+            os.killpg(proc.pid, signal.SIGKILL)
+            proc.wait()
+    assert proc.returncode == 130 and _one_line(err) == "odyssey-sim: interrupted"
+    deadline = time.monotonic() + 2
+    while Path(f"/proc/{child}").exists() and _state(child) != "Z":
+        assert time.monotonic() < deadline, "the watchdog child outlived its command"
+        time.sleep(0.02)
+
+
+def _state(pid: int) -> str:
+    try:
+        return Path(f"/proc/{pid}/stat").read_text().rsplit(")", 1)[1].split()[0]
+    except (OSError, IndexError):
+        return "gone"
+
+
+def _watchdog_children(parent: int) -> list[int]:
+    out = []
+    for entry in os.listdir("/proc"):
+        if not entry.isdigit():
+            continue
+        try:
+            stat = Path(f"/proc/{entry}/stat").read_text().rsplit(")", 1)[1].split()
+            cmd = Path(f"/proc/{entry}/cmdline").read_bytes().split(b"\0")
+        except OSError:
+            continue
+        if int(stat[1]) == parent and b"-I" in cmd and b"-S" in cmd:
+            out.append(int(entry))
+    return out

@@ -6,10 +6,12 @@ parser (``add_parser(sub)``) and sets ``handler``; a module imports its heavy de
 and needs none of them.
 
 Exit status: 0 ok; 1 divergence, regression or a failure that is not the user's input (a
-worker killed, out of memory, file descriptors or disk space); 2 bad input (one line on stderr,
-no traceback, nothing written); 3 the user's own code failed (a controller or vehicle module
-that raised, returned something unusable or exited; one line naming it, the call and the
-simulated time); 130 on SIGINT and 143 on SIGTERM (within 2 s, no partial output, no worker left).
+worker killed, out of memory, file descriptors or disk space, an output folder removed during
+the run, standard output on a full device: one line, nothing partial); 2 bad input (one line
+on stderr, no traceback, nothing written); 3 the user's own code failed (a controller or
+vehicle module that raised, returned something unusable or exited; one line naming it, the
+call and the simulated time); 130 on SIGINT and 143 on SIGTERM (within 2 s, no partial
+output, no worker left).
 
 Signals: SIGINT and SIGTERM become exceptions in the main thread, so every ``finally`` runs:
 staged outputs are removed (:class:`odyssey_sim.io.outputs.OutputSet`) and worker processes
@@ -18,6 +20,11 @@ during that cleanup; an interrupt that surfaces inside a callback Python cannot 
 (a weakref finaliser) is raised again in the normal flow; and a watchdog thread ends the
 process after :data:`WATCHDOG_S` should the cleanup itself be stuck (removing staged files
 and killing workers first).
+
+Resources: ``SIGXFSZ`` is ignored while a command runs, so a file size limit
+(``ulimit -f``) makes a write fail with ``EFBIG`` (reported like a full disk) instead of
+killing the process with a core dump. Standard output is written through :class:`_Stdout`,
+which tells its own write errors from those of files.
 
 Environment: the commands render nothing, so ``MUJOCO_GL`` is set to ``disable`` (an unusable
 value would otherwise make ``import mujoco`` fail) and ``MPLBACKEND`` to ``Agg`` (figures are
@@ -39,9 +46,10 @@ from collections.abc import Iterator, Sequence
 from contextlib import contextmanager
 from typing import Any
 
-from odyssey_sim import __version__, interrupts
+from odyssey_sim import __version__, interrupts, watchdog
 from odyssey_sim.cli.common import CLIParser
 from odyssey_sim.errors import DivergenceError, InputError, ResourceError, UserCodeError
+from odyssey_sim.io import outputs
 
 EXIT_OK = 0
 EXIT_FAILURE = 1
@@ -183,6 +191,7 @@ def _signals() -> Iterator[_SignalState]:
 
     global _ACTIVE
     old = {s: signal.signal(s, handler) for s in (signal.SIGINT, signal.SIGTERM)}
+    watchdog.start(WATCHDOG_S + 0.4)  # when even the thread cannot run (odyssey_sim.watchdog)
     old_hook = sys.unraisablehook
     sys.unraisablehook = unraisable
     previous, _ACTIVE = _ACTIVE, state
@@ -200,6 +209,70 @@ def _signals() -> Iterator[_SignalState]:
         done = state.signum is None and ends_process()
         for s, h in old.items():
             signal.signal(s, signal.SIG_IGN if done else h)
+
+
+class StdoutError(Exception):
+    """Writing standard output failed (a full device, an I/O error); ``cause`` is the
+    ``OSError``."""
+
+    def __init__(self, cause: OSError) -> None:
+        super().__init__(str(cause))
+        self.cause = cause
+
+
+class _Stdout:
+    """``sys.stdout`` for the time of a command: the same stream, whose write errors (other
+    than a reader gone away) become :class:`StdoutError`."""
+
+    def __init__(self, stream: Any) -> None:
+        self._stream = stream
+
+    def write(self, text: str) -> int:
+        try:
+            return self._stream.write(text)
+        except BrokenPipeError:
+            raise
+        except OSError as exc:
+            raise StdoutError(exc) from None
+
+    def flush(self) -> None:
+        try:
+            self._stream.flush()
+        except BrokenPipeError:
+            raise
+        except OSError as exc:
+            raise StdoutError(exc) from None
+
+    def __getattr__(self, name: str) -> Any:
+        return getattr(self._stream, name)
+
+
+def _silence_stdout() -> None:
+    """Point fd 1 at /dev/null, so that the interpreter's last flush of what is still
+    buffered cannot fail again (and print an ``Exception ignored`` traceback)."""
+    try:
+        devnull = os.open(os.devnull, os.O_WRONLY)
+        os.dup2(devnull, sys.stdout.fileno())
+        os.close(devnull)
+    except (OSError, ValueError, AttributeError):
+        pass
+
+
+@contextmanager
+def _guarded_streams() -> Iterator[None]:
+    """:class:`_Stdout` and SIGXFSZ ignored while the command runs (module docstring)."""
+    old_stdout = sys.stdout
+    sys.stdout = _Stdout(old_stdout)
+    old_xfsz = None
+    if threading.current_thread() is threading.main_thread() and hasattr(signal, "SIGXFSZ"):
+        old_xfsz = signal.signal(signal.SIGXFSZ, signal.SIG_IGN)
+    try:
+        yield
+    finally:
+        if sys.stdout is not old_stdout and isinstance(sys.stdout, _Stdout):
+            sys.stdout = old_stdout
+        if old_xfsz is not None:
+            signal.signal(signal.SIGXFSZ, old_xfsz)
 
 
 def _error(text: str) -> None:
@@ -234,8 +307,6 @@ def main(argv: Sequence[str] | None = None) -> int:
 
 
 def _main(argv: Sequence[str] | None) -> int:
-    from odyssey_sim.studies.parallel import WorkerError
-
     parser = build_parser()
     try:
         args = parser.parse_args(argv)
@@ -243,13 +314,38 @@ def _main(argv: Sequence[str] | None) -> int:
         return exc.code if isinstance(exc.code, int) else EXIT_BAD_INPUT
     _prepare_environment()
     try:
+        with _guarded_streams():
+            return _handle(args)
+    except StdoutError as exc:
+        if _signalled():
+            raise KeyboardInterrupt from exc
+        res = outputs.resource_error(exc.cause, "cannot write to standard output")
+        _silence_stdout()
+        _error(str(res) if res is not None else f"cannot write to standard output: {exc}")
+        return EXIT_FAILURE
+
+
+def _handle(args: argparse.Namespace) -> int:
+    """Run the command's handler; map its errors to one line and an exit status."""
+    from odyssey_sim.studies.parallel import WorkerError
+
+    try:
         with warnings.catch_warnings():
             # numerical libraries' RuntimeWarnings (overflow in a rejected design, ...) would
             # break the one-line error contract; real failures surface as exceptions
             warnings.simplefilter("ignore", RuntimeWarning)
             warnings.showwarning = _one_line_warning  # e.g. a design unstable on the plant
-            return int(args.handler(args))
-    except (InputError, DivergenceError, WorkerError, UserCodeError, ResourceError) as exc:
+            code = int(args.handler(args))
+            sys.stdout.flush()  # a full device on stdout fails here at the latest
+            return code
+    except (
+        InputError,
+        DivergenceError,
+        WorkerError,
+        UserCodeError,
+        ResourceError,
+        outputs.OutputError,
+    ) as exc:
         if _signalled():  # the interrupt's consequence (main reports the interrupt)
             raise KeyboardInterrupt from exc
         if isinstance(exc, DivergenceError):
@@ -261,12 +357,20 @@ def _main(argv: Sequence[str] | None) -> int:
         _error(str(exc))
         return EXIT_BAD_INPUT if isinstance(exc, InputError) else EXIT_FAILURE
     except MemoryError:
+        if _signalled():
+            raise KeyboardInterrupt from None
         _error("out of memory (ask for a smaller study or a shorter run)")
         return EXIT_FAILURE
     except BrokenPipeError:
         # the reader of stdout went away (`odyssey-sim ... | head`): nothing more to say
-        devnull = os.open(os.devnull, os.O_WRONLY)
-        os.dup2(devnull, sys.stdout.fileno())
+        _silence_stdout()
+        return EXIT_FAILURE
+    except OSError as exc:  # the machine's (files, descriptors, processes), not the input's
+        if _signalled():
+            raise KeyboardInterrupt from exc
+        name = f" {exc.filename}" if exc.filename else ""
+        res = outputs.resource_error(exc, f"cannot continue{name}")
+        _error(str(res) if res is not None else f"{exc.strerror or exc}{name}")
         return EXIT_FAILURE
 
 
