@@ -231,7 +231,8 @@ def start_state(
 ) -> StartState:
     """The start of ``scenario`` for ``controller`` (module docstring, item 5)."""
     steady_angles = {} if controller is None else getattr(controller, "steady_unit_angles", {})
-    rates = {} if spin_up or controller is None else dict(controller.steady_unit_rates)
+    steady_rates = {} if controller is None else getattr(controller, "steady_unit_rates", {})
+    rates = {} if spin_up else dict(steady_rates)
     angles = scenario.unit_angles(steady_angles)
     if scenario.initial_pose is None:
         return StartState(tuple(scenario.initial_state), None, None, angles, rates)
@@ -352,6 +353,8 @@ def build_run(
             f"controller must be a odyssey_sim.interfaces.Controller, got {controller!r}",
             "controller",
         )
+    log, fast = boolean(log, "log"), boolean(fast, "fast")
+    start_loop = boolean(start_loop, "start_loop")
     if on_command is not None and not callable(on_command):
         raise InputError(f"on_command must be callable, got {on_command!r}", "on_command")
     plant = _plant_vehicle(controller, options)
