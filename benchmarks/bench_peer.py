@@ -9,16 +9,18 @@ is copied here. Timed, best of ``--repeat``, all in this process:
   (``--peer-duration`` simulated seconds, default 100 s = 5000 steps);
 * ``bare mj_step`` — a Python ``mujoco.mj_step`` loop of our model
   (:func:`odyssey_sim.plant.simulator.load_model`);
-* ``plant Simulator.step`` — our plant with hydrodynamics, no controller (thrust and spin held);
-* ``plant compiled`` — the same steps through :mod:`odyssey_sim.plant.compiled_step`
-  (numba; skipped without it) — trajectory checked equal to ``Simulator.step`` in this run;
+* ``plant (default, compiled)`` — our plant with hydrodynamics, no controller (thrust and spin
+  held), at default settings: the compiled loop of :mod:`odyssey_sim.plant.compiled_step`;
+* ``plant NumPy reference`` — the same steps with ``compiled=False`` (a tenth of them: it is
+  slow), whose final state is checked equal to the compiled plant's, bit for bit;
 * ``split-zoh`` / ``direct-lqr`` — :func:`odyssey_sim.closed_loop.runner.run_closed_loop` on
-  scenario ``default`` at the default 2 ms step with ``compiled=False``, and the same two with
-  ``compiled=True`` (direct-lqr's law then runs inside the compiled loop), whose metrics are
-  checked equal to the plain runs.
+  scenario ``default`` at default settings (no flags: the compiled plant; direct-lqr's law runs
+  inside the compiled loop), metrics checked equal to one ``compiled=False`` run each.
 
-Real-time factor = simulated s / wall s. Ratios (ours / peer, plant / bare) come from the same
-run. Prints a table and one JSON line.
+Real-time factor = simulated s / wall s of a whole run (design, set-up and metrics included);
+the *steady* factor is the marginal one, from a run 3x as long (``2 D / (wall(3 D) - wall(D))``),
+for the peer too. Ratios (ours / peer, plant / bare) come from the same run. Prints a table
+and one JSON line.
 
     .venv/bin/python benchmarks/bench_peer.py [--peer PATH] [--duration 30] [--repeat 3]
 """
@@ -82,10 +84,10 @@ def main() -> None:
     simulate, supply = load_peer(args.peer)
     n_peer = int(round(args.peer_duration / PEER_STEP))
 
-    def peer() -> None:
+    def peer(steps: int = n_peer) -> None:
         vessel = supply("DPcontrol", 4.0, 4.0, 50.0, 0.5, 20.0)
         with contextlib.redirect_stdout(io.StringIO()):
-            simulate(n_peer, PEER_STEP, vessel)
+            simulate(steps, PEER_STEP, vessel)
 
     sim = Simulator()
     dt = sim.dt
@@ -110,43 +112,43 @@ def main() -> None:
         for _ in range(n):
             step(model, data)
 
-    def plant(step) -> None:
-        sim.reset(sc.x0)
-        sim.apply_command(cmd)
-        step(n)
+    def plant(s: Simulator, steps: int) -> None:
+        s.reset(sc.x0)
+        s.apply_command(cmd)
+        s.step(steps)
 
     rows: list[tuple[str, float, float]] = []  # (label, simulated s, wall s)
     rows.append(("peer supply DP (20 ms)", (n_peer + 1) * PEER_STEP, best_of(peer, args.repeat)))
+    peer_long = best_of(lambda: peer(3 * n_peer), args.repeat)
+    #: marginal rates (simulated s per wall s of the extra time of a 3x longer run): the
+    #: stepping rate once the fixed costs of a run (design, set-up, metrics) are paid
+    steady = {"peer": 2 * n_peer * PEER_STEP / max(peer_long - rows[-1][2], 1e-9)}
     rows.append(("bare mj_step (2 ms)", n * dt, best_of(bare, args.repeat)))
-    rows.append(("plant Simulator.step", n * dt, best_of(lambda: plant(sim.step), args.repeat)))
-    checks: dict[str, bool] = {}
-    if compiled_step.AVAILABLE:
-        t_compile = time.perf_counter()  # the first call compiles the loop (numba)
-        stepper = compiled_step.CompiledStepper(sim)
-        stepper.step(1)
-        t_compile = time.perf_counter() - t_compile
-        plant(sim.step)
-        ref = (sim.data.qpos.copy(), sim.data.qvel.copy())
-        plant(stepper.step)
-        checks["plant_compiled_equal"] = bool(
-            np.array_equal(ref[0], sim.data.qpos) and np.array_equal(ref[1], sim.data.qvel)
-        )
-        rows.append(("plant compiled (numba)", n * dt, best_of(lambda: plant(stepper.step), 3)))
+    checks: dict[str, bool] = {"compiled_by_default": sim.compiled}
+    rows.append(("plant (default, compiled)", n * dt, best_of(lambda: plant(sim, n), args.repeat)))
+    reference = Simulator(compiled=False)
+    n_ref = max(1, n // 10)
+    rows.append(("plant NumPy reference", n_ref * dt, best_of(lambda: plant(reference, n_ref), 1)))
+    plant(sim, n_ref)
+    checks["plant_compiled_equals_reference"] = bool(
+        np.array_equal(reference.data.qpos, sim.data.qpos)
+        and np.array_equal(reference.data.qvel, sim.data.qvel)
+    )
     for name in ("split-zoh", "direct-lqr"):
 
-        def loop(name=name, compiled=False):
+        def loop(name=name, **kwargs):
             ctrl = make_controller(name)
-            return run_closed_loop(ctrl, "default", duration=args.duration, compiled=compiled)
+            kwargs.setdefault("duration", args.duration)
+            return run_closed_loop(ctrl, "default", **kwargs)
 
         rows.append((name, args.duration, best_of(loop, args.repeat)))
-        if compiled_step.AVAILABLE:
-            plain = loop().metrics
-            fast = loop(compiled=True).metrics
-            checks[f"{name}_compiled_metrics_equal"] = json.dumps(plain, sort_keys=True) == (
-                json.dumps(fast, sort_keys=True)
-            )
-            wall = best_of(lambda name=name: loop(name, True), args.repeat)
-            rows.append((f"{name} + compiled plant", args.duration, wall))
+        long_wall = best_of(lambda name=name: loop(name, duration=3 * args.duration), args.repeat)
+        steady[name] = 2 * args.duration / max(long_wall - rows[-1][2], 1e-9)
+        plain = loop(compiled=False).metrics
+        fast = loop().metrics
+        checks[f"{name}_metrics_equal_reference"] = json.dumps(plain, sort_keys=True) == (
+            json.dumps(fast, sort_keys=True)
+        )
 
     rtf = {label: sim_s / wall for label, sim_s, wall in rows}
     peer_rtf = rtf["peer supply DP (20 ms)"]
@@ -157,19 +159,13 @@ def main() -> None:
             f"{label:30s} {sim_s:7.1f} {wall:8.3f} {rtf[label]:12.1f} {rtf[label] / peer_rtf:8.2f}"
         )
     ratios = {
-        "plant_over_bare": rtf["plant Simulator.step"] / bare_rtf,
+        "plant_over_bare": rtf["plant (default, compiled)"] / bare_rtf,
+        "reference_over_bare": rtf["plant NumPy reference"] / bare_rtf,
         "split_zoh_over_peer": rtf["split-zoh"] / peer_rtf,
         "direct_lqr_over_peer": rtf["direct-lqr"] / peer_rtf,
+        "split_zoh_steady_over_peer": steady["split-zoh"] / steady["peer"],
+        "direct_lqr_steady_over_peer": steady["direct-lqr"] / steady["peer"],
     }
-    if compiled_step.AVAILABLE:
-        ratios.update(
-            {
-                "compiled_plant_over_bare": rtf["plant compiled (numba)"] / bare_rtf,
-                "compiled_over_plant": rtf["plant compiled (numba)"] / rtf["plant Simulator.step"],
-                "split_zoh_compiled_over_peer": rtf["split-zoh + compiled plant"] / peer_rtf,
-                "direct_lqr_compiled_over_peer": rtf["direct-lqr + compiled plant"] / peer_rtf,
-            }
-        )
     for key, value in ratios.items():
         print(f"{key:32s} {value:8.3f}")
     for key, ok in checks.items():
@@ -186,12 +182,11 @@ def main() -> None:
             {"loop": label, "simulated_s": s, "wall_s": w, "realtime_factor": rtf[label]}
             for label, s, w in rows
         ],
+        "steady_realtime_factor": steady,
         "ratios": ratios,
         "checks": checks,
         "numba": compiled_step.AVAILABLE,
     }
-    if compiled_step.AVAILABLE:
-        out["numba_first_call_s"] = t_compile
     print(json.dumps(out))
 
 

@@ -1,7 +1,9 @@
 """Plant throughput: our step (MuJoCo + hydrodynamics) vs a bare ``mj_step`` loop, same run.
 
-Reports simulated seconds per wall second for both and their ratio (target >= 0.25, i.e. the
-hydrodynamics cost at most 4x the bare loop). Usage: ``python benchmarks/bench_plant.py``.
+Reports simulated seconds per wall second for the default (compiled) plant, the NumPy reference
+step (``compiled=False``) and the bare loop, and the default plant's ratio to the bare loop
+(target >= 0.25, i.e. the hydrodynamics cost at most 4x the bare loop). Usage:
+``python benchmarks/bench_plant.py``.
 """
 
 from __future__ import annotations
@@ -28,10 +30,12 @@ def _best_rate(run, steps: int, repeats: int) -> float:
 
 
 def measure(steps: int = 50_000, repeats: int = 3) -> dict[str, float]:
-    sim = Simulator(compiled=False)
-    sim.reset(np.array([0.3, 0.3, 0.1, 0.0, 0.0, 0.0]))
+    sim = Simulator()
+    reference = Simulator(compiled=False)
     unit = UnitCommand(thrust=(20.0, 20.0), rate=2 * np.pi)
-    sim.apply_command(PlantCommand(units={"assembly": unit}))
+    for s in (sim, reference):
+        s.reset(np.array([0.3, 0.3, 0.1, 0.0, 0.0, 0.0]))
+        s.apply_command(PlantCommand(units={"assembly": unit}))
     model = load_model(timestep=sim.dt)
     data = mujoco.MjData(model)
     data.ctrl[:] = sim.data.ctrl
@@ -41,10 +45,14 @@ def measure(steps: int = 50_000, repeats: int = 3) -> dict[str, float]:
             mujoco.mj_step(model, data)
 
     plant_rate = _best_rate(sim.step, steps, repeats)
+    reference_rate = _best_rate(reference.step, max(1, steps // 10), repeats)
     bare_rate = _best_rate(bare, steps, repeats)
     dt = sim.dt
     return {
         "timestep_s": dt,
+        "compiled": sim.compiled,
+        "reference_steps_per_s": reference_rate,
+        "reference_realtime_factor": reference_rate * dt,
         "plant_steps_per_s": plant_rate,
         "bare_steps_per_s": bare_rate,
         "plant_realtime_factor": plant_rate * dt,
@@ -60,6 +68,7 @@ def main() -> None:
     args = parser.parse_args()
     r = measure(args.steps, args.repeats)
     print(f"plant with hydrodynamics: {r['plant_realtime_factor']:8.1f} x real time")
+    print(f"NumPy reference step:     {r['reference_realtime_factor']:8.1f} x real time")
     print(f"bare mj_step loop:        {r['bare_realtime_factor']:8.1f} x real time")
     print(f"ratio (target >= 0.25):   {r['ratio_plant_over_bare']:8.3f}")
     print(json.dumps(r))

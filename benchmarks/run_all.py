@@ -187,8 +187,12 @@ def table_rows(results: dict[str, Any]) -> list[tuple[str, str, str, str]]:
     ]
     peer = results.get("peer", {})
     for key, value in peer.get("ratios", {}).items():
-        note = {"split_zoh_compiled_over_peer": "target >= 1.5"}.get(key, "")
-        note = {"direct_lqr_compiled_over_peer": "target >= 1.0"}.get(key, note)
+        note = {
+            "split_zoh_over_peer": "target >= 2.0",
+            "direct_lqr_over_peer": "target >= 2.0",
+            "split_zoh_steady_over_peer": "target >= 2.0",
+            "direct_lqr_steady_over_peer": "target >= 2.0",
+        }.get(key, "")
         rows.append(("peer", key, _fmt(value), note))
     if "skipped" in peer:
         rows.append(("peer", "skipped", "-", peer["skipped"]))
