@@ -364,3 +364,12 @@ def _watchdog_children(parent: int) -> list[int]:
         if int(stat[1]) == parent and b"-I" in cmd and b"-S" in cmd:
             out.append(int(entry))
     return out
+
+
+def test_progress_bar_and_cluster_map_types_are_checked() -> None:
+    with pytest.raises(InputError, match=r"total must be a finite number in \[0, inf\)"):
+        parallel.ProgressBar(None, "x")  # type: ignore[arg-type]
+    with pytest.raises(InputError, match="label must be a string"):
+        parallel.ProgressBar(3, None)  # type: ignore[arg-type]
+    with pytest.raises(InputError, match="jobs must be a sequence"):
+        cluster.cluster_map(abs, None, scheduler="local")  # type: ignore[arg-type]

@@ -228,6 +228,10 @@ def cluster_map(
     :data:`NO_WORKERS_S` or the scheduler gone: :class:`WorkerError`."""
     from distributed import wait
 
+    if not callable(fn):
+        raise InputError(f"fn must be a callable, got {fn!r}", "fn")
+    if isinstance(jobs, (str, bytes)) or not isinstance(jobs, Sequence):
+        raise InputError(f"jobs must be a sequence, got {type(jobs).__name__}", "jobs")
     with _quiet_logs(), connect(scheduler, workers, name=name) as client:
         futures = client.map(_Job(fn), list(jobs), pure=False)
         pending = set(futures)

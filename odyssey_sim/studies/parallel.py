@@ -115,6 +115,14 @@ class ProgressBar:
     def __init__(
         self, total: float, label: str, *, enabled: bool = True, stream: TextIO | None = None
     ) -> None:
+        from odyssey_sim.validation import boolean, real_number
+
+        real_number(total, "total", low=0.0)
+        if not isinstance(label, str):
+            raise InputError(f"label must be a string, got {label!r}", "label")
+        boolean(enabled, "enabled")
+        if stream is not None and not callable(getattr(stream, "write", None)):
+            raise InputError(f"stream must be a text stream or None, got {stream!r}", "stream")
         self.stream = sys.stderr if stream is None else stream
         self.enabled = enabled
         self.interactive = enabled and bool(getattr(self.stream, "isatty", lambda: False)())
