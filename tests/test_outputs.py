@@ -11,6 +11,7 @@ import pytest
 
 from odyssey_sim.errors import InputError
 from odyssey_sim.io.outputs import (
+    OutputError,
     OutputSet,
     check_writable,
     write_json_atomic,
@@ -66,7 +67,7 @@ def test_failed_write_keeps_old_file(tmp_path, monkeypatch):
         raise OSError("disk full")
 
     monkeypatch.setattr(os, "replace", boom)
-    with pytest.raises(OSError):
+    with pytest.raises(OutputError):
         write_text_atomic(target, "new")
     assert target.read_text() == "old"
     assert [x.name for x in tmp_path.iterdir()] == ["t.txt"]

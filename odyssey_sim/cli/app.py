@@ -365,13 +365,51 @@ def _handle(args: argparse.Namespace) -> int:
         # the reader of stdout went away (`odyssey-sim ... | head`): nothing more to say
         _silence_stdout()
         return EXIT_FAILURE
-    except OSError as exc:  # the machine's (files, descriptors, processes), not the input's
+    except Exception as exc:
         if _signalled():
             raise KeyboardInterrupt from exc
+        if _out_of_memory(exc):
+            _error(f"out of memory{_address_space_note()} ({type(exc).__name__}: {exc})"[:300])
+            return EXIT_FAILURE
+        if not isinstance(exc, OSError):
+            raise  # a bug: its traceback is what to report
+        # the machine's (files, descriptors, processes), not the input's
         name = f" {exc.filename}" if exc.filename else ""
         res = outputs.resource_error(exc, f"cannot continue{name}")
         _error(str(res) if res is not None else f"{exc.strerror or exc}{name}")
         return EXIT_FAILURE
+
+
+#: How native libraries say they ran out of memory (MuJoCo's FatalError, the dynamic loader).
+_NATIVE_OOM = ("could not allocate memory", "failed to map segment", "cannot allocate memory")
+
+
+def _out_of_memory(exc: BaseException) -> bool:
+    """Whether ``exc`` is a library's way of saying it ran out of memory."""
+    if isinstance(exc, MemoryError):
+        return True
+    text = str(exc).lower()
+    if any(s in text for s in _NATIVE_OOM):
+        return True
+    # a shared library that cannot be loaded under an address-space limit (ulimit -v)
+    return isinstance(exc, (OSError, ImportError)) and "shared object" in text and _limited_as()
+
+
+def _limited_as() -> bool:
+    try:
+        import resource
+
+        return resource.getrlimit(resource.RLIMIT_AS)[0] != resource.RLIM_INFINITY
+    except (ImportError, OSError, ValueError):
+        return False
+
+
+def _address_space_note() -> str:
+    if not _limited_as():
+        return ""
+    import resource
+
+    return f" (address space limited to {resource.getrlimit(resource.RLIMIT_AS)[0] >> 20} MiB)"
 
 
 if __name__ == "__main__":

@@ -509,14 +509,15 @@ def _validate_tolerance(file: Path, metric: str, tol: Any, bval: Any) -> None:
 
 
 def _load_one(file: Path, case: Case) -> dict[str, Any]:
+    from odyssey_sim.io.outputs import read_text
+
     try:
-        text = file.read_text(encoding="utf-8")
+        # never blocks: a FIFO or device named <case>.json is refused, naming it
+        text = read_text(file, "baseline")
     except FileNotFoundError:
         raise InputError(
             f"no baseline for case {case.name!r}: {file} (write it with --update)"
         ) from None
-    except (OSError, UnicodeDecodeError) as exc:
-        raise InputError(f"cannot read baseline {file}: {exc}") from None
     try:
         data = json.loads(text)
     except json.JSONDecodeError as exc:
@@ -593,7 +594,7 @@ def update_baselines(
     path = Path(directory).expanduser()
     with OutputSet() as outputs:
         # every path checked before any run; all files written or none
-        folder = outputs.folder(path, "baseline folder")
+        folder = outputs.folder(path, "baseline folder", file_what="baseline")
         files = {case.name: folder.file(f"{case.name}.json") for case in cases}
         warnings = _update(cases, workers, files)
         return outputs.commit(), warnings

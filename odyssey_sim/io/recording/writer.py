@@ -8,17 +8,40 @@ columns, with ``send_columns``: never a per-sample ``log`` loop) and
 all three for a whole trajectory; :mod:`odyssey_sim.io.recording.live` calls ``rows`` as the
 run goes. Both therefore send the same entities.
 
-Atomic write: the file is written to a hidden temporary file staged by
+Atomic write: the file is written to a hidden staged file of
 :class:`odyssey_sim.io.outputs.OutputSet` in the destination folder and renamed onto ``path``
 only after the stream is flushed and closed; on any error the staged file is removed, so an
 interrupted run never leaves a partial ``.rrd``. A destination that cannot be written raises
-:class:`~odyssey_sim.errors.InputError` before any work (:func:`check_writable`).
+:class:`~odyssey_sim.errors.InputError` before any work (:func:`check_writable`). A path that
+is already a staged file of a caller's output set (``run``, ``figures``) is written directly.
+
+Isolation: Rerun writes the file from its own threads, and two of its failures cannot be
+caught in this process: out of memory (e.g. under ``ulimit -v``) it *aborts* the process
+(SIGABRT, observed in 4 of 5 ``run --rrd`` tries at ``ulimit -v 1500000``), and after a write
+error (full disk, file size limit, folder removed) it only logs the error, and ``flush`` and
+Rerun's own exit hook then wait forever. The file is therefore written by a forked child
+process (:func:`_write_in_child`; Rerun supports fork) that this process supervises: it reads
+the child's stderr, kills the child as soon as Rerun reports a write error, and turns the
+child's end into one error — :class:`~odyssey_sim.errors.ResourceError` for a full disk, a file
+size limit or an abort for want of memory, :class:`~odyssey_sim.io.outputs.OutputError` for
+anything else — never a hang: the child also gives up when the file has not grown for
+:data:`STALL_S` while a flush is pending. The child dies with its parent (``PR_SET_PDEATHSIG``)
+and is killed by the interrupt watchdog.
 """
 
 from __future__ import annotations
 
+import ctypes
+import errno
+import os
+import pickle
+import re
+import select
+import signal
+import sys
+import time
 import uuid
-from collections.abc import Mapping
+from collections.abc import Callable, Mapping
 from pathlib import Path
 from typing import Any
 
@@ -26,8 +49,9 @@ import mujoco
 import numpy as np
 import rerun as rr
 
+from odyssey_sim import interrupts
 from odyssey_sim.closed_loop.trajectory import Trajectory
-from odyssey_sim.errors import InputError
+from odyssey_sim.errors import InputError, ResourceError
 from odyssey_sim.io import outputs
 from odyssey_sim.io.recording import scene, series
 from odyssey_sim.io.recording.properties import property_groups, send_properties
@@ -216,30 +240,251 @@ def save_recording(
     blueprint = series.recording_blueprint(
         str(traj.meta.get("vehicle", "vehicle")), traj.unit_names
     )
+
+    def write(file: Path) -> None:
+        rec = rr.RecordingStream(application_id, recording_id=uuid.uuid4())
+        writer = RecordingWriter(
+            rec, model, tuple(traj.unit_names), tuple(traj.thruster_names), held, max_rate_hz
+        )
+        rec.save(file, default_blueprint=blueprint)
+        writer.begin()
+        writer.rows(traj)
+        groups["run"]["max_rate_hz"] = "every sample" if max_rate_hz is None else float(max_rate_hz)
+        groups["run"]["n_samples_recorded"] = writer.samples_sent
+        writer.end(traj.pos_mj, groups)
+        _flush(rec, file)
+        rec.disconnect()  # closes the file sink (writes its footer)
+
+    owner = outputs.staged_file(path)
+    if owner is not None:  # a caller's staged file: it renames or removes it
+        _write_recording(write, dest, f"{owner.what} {owner.shown}")
+        return dest
     with outputs.OutputSet() as out:
         staged = out.file(dest, "recording")
-        rec = rr.RecordingStream(application_id, recording_id=uuid.uuid4())
-        try:
-            writer = RecordingWriter(
-                rec,
-                model,
-                tuple(traj.unit_names),
-                tuple(traj.thruster_names),
-                held,
-                max_rate_hz,
-            )
-            rec.save(staged.staged, default_blueprint=blueprint)
-            writer.begin()
-            writer.rows(traj)
-            groups["run"]["max_rate_hz"] = (
-                "every sample" if max_rate_hz is None else float(max_rate_hz)
-            )
-            groups["run"]["n_samples_recorded"] = writer.samples_sent
-            writer.end(traj.pos_mj, groups)
-            rec.flush()
-        finally:
-            rec.disconnect()  # closes the file sink (writes its footer) on success and failure
-        if staged.staged.stat().st_size == 0:
-            raise OSError(f"Rerun did not write the recording to {staged.staged}")
+        _write_recording(write, staged.staged, f"recording {dest}")
         out.commit()
     return dest
+
+
+#: Seconds without the file growing while a flush is pending before the writer gives up.
+STALL_S = 30.0
+#: How long one flush waits before the writer looks at the file again.
+_FLUSH_STEP_S = 0.5
+#: Rerun's log line for a failed write of its file sink (rerun-sdk 0.41), and its errno.
+_SINK_ERROR = re.compile(rb"file_sink.*?Failed to write[^\n]*?(?:os error (\d+))?\)?\s*$", re.M)
+_ENCODER_ERROR = re.compile(rb"encoder couldn't be finished[^\n]*?(?:os error (\d+))?\)?\s*$", re.M)
+
+
+def _flush(rec: rr.RecordingStream, file: Path) -> None:
+    """Flush ``rec`` to ``file``, giving up (:class:`OutputError`) when the file stops growing
+    for :data:`STALL_S` (a write error Rerun only logged)."""
+    last, since = -1, time.monotonic()
+    while True:
+        try:
+            rec.flush(timeout_sec=_FLUSH_STEP_S)
+            return
+        except RuntimeError:  # "Flush timed out": see whether the file still grows
+            pass
+        try:
+            size = os.stat(file).st_size
+        except OSError as exc:
+            raise outputs.OutputError(f"cannot write recording {file}: {exc.strerror}") from None
+        if size != last:
+            last, since = size, time.monotonic()
+        elif time.monotonic() - since > STALL_S:
+            raise outputs.OutputError(
+                f"cannot write recording {file}: Rerun stopped writing it (no progress in "
+                f"{STALL_S:g} s)"
+            )
+
+
+def _write_recording(write: Callable[[Path], None], file: Path, shown: str) -> None:
+    """``write(file)`` in a supervised child process where ``fork`` exists, else here."""
+    if not hasattr(os, "fork"):
+        write(file)
+        _check_nonempty(file)
+        return
+    _write_in_child(write, file, shown)
+    _check_nonempty(file)
+
+
+def _check_nonempty(file: Path) -> None:
+    try:
+        empty = os.stat(file).st_size == 0
+    except OSError as exc:
+        raise outputs.OutputError(f"cannot write recording {file}: {exc.strerror}") from None
+    if empty:
+        raise outputs.OutputError(f"Rerun did not write the recording to {file}")
+
+
+def _die_with_parent() -> None:
+    try:
+        libc = ctypes.CDLL(None, use_errno=True)
+        libc.prctl(1, signal.SIGKILL, 0, 0, 0)  # PR_SET_PDEATHSIG
+    except (OSError, AttributeError):
+        pass
+
+
+def _child(write: Callable[[Path], None], file: Path, err_w: int, report_w: int) -> None:
+    code = 1
+    try:
+        try:
+            for s in (signal.SIGINT, signal.SIGTERM):
+                signal.signal(s, signal.SIG_DFL)
+        except ValueError:  # forked from a thread other than the main one
+            pass
+        _die_with_parent()
+        os.dup2(err_w, 2)
+        try:
+            # a batch Rerun cannot serialise (out of memory) raises instead of a warning and a
+            # recording with a hole
+            rr.set_strict_mode(True)
+            write(file)
+            code = 0
+        except BaseException as exc:  # reported to the parent, which raises it
+            try:
+                payload = pickle.dumps(exc)
+            except Exception:
+                payload = pickle.dumps(RuntimeError(f"{type(exc).__name__}: {exc}"))
+            os.write(report_w, payload[:60000])
+    finally:
+        os._exit(code)
+
+
+def _read_some(fd: int, into: bytearray, limit: int = 1 << 16) -> bool:
+    """Read what ``fd`` has into ``into`` (keeping the last ``limit`` bytes); False at EOF."""
+    try:
+        chunk = os.read(fd, 65536)
+    except BlockingIOError:
+        return True
+    except OSError:
+        return False
+    if not chunk:
+        return False
+    into.extend(chunk)
+    del into[:-limit]
+    return True
+
+
+def _sink_failure(text: bytes, shown: str) -> Exception | None:
+    """The error Rerun's log reports for a failed write of the file, if any."""
+    m = _SINK_ERROR.search(text) or _ENCODER_ERROR.search(text)
+    if m is None:
+        return None
+    num = int(m.group(1)) if m.group(1) else None
+    doing = f"cannot write {shown}"
+    if num is not None:
+        res = outputs.resource_error(OSError(num, os.strerror(num)), doing)
+        if res is not None:
+            return res
+        if num == errno.ENOENT:
+            return outputs.OutputError(f"{doing}: its folder was removed during the run")
+        return outputs.OutputError(f"{doing}: {os.strerror(num)}")
+    line = text[m.start() : m.end()].decode("utf-8", "replace").strip()
+    return outputs.OutputError(f"{doing}: {line[-200:]}")
+
+
+def _write_in_child(write: Callable[[Path], None], file: Path, shown: str) -> None:
+    """Run ``write(file)`` in a forked child and wait for it, bounded (module docstring)."""
+    try:
+        err_r, err_w = os.pipe()
+        report_r, report_w = os.pipe()
+    except OSError as exc:
+        res = outputs.resource_error(exc, f"cannot write {shown}")
+        raise (res if res is not None else exc) from None
+    pid = None
+    try:
+        for fd in (err_r, report_r):
+            os.set_blocking(fd, False)
+        sys.stdout.flush()
+        sys.stderr.flush()
+        with interrupts.deferred():  # the child is recorded for the watchdog, or not started
+            try:
+                pid = os.fork()
+            except OSError as exc:
+                res = outputs.resource_error(exc, f"cannot write {shown}")
+                raise (res if res is not None else exc) from None
+            if pid == 0:
+                os.close(err_r)
+                os.close(report_r)
+                _child(write, file, err_w, report_w)
+            outputs.track_child(pid)
+        os.close(err_w)
+        os.close(report_w)
+        err_w = report_w = -1
+        log, report = bytearray(), bytearray()
+        status, failure = None, None
+        err_open = report_open = True
+        while status is None:
+            ready = [fd for fd, o in ((err_r, err_open), (report_r, report_open)) if o]
+            if ready:
+                select.select(ready, [], [], 0.05)
+            else:
+                time.sleep(0.05)
+            if err_open:
+                err_open = _read_some(err_r, log)
+            if report_open:
+                report_open = _read_some(report_r, report, limit=1 << 20)
+            if failure is None:
+                failure = _sink_failure(bytes(log), shown)
+                if failure is not None:  # Rerun would now wait forever
+                    os.kill(pid, signal.SIGKILL)
+            done, st = os.waitpid(pid, os.WNOHANG)
+            if done:
+                status = st
+        while err_open:
+            err_open = _read_some(err_r, log)
+        while report_open:
+            report_open = _read_some(report_r, report, limit=1 << 20)
+        pid = None
+        if failure is None:
+            failure = _sink_failure(bytes(log), shown)
+        if failure is not None:
+            raise failure
+        if os.WIFEXITED(status) and os.WEXITSTATUS(status) == 0:
+            if log:
+                os.write(2, bytes(log))  # Rerun's warnings, as an in-process write shows them
+            return
+        if report:
+            raise _reported(bytes(report), shown)
+        raise _crash(status, bytes(log), shown)
+    finally:
+        if pid is not None:  # interrupted: the child must not outlive the staged file
+            try:
+                os.kill(pid, signal.SIGKILL)
+                os.waitpid(pid, 0)
+            except OSError:
+                pass
+            outputs.untrack_child(pid)
+        for fd in (err_r, err_w, report_r, report_w):
+            if fd >= 0:
+                try:
+                    os.close(fd)
+                except OSError:
+                    pass
+
+
+def _reported(payload: bytes, shown: str) -> BaseException:
+    try:
+        exc = pickle.loads(payload)
+    except Exception:
+        return outputs.OutputError(f"cannot write {shown}: the writer failed")
+    if isinstance(exc, (MemoryError, OSError)):
+        res = outputs.resource_error(exc, f"cannot write {shown}")
+        if res is not None:
+            return res
+    if isinstance(exc, OSError):
+        return outputs.OutputError(f"cannot write {shown}: {exc.strerror or exc}")
+    return exc
+
+
+def _crash(status: int, log: bytes, shown: str) -> Exception:
+    doing = f"cannot write {shown}"
+    if os.WIFSIGNALED(status):
+        sig = os.WTERMSIG(status)
+        if b"memory allocation of" in log or sig == signal.SIGKILL:
+            return ResourceError(f"{doing}: out of memory (Rerun aborted)")
+        return outputs.OutputError(
+            f"{doing}: the recording writer died of {signal.Signals(sig).name}"
+        )
+    return outputs.OutputError(f"{doing}: the recording writer exited with status {status}")
