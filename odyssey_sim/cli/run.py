@@ -555,5 +555,9 @@ def _recording_module() -> Any:
     try:
         from odyssey_sim.io import recording
     except ImportError as exc:
+        if any(s in str(exc).lower() for s in ("failed to map segment", "cannot allocate memory")):
+            from odyssey_sim.errors import ResourceError  # out of memory, not a missing Rerun
+
+            raise ResourceError(f"out of memory loading Rerun ({exc})") from None
         raise InputError(f"Rerun recording is not available ({exc}); run with --no-rrd") from None
     return recording
