@@ -170,13 +170,19 @@ def connect(
     cluster = None
     try:
         if scheduler == "local":
-            cluster = LocalCluster(
-                n_workers=workers or None,
-                threads_per_worker=1,
-                processes=True,
-                dashboard_address=None,
-            )
-            client = Client(cluster)
+            try:
+                cluster = LocalCluster(
+                    n_workers=workers or None,
+                    threads_per_worker=1,
+                    processes=True,
+                    dashboard_address=None,
+                )
+                client = Client(cluster)
+            except (OSError, RuntimeError, TimeoutError) as exc:  # e.g. "Nanny failed to start"
+                raise WorkerError(
+                    f"{name} local: the Dask LocalCluster did not start ({type(exc).__name__}: "
+                    f"{' '.join(str(exc).split())[:80]})"
+                ) from None
         else:
             probe(scheduler, name=name)
             try:
