@@ -118,3 +118,31 @@ def test_full_cache_folder_keeps_running(tmp_path: Path, monkeypatch) -> None:
     assert kernel is not None
     assert len(warnings) == 1 and "No space left" in warnings[0]
     assert list((tmp_path / "odyssey_sim").iterdir()) == []
+
+
+def test_no_compiler_falls_back_to_reference(tmp_path: Path, monkeypatch) -> None:
+    """When the loop can be neither loaded nor compiled, the simulator steps with the NumPy
+    reference (one warning line) and the run is the same."""
+    from odyssey_sim.plant import step_kernel
+    from odyssey_sim.plant.simulator import Simulator
+
+    monkeypatch.setattr(compiled_step, "_KERNEL", None)
+    monkeypatch.setattr(compiled_step, "_WARNED", False)
+    monkeypatch.setattr(compiled_step, "_cache_dirs", lambda: [str(tmp_path)])
+
+    def no_compiler():
+        raise RuntimeError("no compiler here")
+
+    monkeypatch.setattr(step_kernel, "build", no_compiler)
+    warnings: list[str] = []
+    monkeypatch.setattr(compiled_step._LOG, "warning", lambda *a: warnings.append(a[0] % a[1:]))
+    sim = Simulator()
+    assert not sim.compiled
+    sim2 = Simulator()
+    assert not sim2.compiled
+    assert len(warnings) == 1 and "NumPy reference" in warnings[0]
+    ref = Simulator(compiled=False)
+    for s in (sim, ref):
+        s.reset([0.2, 0.1, 0.05, 0.0, 0.0, 0.0])
+        s.step(200)
+    assert (sim.data.qpos == ref.data.qpos).all()
