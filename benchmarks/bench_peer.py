@@ -18,8 +18,9 @@ is copied here. Timed, best of ``--repeat``, all in this process:
   inside the compiled loop), metrics checked equal to one ``compiled=False`` run each.
 
 Real-time factor = simulated s / wall s of a whole run (design, set-up and metrics included);
-the *steady* factor is the marginal one, from a run 3x as long (``2 D / (wall(3 D) - wall(D))``),
-for the peer too. Ratios (ours / peer, plant / bare) come from the same run. Prints a table
+the *steady* factor is our marginal one, from a run 3x as long (``2 D / (wall(3 D) - wall(D))``),
+set against the peer's whole-run factor (the peer has no fixed cost to speak of and slows down
+as its run grows, so that is its higher rate). Ratios (ours / peer, plant / bare) come from the same run. Prints a table
 and one JSON line.
 
     .venv/bin/python benchmarks/bench_peer.py [--peer PATH] [--duration 30] [--repeat 3]
@@ -119,10 +120,11 @@ def main() -> None:
 
     rows: list[tuple[str, float, float]] = []  # (label, simulated s, wall s)
     rows.append(("peer supply DP (20 ms)", (n_peer + 1) * PEER_STEP, best_of(peer, args.repeat)))
-    peer_long = best_of(lambda: peer(3 * n_peer), args.repeat)
-    #: marginal rates (simulated s per wall s of the extra time of a 3x longer run): the
-    #: stepping rate once the fixed costs of a run (design, set-up, metrics) are paid
-    steady = {"peer": 2 * n_peer * PEER_STEP / max(peer_long - rows[-1][2], 1e-9)}
+    #: our marginal rates (simulated s per wall s of the extra time of a 3x longer run): the
+    #: stepping rate once the fixed costs of a run (design, set-up, metrics) are paid. The
+    #: peer has almost no fixed cost and slows down as its run grows, so its whole-run rate
+    #: (the higher one) is the reference for these.
+    steady: dict[str, float] = {}
     rows.append(("bare mj_step (2 ms)", n * dt, best_of(bare, args.repeat)))
     checks: dict[str, bool] = {"compiled_by_default": sim.compiled}
     rows.append(("plant (default, compiled)", n * dt, best_of(lambda: plant(sim, n), args.repeat)))
@@ -163,8 +165,8 @@ def main() -> None:
         "reference_over_bare": rtf["plant NumPy reference"] / bare_rtf,
         "split_zoh_over_peer": rtf["split-zoh"] / peer_rtf,
         "direct_lqr_over_peer": rtf["direct-lqr"] / peer_rtf,
-        "split_zoh_steady_over_peer": steady["split-zoh"] / steady["peer"],
-        "direct_lqr_steady_over_peer": steady["direct-lqr"] / steady["peer"],
+        "split_zoh_steady_over_peer": steady["split-zoh"] / peer_rtf,
+        "direct_lqr_steady_over_peer": steady["direct-lqr"] / peer_rtf,
     }
     for key, value in ratios.items():
         print(f"{key:32s} {value:8.3f}")
