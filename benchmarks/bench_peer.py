@@ -20,8 +20,8 @@ is copied here. Timed, best of ``--repeat``, all in this process:
 Real-time factor = simulated s / wall s of a whole run (design, set-up and metrics included);
 the *steady* factor is our marginal one, from a run 3x as long (``2 D / (wall(3 D) - wall(D))``),
 set against the peer's whole-run factor (the peer has no fixed cost to speak of and slows down
-as its run grows, so that is its higher rate). Ratios (ours / peer, plant / bare) come from the same run. Prints a table
-and one JSON line.
+as its run grows, so that is its higher rate). Ratios (ours / peer, plant / bare) come from the
+same run. Prints a table and one JSON line.
 
     .venv/bin/python benchmarks/bench_peer.py [--peer PATH] [--duration 30] [--repeat 3]
 """
