@@ -57,6 +57,7 @@ import os
 import platform
 import sys
 import tempfile
+import threading
 
 import mujoco
 import numpy as np
@@ -226,6 +227,7 @@ def coefficients(hydro) -> np.ndarray:
 _KERNEL = None  # the ctypes function, once loaded
 _ENGINE = None  # keeps the mapped machine code alive
 _WARNED = False
+_LOAD_LOCK = threading.Lock()  # one load per process, also with threaded workers
 _CFUNC = ctypes.PYFUNCTYPE(ctypes.c_int64, ctypes.c_void_p, ctypes.c_void_p, ctypes.c_void_p)
 _MAGIC = b"odyssey-sim step kernel 1\n"
 
@@ -358,6 +360,13 @@ def _compile(llvm) -> tuple[str, bytes | None, object]:
 def load_kernel():
     """The compiled loop as a ctypes function ``run(Coefficients*, Views*, Call*) -> steps``:
     mapped from the cache, else compiled (and cached). Raises :class:`KernelUnavailable`."""
+    if _KERNEL is not None:
+        return _KERNEL
+    with _LOAD_LOCK:
+        return _load_kernel()
+
+
+def _load_kernel():
     global _KERNEL
     if _KERNEL is not None:
         return _KERNEL
