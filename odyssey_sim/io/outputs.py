@@ -64,6 +64,7 @@ __all__ = [
     "new_file_mode",
     "read_text",
     "remove_stale",
+    "require_descriptors",
     "resource_error",
     "staged_file",
     "temp_path_beside",
@@ -98,6 +99,10 @@ _RESOURCE_ERRNOS = {
 }
 
 
+#: Errors of the disk being written (those a write without a file name can mean).
+_DISK_ERRNOS = {errno.ENOSPC, errno.EDQUOT, errno.EFBIG, errno.EIO}
+
+
 def resource_error(exc: BaseException, doing: str) -> ResourceError | None:
     """A one-line :class:`ResourceError` for an ``OSError`` that means an exhausted resource
     (disk, file size limit, memory, file descriptors), else ``None``. ``doing`` says what
@@ -107,6 +112,26 @@ def resource_error(exc: BaseException, doing: str) -> ResourceError | None:
     if isinstance(exc, OSError) and exc.errno in _RESOURCE_ERRNOS:
         return ResourceError(f"{doing}: {_RESOURCE_ERRNOS[exc.errno]}")
     return None
+
+
+def require_descriptors(needed: int, what: str) -> None:
+    """:class:`ResourceError` unless ``needed`` more file descriptors can be opened (Linux:
+    counted in ``/proc/self/fd`` against ``RLIMIT_NOFILE``) — for a native library that
+    aborts the process instead of raising when it gets none (Rerun's import does)."""
+    try:
+        import resource
+
+        soft = resource.getrlimit(resource.RLIMIT_NOFILE)[0]
+        if soft == resource.RLIM_INFINITY:
+            return
+        used = len(os.listdir("/proc/self/fd")) - 1  # less the one listdir opened
+    except (ImportError, OSError, ValueError):
+        return
+    if soft - used < needed:
+        raise ResourceError(
+            f"too many open files for {what}: it needs {needed} more file descriptors, "
+            f"{max(soft - used, 0)} of {soft} are free (raise `ulimit -n`)"
+        )
 
 
 def _write_failure(exc: OSError, doing: str) -> Exception:
@@ -356,11 +381,19 @@ def temp_path_beside(path: Path, suffix: str = ".partial") -> Path:
 _STAGED: dict[str, OutputFile] = {}
 
 
+def _key(path: str | Path) -> str:
+    """``path`` made absolute (as given, when the current folder is gone)."""
+    try:
+        return os.path.abspath(path)
+    except OSError:
+        return os.fspath(path)
+
+
 def staged_file(path: str | Path) -> OutputFile | None:
     """The :class:`OutputFile` whose staged file ``path`` is, if a live :class:`OutputSet` has
     one there (a writer given it may write it directly: it is already hidden, and renamed or
     removed by its set; messages name its ``what`` and ``shown``)."""
-    return _STAGED.get(os.path.abspath(path))
+    return _STAGED.get(_key(path))
 
 
 def is_staged(path: str | Path) -> bool:
@@ -400,11 +433,12 @@ class OutputFile:
                     if self._staging_dir is not None:  # the folder is discarded as a whole
                         staged = self._staging_dir / self.target.name
                         staged.touch(mode=0o600)
-                    else:
-                        staged = temp_path_beside(self.target)
+                    else:  # absolute: a command whose current folder is removed still
+                        # writes (and fails) where it staged
+                        staged = temp_path_beside(Path(os.path.abspath(self.target)))
                     self._staged = staged
                     self._folder = _folder_id(staged.parent)
-                    _STAGED[os.path.abspath(staged)] = self
+                    _STAGED[_key(staged)] = self
             except OSError as exc:
                 raise _write_failure(exc, self._doing()) from None
         return self._staged
@@ -455,7 +489,7 @@ class OutputFile:
 
     def _forget(self) -> None:
         if self._staged is not None:
-            _STAGED.pop(os.path.abspath(self._staged), None)
+            _STAGED.pop(_key(self._staged), None)
             self._staged = None
 
     def _discard(self) -> None:
@@ -530,8 +564,30 @@ class OutputSet:
     def __enter__(self) -> OutputSet:
         return self
 
-    def __exit__(self, *exc: object) -> None:
+    def __exit__(self, exc_type: object, exc: BaseException | None, tb: object) -> None:
+        # an OSError writing one of our staged files names the hidden file: name the output
+        # the user asked for instead, with the class of the failure (resource or not)
+        owner = None
+        if isinstance(exc, OSError) and exc.filename is not None:
+            owner = _STAGED.get(_key(os.fsdecode(exc.filename)))
+            if owner is not None and owner not in self._files:
+                owner = None
         self.discard()
+        if owner is not None:
+            assert isinstance(exc, OSError)
+            raise _write_failure(exc, owner._doing()) from None
+        if (
+            isinstance(exc, OSError)
+            and exc.errno in _DISK_ERRNOS
+            and (self._files or self._folders)
+        ):
+            # a write error has no file name: while outputs are staged, they are what failed
+            raise _write_failure(exc, f"cannot write {self._described()}") from None
+
+    def _described(self) -> str:
+        if self._folders:
+            return ", ".join(f"{f.what} {f.shown}" for f in self._folders)
+        return ", ".join(f"{f.what} {f.shown}" for f in self._files)
 
     def _register(self, out: OutputFile) -> None:
         for other in self._files:

@@ -19,6 +19,7 @@ Modules, one responsibility each:
   streams rows as they are simulated (``--connect`` / ``--serve``).
 """
 
+from odyssey_sim.io.recording import _preflight  # noqa: F401  (first: before Rerun loads)
 from odyssey_sim.io.recording.properties import git_revision
 from odyssey_sim.io.recording.scene import ARROW_SCALE, scene_layout
 from odyssey_sim.io.recording.series import (

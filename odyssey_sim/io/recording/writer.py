@@ -31,6 +31,7 @@ and is killed by the interrupt watchdog.
 
 from __future__ import annotations
 
+import base64
 import ctypes
 import errno
 import os
@@ -299,12 +300,10 @@ def _flush(rec: rr.RecordingStream, file: Path) -> None:
 
 
 def _write_recording(write: Callable[[Path], None], file: Path, shown: str) -> None:
-    """``write(file)`` in a supervised child process where ``fork`` exists, else here."""
-    if not hasattr(os, "fork"):
+    """``write(file)`` in a supervised child process where ``fork`` exists, else (or when no
+    pipe or process can be had: too few file descriptors, no memory to fork) here."""
+    if not hasattr(os, "fork") or not _write_in_child(write, file, shown):
         write(file)
-        _check_nonempty(file)
-        return
-    _write_in_child(write, file, shown)
     _check_nonempty(file)
 
 
@@ -325,7 +324,11 @@ def _die_with_parent() -> None:
         pass
 
 
-def _child(write: Callable[[Path], None], file: Path, err_w: int, report_w: int) -> None:
+#: Starts the child's report of its exception on its stderr (base64 of the pickle follows).
+_REPORT = b"\n\x00odyssey-sim writer report\x00"
+
+
+def _child(write: Callable[[Path], None], file: Path, err_w: int) -> None:
     code = 1
     try:
         try:
@@ -335,6 +338,7 @@ def _child(write: Callable[[Path], None], file: Path, err_w: int, report_w: int)
             pass
         _die_with_parent()
         os.dup2(err_w, 2)
+        os.close(err_w)
         try:
             # a batch Rerun cannot serialise (out of memory) raises instead of a warning and a
             # recording with a hole
@@ -346,12 +350,12 @@ def _child(write: Callable[[Path], None], file: Path, err_w: int, report_w: int)
                 payload = pickle.dumps(exc)
             except Exception:
                 payload = pickle.dumps(RuntimeError(f"{type(exc).__name__}: {exc}"))
-            os.write(report_w, payload[:60000])
+            os.write(2, _REPORT + base64.b64encode(payload[:60000]) + b"\n")
     finally:
         os._exit(code)
 
 
-def _read_some(fd: int, into: bytearray, limit: int = 1 << 16) -> bool:
+def _read_some(fd: int, into: bytearray, limit: int = 1 << 18) -> bool:
     """Read what ``fd`` has into ``into`` (keeping the last ``limit`` bytes); False at EOF."""
     try:
         chunk = os.read(fd, 65536)
@@ -371,60 +375,46 @@ def _sink_failure(text: bytes, shown: str) -> Exception | None:
     m = _SINK_ERROR.search(text) or _ENCODER_ERROR.search(text)
     if m is None:
         return None
-    num = int(m.group(1)) if m.group(1) else None
+    if m.group(1):
+        failure = _os_error_text(f"os error {int(m.group(1))}", shown)
+        if failure is not None:
+            return failure
     doing = f"cannot write {shown}"
-    if num is not None:
-        res = outputs.resource_error(OSError(num, os.strerror(num)), doing)
-        if res is not None:
-            return res
-        if num == errno.ENOENT:
-            return outputs.OutputError(f"{doing}: its folder was removed during the run")
-        return outputs.OutputError(f"{doing}: {os.strerror(num)}")
     line = text[m.start() : m.end()].decode("utf-8", "replace").strip()
     return outputs.OutputError(f"{doing}: {line[-200:]}")
 
 
-def _write_in_child(write: Callable[[Path], None], file: Path, shown: str) -> None:
-    """Run ``write(file)`` in a forked child and wait for it, bounded (module docstring)."""
+def _write_in_child(write: Callable[[Path], None], file: Path, shown: str) -> bool:
+    """Run ``write(file)`` in a forked child and wait for it, bounded (module docstring).
+    False when no child could be started (too few file descriptors, no memory to fork)."""
     try:
         err_r, err_w = os.pipe()
-        report_r, report_w = os.pipe()
-    except OSError as exc:
-        res = outputs.resource_error(exc, f"cannot write {shown}")
-        raise (res if res is not None else exc) from None
+    except OSError:
+        return False
     pid = None
     try:
-        for fd in (err_r, report_r):
-            os.set_blocking(fd, False)
+        os.set_blocking(err_r, False)
         sys.stdout.flush()
         sys.stderr.flush()
         with interrupts.deferred():  # the child is recorded for the watchdog, or not started
             try:
                 pid = os.fork()
-            except OSError as exc:
-                res = outputs.resource_error(exc, f"cannot write {shown}")
-                raise (res if res is not None else exc) from None
+            except OSError:
+                return False
             if pid == 0:
                 os.close(err_r)
-                os.close(report_r)
-                _child(write, file, err_w, report_w)
+                _child(write, file, err_w)
             outputs.track_child(pid)
         os.close(err_w)
-        os.close(report_w)
-        err_w = report_w = -1
-        log, report = bytearray(), bytearray()
-        status, failure = None, None
-        err_open = report_open = True
+        err_w = -1
+        log = bytearray()
+        status, failure, open_ = None, None, True
         while status is None:
-            ready = [fd for fd, o in ((err_r, err_open), (report_r, report_open)) if o]
-            if ready:
-                select.select(ready, [], [], 0.05)
+            if open_:
+                select.select([err_r], [], [], 0.05)
+                open_ = _read_some(err_r, log)
             else:
                 time.sleep(0.05)
-            if err_open:
-                err_open = _read_some(err_r, log)
-            if report_open:
-                report_open = _read_some(report_r, report, limit=1 << 20)
             if failure is None:
                 failure = _sink_failure(bytes(log), shown)
                 if failure is not None:  # Rerun would now wait forever
@@ -432,22 +422,22 @@ def _write_in_child(write: Callable[[Path], None], file: Path, shown: str) -> No
             done, st = os.waitpid(pid, os.WNOHANG)
             if done:
                 status = st
-        while err_open:
-            err_open = _read_some(err_r, log)
-        while report_open:
-            report_open = _read_some(report_r, report, limit=1 << 20)
+        while open_:
+            open_ = _read_some(err_r, log)
+        outputs.untrack_child(pid)
         pid = None
+        text, _, report = bytes(log).partition(_REPORT)
         if failure is None:
-            failure = _sink_failure(bytes(log), shown)
+            failure = _sink_failure(text, shown)
         if failure is not None:
             raise failure
         if os.WIFEXITED(status) and os.WEXITSTATUS(status) == 0:
-            if log:
-                os.write(2, bytes(log))  # Rerun's warnings, as an in-process write shows them
-            return
+            if text:
+                os.write(2, text)  # Rerun's warnings, as an in-process write shows them
+            return True
         if report:
-            raise _reported(bytes(report), shown)
-        raise _crash(status, bytes(log), shown)
+            raise _reported(report, shown)
+        raise _crash(status, text, shown)
     finally:
         if pid is not None:  # interrupted: the child must not outlive the staged file
             try:
@@ -456,7 +446,7 @@ def _write_in_child(write: Callable[[Path], None], file: Path, shown: str) -> No
             except OSError:
                 pass
             outputs.untrack_child(pid)
-        for fd in (err_r, err_w, report_r, report_w):
+        for fd in (err_r, err_w):
             if fd >= 0:
                 try:
                     os.close(fd)
@@ -466,7 +456,7 @@ def _write_in_child(write: Callable[[Path], None], file: Path, shown: str) -> No
 
 def _reported(payload: bytes, shown: str) -> BaseException:
     try:
-        exc = pickle.loads(payload)
+        exc = pickle.loads(base64.b64decode(payload.strip()))
     except Exception:
         return outputs.OutputError(f"cannot write {shown}: the writer failed")
     if isinstance(exc, (MemoryError, OSError)):
@@ -475,7 +465,28 @@ def _reported(payload: bytes, shown: str) -> BaseException:
             return res
     if isinstance(exc, OSError):
         return outputs.OutputError(f"cannot write {shown}: {exc.strerror or exc}")
+    if isinstance(exc, RuntimeError) and not isinstance(exc, outputs.OutputError):
+        # Rerun's own I/O errors ("Failed to create file: ... (os error 2)")
+        failure = _os_error_text(str(exc), shown)
+        if failure is not None:
+            return failure
     return exc
+
+
+def _os_error_text(text: str, shown: str) -> Exception | None:
+    m = re.search(r"os error (\d+)", text)
+    if m is None:
+        return None
+    num = int(m.group(1))
+    doing = f"cannot write {shown}"
+    res = outputs.resource_error(OSError(num, os.strerror(num)), doing)
+    if res is not None:
+        return res
+    if num == errno.ENOENT:
+        return outputs.OutputError(
+            f"{doing}: its folder was removed during the run; nothing written"
+        )
+    return outputs.OutputError(f"{doing}: {os.strerror(num)}")
 
 
 def _crash(status: int, log: bytes, shown: str) -> Exception:
