@@ -273,6 +273,32 @@ def test_run_rrd_over_the_file_size_limit(tmp_path):
 
 
 @pytest.mark.slow
+@pytest.mark.parametrize(
+    ("argv", "named"),
+    [
+        (
+            ["sweep", "--cycle", "0.8:1.0:0.1", "--duration", "5", "--metrics", "m.json"],
+            "--metrics",
+        ),
+        (["noise", "--duration", "40", "--json", "m.json", "--figure", "n.png"], "--figure n.png"),
+        (["check", "--update", "--baseline", ".", "--case", "direct-lqr"], "baseline"),
+    ],
+    ids=["sweep", "noise", "check-update"],
+)
+def test_study_outputs_over_the_file_size_limit(tmp_path, argv, named):
+    """JSON and PNG outputs: a full disk is exit 1 (it was 2, the status of bad input)."""
+    old = tmp_path / ("direct-lqr.json" if argv[0] == "check" else "m.json")
+    old.write_text("old")
+    proc = _cli(
+        [*argv, "--workers", "2"] if argv[0] != "noise" else argv, tmp_path, preexec=_fsize(2_000)
+    )
+    assert proc.returncode == 1
+    _one_line(proc.stderr, named, "file size limit")
+    assert [p.name for p in tmp_path.iterdir()] == [old.name]
+    assert old.read_text() == "old"
+
+
+@pytest.mark.slow
 def test_figures_over_the_file_size_limit(tmp_path):
     proc = _cli(["figures", "--out", "figs", "--workers", "2"], tmp_path, preexec=_fsize(30_000))
     assert proc.returncode == 1
@@ -355,7 +381,7 @@ def test_many_workers_with_few_file_descriptors(tmp_path):
     assert list(tmp_path.iterdir()) == []
 
 
-@pytest.mark.parametrize("argv", [["vehicles", "--json"], ["vehicles"]])
+@pytest.mark.parametrize("argv", [["vehicles", "--json"], ["vehicles"], ["linearize", "--json"]])
 def test_stdout_on_a_full_device(tmp_path, argv):
     with open("/dev/full", "w") as full:
         proc = _cli(argv, tmp_path, stdout=full)

@@ -572,19 +572,33 @@ class OutputSet:
             owner = _STAGED.get(_key(os.fsdecode(exc.filename)))
             if owner is not None and owner not in self._files:
                 owner = None
+        described = None
+        if owner is None and isinstance(exc, OSError) and exc.errno in _DISK_ERRNOS:
+            if self._files or self._folders:
+                # a write error has no file name: while outputs are staged, they are what failed
+                described = self._described()
         self.discard()
         if owner is not None:
             assert isinstance(exc, OSError)
             raise _write_failure(exc, owner._doing()) from None
-        if (
-            isinstance(exc, OSError)
-            and exc.errno in _DISK_ERRNOS
-            and (self._files or self._folders)
-        ):
-            # a write error has no file name: while outputs are staged, they are what failed
-            raise _write_failure(exc, f"cannot write {self._described()}") from None
+        if described is not None:
+            assert isinstance(exc, OSError)
+            raise _write_failure(exc, f"cannot write {described}") from None
 
     def _described(self) -> str:
+        """The output a write error without a file name was about: the file staged last
+        written (by its staged file's mtime), else the folders or all files."""
+        latest: tuple[int, OutputFile] | None = None
+        for f in self._files:
+            if f._staged is not None:
+                try:
+                    mtime = os.stat(f._staged).st_mtime_ns
+                except OSError:
+                    continue
+                if latest is None or mtime >= latest[0]:
+                    latest = (mtime, f)
+        if latest is not None:
+            return f"{latest[1].what} {latest[1].shown}"
         if self._folders:
             return ", ".join(f"{f.what} {f.shown}" for f in self._folders)
         return ", ".join(f"{f.what} {f.shown}" for f in self._files)
