@@ -239,6 +239,26 @@ def test_hidden_files_of_a_killed_run_are_removed_by_the_next(tmp_path):
         mine.unlink()
 
 
+def test_stale_staging_folders_only_of_gone_processes_on_this_host_are_removed(tmp_path):
+    gone = subprocess.Popen(["true"])
+    gone.wait()
+    host = outputs._host()
+    me = os.getpid()
+    names = {
+        "dead": f".figs.odyssey-{host}-{gone.pid}-{outputs._start_time(me)}-0123abcd.partial",
+        "reused pid": f".figs.odyssey-{host}-{me}-1-0123abcd.partial",  # another start time
+        "alive": f".figs.odyssey-{host}-{me}-{outputs._start_time(me)}-0123abcd.partial",
+        "other host": f".figs.odyssey-otherhost-{gone.pid}-1-0123abcd.partial",
+        "not ours": ".figs.0123abcd.partial",
+    }
+    for name in names.values():
+        (tmp_path / name).mkdir()
+        (tmp_path / name / "fig2.png").write_text("x")
+    outputs.check_writable(tmp_path / "m.json")
+    left = {p.name for p in tmp_path.iterdir()}
+    assert left == {names["alive"], names["other host"], names["not ours"]}
+
+
 # ---- reads of non-regular files ------------------------------------------------------------------
 @pytest.mark.slow
 def test_a_fifo_in_the_baseline_folder_is_refused_not_waited_on(tmp_path):
