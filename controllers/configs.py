@@ -10,10 +10,11 @@ without importing the controllers themselves.
 
 from __future__ import annotations
 
+import math
 from dataclasses import dataclass
 
 from odyssey_sim.interfaces import DEFAULT_CONTROL_RATE_HZ, ControllerConfig, option
-from odyssey_sim.linear.allocation import SOLVERS
+from odyssey_sim.linear.allocation import SOLVERS, TRUST_REGION_RAD
 from odyssey_sim.linear.weights import DEFAULT_Q, DEFAULT_R
 
 #: Longest cycle time Δt (s) a design accepts (its discretization overflows far beyond).
@@ -116,6 +117,20 @@ class DPAllocationConfig(ControllerConfig):
     )
     forbidden_sectors: tuple[tuple[str, float, float], ...] = option(
         (), "(unit, lo, hi) forbidden unit-angle sectors (rad, mod 2pi)", cli=False
+    )
+    trust_region: float = option(
+        TRUST_REGION_RAD,
+        "largest unit turn per allocation step (rad): where the QP's linearisation holds",
+        low=0.0,
+        low_open=True,
+        high=math.pi,
+    )
+    sector_margin: float | None = option(
+        None,
+        "margin kept from each forbidden sector (rad; default: what the unit's servo can "
+        "overrun, rate limit x velocity-servo time constant)",
+        low=0.0,
+        high=math.pi,
     )
 
 

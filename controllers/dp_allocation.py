@@ -37,9 +37,9 @@ import math
 from typing import Any
 
 import numpy as np
+
 from odyssey_sim.controllers.configs import ALLOCATIONS, DPAllocationConfig
 from odyssey_sim.controllers.held_state import held_state
-
 from odyssey_sim.errors import InputError
 from odyssey_sim.interfaces import (
     Controller,
@@ -74,8 +74,18 @@ def bryson_q(dofs: tuple[str, ...]) -> np.ndarray:
     return np.diag(pos + [1.0 / RATE_MAX**2] * len(dofs))
 
 
+def servo_overrun(unit: Any) -> float:
+    """How far (rad) a unit's delivered angle can run past its commanded ramp: the distance it
+    covers at its rate limit ``ω`` within its velocity servo's time constant ``I_axial / k_v``
+    (the first-order decay of the rate after the command changes), ``ω I_axial / k_v``."""
+    return float(unit.rate_limit * unit.inertia_axial / unit.servo_kv)
+
+
 def allocation_problem(
-    model: HeldModel, vehicle: Any, sectors: tuple[tuple[str, float, float], ...] = ()
+    model: HeldModel,
+    vehicle: Any,
+    sectors: tuple[tuple[str, float, float], ...] = (),
+    sector_margin: float | None = None,
 ) -> AllocationProblem:
     """The :class:`~odyssey_sim.linear.allocation.AllocationProblem` of a held-DOF model."""
     names = {u.name for u in vehicle.azimuth_units}
@@ -103,6 +113,12 @@ def allocation_problem(
             tuple((lo, hi) for name, lo, hi in sectors if name == u.name)
             for u in vehicle.azimuth_units
         ),
+        sector_margins=np.array(
+            [
+                servo_overrun(u) if sector_margin is None else float(sector_margin)
+                for u in vehicle.azimuth_units
+            ]
+        ),
     )
 
 
@@ -123,7 +139,9 @@ class DPAllocation(Controller):
         self.model = held_model(self.vehicle, held_dofs_option(c.dofs, self.vehicle.held_dofs))
         self.held_dofs = self.model.dofs
         p = 2 * len(self.held_dofs)
-        self.problem = allocation_problem(self.model, self.vehicle, tuple(c.forbidden_sectors))
+        self.problem = allocation_problem(
+            self.model, self.vehicle, tuple(c.forbidden_sectors), c.sector_margin
+        )
         T_e = self.problem.extended
         u_, sv, _ = np.linalg.svd(T_e)
         rank = int(np.sum(sv > 1e-9 * sv.max()))
@@ -164,6 +182,7 @@ class DPAllocation(Controller):
                 weights=self.weights,
                 solver=self.solver,
                 tau_scale=self.tau_scale,
+                trust_region=self.config.trust_region,
             )
             rates = dalpha / self.update_period
             refs = angles

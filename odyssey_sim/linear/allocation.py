@@ -49,6 +49,12 @@ FloatArray = NDArray[np.float64]
 #: ``osqp`` (operator splitting) and ``scipy`` (:func:`scipy.optimize.lsq_linear`, BVLS).
 SOLVERS = ("daqp", "osqp", "scipy")
 TWO_PI = 2.0 * math.pi
+#: Trust region of the linearised QP (rad per allocation step): the first-order model of a
+#: unit's force direction, ``t(α⁰ + Δα) ≈ t(α⁰) + t'(α⁰) Δα``, errs by
+#: ``|e^{iΔα} - 1 - iΔα| ≈ Δα²/2``, i.e. by ``Δα/2`` relative to the predicted change: 5 % at
+#: 0.1 rad, 63 % at 1.26 rad (a 5x drive at 50 Hz). docs/findings.md gives the closed-loop sweep
+#: that shows results do not change below it and degrade above.
+TRUST_REGION_RAD = 0.1
 #: Fraction of a unit's limit below which its least-norm force sets no turn target.
 TURN_DEADBAND = 0.01
 
@@ -67,6 +73,14 @@ class AllocationProblem:
     fixed_limits: FloatArray
     rate_limits: FloatArray
     sectors: tuple[tuple[tuple[float, float], ...], ...]
+    #: Per unit, how far (rad) the delivered angle may run past the commanded one (the drive's
+    #: servo lag); each forbidden sector is widened by it on both sides.
+    sector_margins: FloatArray | None = None
+
+    def widened_sectors(self, j: int) -> tuple[tuple[float, float], ...]:
+        """Unit ``j``'s forbidden sectors, each widened by its :attr:`sector_margins` entry."""
+        m = 0.0 if self.sector_margins is None else float(self.sector_margins[j])
+        return tuple((lo - m, hi + m) for lo, hi in self.sectors[j])
 
     @property
     def extended(self) -> FloatArray:
@@ -147,11 +161,14 @@ def constrained(
     weights: QPWeights = QPWeights(),
     solver: str = "daqp",
     tau_scale: FloatArray | None = None,
+    trust_region: float = math.inf,
 ) -> tuple[FloatArray, FloatArray]:
     """One step of the constrained allocation: ``(levels (k + m_f,), Δα (k,))``.
 
     ``angles``, ``thrusts`` are the units' current angles (rad) and signed thrusts (N);
-    ``tau_scale`` (d,) normalises the wrench error per DOF (default 1).
+    ``tau_scale`` (d,) normalises the wrench error per DOF (default 1); ``trust_region``
+    (rad) bounds every ``|Δα_j|`` besides the rate limit, so that the step stays where the
+    linearisation about ``α⁰`` holds (:data:`TRUST_REGION_RAD`).
     """
     tau = np.asarray(tau, dtype=float)
     k = problem.k
@@ -169,12 +186,13 @@ def constrained(
         L[:, j] = cols[:, 0] * c + cols[:, 1] * s
         L[:, k + j] = float(thrusts[j]) * (-cols[:, 0] * s + cols[:, 1] * c)
         lb[j], ub[j] = -problem.unit_limits[j], problem.unit_limits[j]
-        reach = float(problem.rate_limits[j]) * dt
-        lb[k + j], ub[k + j] = sector_bounds(a0, problem.sectors[j], reach)
+        reach = min(float(problem.rate_limits[j]) * dt, trust_region)
+        sectors = problem.widened_sectors(j)
+        lb[k + j], ub[k + j] = sector_bounds(a0, sectors, reach)
         if mags[j] > TURN_DEADBAND * problem.unit_limits[j]:
             # the direction of a vanishing force is noise: a unit asked for (almost) nothing
             # holds its angle instead of chasing it
-            delta[j], _ = _turn(a0, float(targets[j]), problem.sectors[j])
+            delta[j], _ = _turn(a0, float(targets[j]), sectors)
     L[:, 2 * k :] = problem.fixed_cols
     lb[2 * k :], ub[2 * k :] = -problem.fixed_limits, problem.fixed_limits
     s_half = math.sqrt(weights.slack) / scale
