@@ -35,8 +35,8 @@ from typing import Any
 
 import numpy as np
 from numpy.typing import ArrayLike
-from odyssey_sim.controllers.configs import DEFAULT_Q, DEFAULT_R, DirectLQRConfig
 
+from odyssey_sim.controllers.configs import DEFAULT_Q, DEFAULT_R, DirectLQRConfig
 from odyssey_sim.errors import InputError
 from odyssey_sim.interfaces import (
     Controller,

@@ -36,9 +36,9 @@ import math
 from typing import Any
 
 import numpy as np
+
 from odyssey_sim.controllers.configs import NonlinearThrusterConfig
 from odyssey_sim.controllers.direct_lqr import design_force_lqr
-
 from odyssey_sim.conventions import wrap_angle
 from odyssey_sim.interfaces import (
     Controller,

@@ -87,10 +87,10 @@ from typing import Any
 
 import numpy as np
 from numpy.typing import ArrayLike
+
 from odyssey_sim.controllers.configs import DESIGNS, FIG4_Q, PHASES, SplitZOHConfig
 from odyssey_sim.controllers.dp_allocation import bryson_q
 from odyssey_sim.controllers.held_state import held_state
-
 from odyssey_sim.errors import InputError
 from odyssey_sim.interfaces import (
     Controller,

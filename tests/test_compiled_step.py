@@ -9,10 +9,10 @@ import dataclasses
 import numpy as np
 import pytest
 from odyssey_plant import odyssey_command as PlantCommand
-from odyssey_sim.controllers.direct_lqr import DirectLQR
 
 from odyssey_sim.closed_loop import runner
 from odyssey_sim.closed_loop.scenarios import get_scenario
+from odyssey_sim.controllers.direct_lqr import DirectLQR
 from odyssey_sim.interfaces import PlantCommand as KeyedCommand
 from odyssey_sim.interfaces import UnitCommand
 from odyssey_sim.plant import compiled_step

@@ -6,12 +6,12 @@ import math
 
 import numpy as np
 import pytest
-from odyssey_sim.controllers.direct_lqr import DirectLQR
-from odyssey_sim.controllers.nonlinear_thruster import NonlinearThruster
-from odyssey_sim.controllers.split_zoh import SplitZOH, cycle_model
 from scipy.linalg import expm
 
 from odyssey_sim.closed_loop.scenarios import DEFAULT_OFFSET
+from odyssey_sim.controllers.direct_lqr import DirectLQR
+from odyssey_sim.controllers.nonlinear_thruster import NonlinearThruster
+from odyssey_sim.controllers.split_zoh import SplitZOH, cycle_model
 from odyssey_sim.conventions import wrap_angle
 from odyssey_sim.errors import InputError
 from odyssey_sim.interfaces import Measurement

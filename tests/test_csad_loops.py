@@ -5,9 +5,9 @@ from __future__ import annotations
 import math
 
 import pytest
-from odyssey_sim.controllers.split_zoh import SPIN_HEADROOM, default_cycle
 
 from odyssey_sim.closed_loop.runner import run_closed_loop
+from odyssey_sim.controllers.split_zoh import SPIN_HEADROOM, default_cycle
 from odyssey_sim.registry import make_controller
 from odyssey_sim.vehicles.catalog import get_vehicle
 

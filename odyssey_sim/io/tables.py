@@ -43,15 +43,12 @@ def _check_runs(runs: object) -> Sequence[Mapping[str, object]]:
     (parameter ``runs``) naming what is wrong otherwise."""
     if isinstance(runs, (str, bytes, Mapping)) or not isinstance(runs, Sequence):
         raise InputError(
-            f"runs must be a sequence of metrics mappings (one per run), got "
-            f"{type(runs).__name__}",
+            f"runs must be a sequence of metrics mappings (one per run), got {type(runs).__name__}",
             "runs",
         )
     for i, m in enumerate(runs):
         if not isinstance(m, Mapping):
-            raise InputError(
-                f"runs[{i}] must be a metrics mapping, got {type(m).__name__}", "runs"
-            )
+            raise InputError(f"runs[{i}] must be a metrics mapping, got {type(m).__name__}", "runs")
         missing = [k for k in METRIC_KEYS if k not in m]
         if missing:
             raise InputError(f"runs[{i}] lacks the metrics {', '.join(missing)}", "runs")
