@@ -244,17 +244,27 @@ def save_recording(
 
     def write(file: Path) -> None:
         rec = rr.RecordingStream(application_id, recording_id=uuid.uuid4())
-        writer = RecordingWriter(
-            rec, model, tuple(traj.unit_names), tuple(traj.thruster_names), held, max_rate_hz
-        )
-        rec.save(file, default_blueprint=blueprint)
-        writer.begin()
-        writer.rows(traj)
-        groups["run"]["max_rate_hz"] = "every sample" if max_rate_hz is None else float(max_rate_hz)
-        groups["run"]["n_samples_recorded"] = writer.samples_sent
-        writer.end(traj.pos_mj, groups)
-        _flush(rec, file)
-        rec.disconnect()  # closes the file sink (writes its footer)
+        done = False
+        try:
+            writer = RecordingWriter(
+                rec, model, tuple(traj.unit_names), tuple(traj.thruster_names), held, max_rate_hz
+            )
+            rec.save(file, default_blueprint=blueprint)
+            writer.begin()
+            writer.rows(traj)
+            rate = "every sample" if max_rate_hz is None else float(max_rate_hz)
+            groups["run"]["max_rate_hz"] = rate
+            groups["run"]["n_samples_recorded"] = writer.samples_sent
+            writer.end(traj.pos_mj, groups)
+            _flush(rec, file)
+            done = True
+        finally:
+            # closes the file sink (writes its footer); after a failure only in this process
+            # (a child just exits: a disconnect after a write error can wait forever)
+            if done or os.getpid() == parent:
+                rec.disconnect()
+
+    parent = os.getpid()
 
     owner = outputs.staged_file(path)
     if owner is not None:  # a caller's staged file: it renames or removes it
@@ -269,6 +279,9 @@ def save_recording(
 
 #: Seconds without the file growing while a flush is pending before the writer gives up.
 STALL_S = 30.0
+#: Seconds without the file growing before this process kills a stuck writer child (it gives
+#: up by itself after :data:`STALL_S` when the stall is in a flush).
+PARENT_STALL_S = 120.0
 #: How long one flush waits before the writer looks at the file again.
 _FLUSH_STEP_S = 0.5
 #: Rerun's log line for a failed write of its file sink (rerun-sdk 0.41), and its errno.
@@ -409,6 +422,7 @@ def _write_in_child(write: Callable[[Path], None], file: Path, shown: str) -> bo
         err_w = -1
         log = bytearray()
         status, failure, open_ = None, None, True
+        size, grown = -1, time.monotonic()
         while status is None:
             if open_:
                 select.select([err_r], [], [], 0.05)
@@ -422,6 +436,19 @@ def _write_in_child(write: Callable[[Path], None], file: Path, shown: str) -> bo
             done, st = os.waitpid(pid, os.WNOHANG)
             if done:
                 status = st
+            elif failure is None:  # bounded: a child whose file stopped growing is stuck
+                try:
+                    now = os.stat(file).st_size
+                except OSError:
+                    now = size
+                if now != size:
+                    size, grown = now, time.monotonic()
+                elif time.monotonic() - grown > PARENT_STALL_S:
+                    failure = outputs.OutputError(
+                        f"cannot write {shown}: the recording writer made no progress in "
+                        f"{PARENT_STALL_S:g} s; nothing written"
+                    )
+                    os.kill(pid, signal.SIGKILL)
         while open_:
             open_ = _read_some(err_r, log)
         outputs.untrack_child(pid)
