@@ -340,11 +340,15 @@ def equal_split(unit: AzimuthUnit, total: float) -> tuple[float, ...]:
 
 
 def control_period(rate_hz: float) -> float:
-    """``1 / rate`` (s) of a control rate in Hz (the config's field has checked the rate)."""
-    return 1.0 / float(rate_hz)
+    """``1 / rate`` (s) of a control rate in Hz.
+
+    The registered configs bound their rate in its ``option()`` metadata; this checks only the
+    function's own domain (a finite rate > 0), for a user's config that declares no bounds.
+    """
+    return 1.0 / validation.real_number(rate_hz, "control_rate_hz", low=0.0, low_open=True)
 
 
-# ---- linear-feedback fast path (issue 13) ----------------------------------------------------
+# ---- linear-feedback fast path ----------------------------------------------------
 @dataclass(frozen=True)
 class LinearFeedback:
     """A memoryless update law ``u = sat(-K x)`` on the paper state, sent as ideal wrench.
