@@ -427,8 +427,8 @@ def add_parser(sub: Any) -> None:
         "--compiled",
         action=argparse.BooleanOptionalAction,
         default=None,
-        help="step the plant through the numba-compiled loop (same run bit for bit); "
-        "default: whenever numba is installed",
+        help="step the plant through the numba-compiled loop (default); --no-compiled: the NumPy "
+        "reference step, the same run bit for bit, slower",
     )
     run.add_argument(
         "--log-every",

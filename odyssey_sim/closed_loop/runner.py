@@ -466,7 +466,8 @@ def run_closed_loop(
     observe_every : simulated seconds between observer calls (> 0).
     compiled : step the plant through the numba-compiled loop
         (:mod:`odyssey_sim.plant.compiled_step`; bitwise the same run). ``None`` (default):
-        whenever numba is importable. A controller whose
+        the compiled loop wherever it compiled (numba is a core dependency), else the NumPy
+        reference. A controller whose
         :meth:`~odyssey_sim.interfaces.Controller.linear_feedback` is not ``None``, updated every
         physics step with no noise, estimator or observer, then runs with no Python call per
         step (the law is evaluated in the compiled loop, same commands bit for bit).
