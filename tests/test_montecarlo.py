@@ -463,3 +463,17 @@ def test_monte_carlo_refuses_a_vehicle_its_uncertainty_model_does_not_describe()
     with pytest.raises(InputError, match="not built from them") as info:
         mc.run_monte_carlo(["direct-lqr"], 2, 0, duration=1.0, workers=1, vehicle="csad")
     assert info.value.parameter == "vehicle"
+
+
+def test_a_users_controller_class_is_accepted_and_a_bad_name_refused():
+    # the command line takes package.module:ClassName everywhere, robustness included
+    from odyssey_sim.studies.montecarlo import _validate_controllers
+
+    assert _validate_controllers(["split-zoh", "examples.custom_controller:ProjectedPD"]) == (
+        "split-zoh",
+        "examples.custom_controller:ProjectedPD",
+    )
+    with pytest.raises(InputError, match="unknown controller 'nope'"):
+        _validate_controllers(["nope"])
+    with pytest.raises(InputError, match="cannot import|No module"):
+        _validate_controllers(["no_such_module_x:Thing"])

@@ -31,7 +31,7 @@ from odyssey_sim.closed_loop.scenarios import get_scenario
 from odyssey_sim.errors import InputError
 from odyssey_sim.interfaces import Controller
 from odyssey_sim.plant import compiled_step
-from odyssey_sim.registry import list_controllers, make_controller
+from odyssey_sim.registry import controller_class, list_controllers, make_controller
 from odyssey_sim.studies.margin_prediction import (
     DEFAULT_SCALE,
     DirectLQRPrediction,
@@ -365,8 +365,16 @@ def _validate_controllers(controllers: object) -> tuple[str, ...]:
         raise InputError(f"controllers must be a non-empty list of names, got {controllers!r}")
     known = list_controllers()
     for name in controllers:
+        if not isinstance(name, str):
+            raise InputError(f"controllers must be names, got {name!r}", "controllers")
+        if name not in known and ":" not in name:
+            raise InputError(
+                f"unknown controller {name!r}; known controllers: {', '.join(known)}, or a "
+                "user's package.module:ClassName",
+                "controllers",
+            )
         if name not in known:
-            raise InputError(f"unknown controller {name!r}; known controllers: {', '.join(known)}")
+            controller_class(name)  # a user's class: it must import and be a Controller
     if len(set(controllers)) != len(controllers):
         raise InputError(f"controllers must not repeat, got {list(controllers)!r}")
     return tuple(controllers)
