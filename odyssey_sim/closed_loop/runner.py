@@ -77,6 +77,7 @@ from odyssey_sim.closed_loop.build import (
     RunOptions,
     build_run,
 )
+from odyssey_sim.closed_loop.faults import Fault, FaultSchedule
 from odyssey_sim.closed_loop.metrics import compute_metrics
 from odyssey_sim.closed_loop.scenarios import Scenario
 from odyssey_sim.closed_loop.trajectory import Trajectory
@@ -265,6 +266,11 @@ class ClosedLoop:
         self.fast_axes: tuple[int, ...] = ()  # ideal-wrench components of its outputs
         #: Called as ``on_command(self)`` after every controller command is applied.
         self.on_command: Callable[[ClosedLoop], None] | None = None
+        #: The run's actuator faults (set by the run builder; ``None``: none), applied to every
+        #: command from their times; ``tell_faults``: the controller's ``on_fault`` is called.
+        self.faults: FaultSchedule | None = None
+        self.tell_faults = False
+        self._held: PlantCommand | None = None  # the last command, as the controller gave it
 
     @property
     def next_call(self) -> int:
@@ -335,6 +341,8 @@ class ClosedLoop:
         if not isinstance(cmd, PlantCommand):
             raise InputError(f"command must be a PlantCommand, got {cmd!r}", "command")
         sim, log = self.sim, self.log
+        if self.faults is not None:  # what the failed actuators make of it
+            self._held, cmd = cmd, self.faults.apply(cmd)
         sim.apply_command(cmd)
         if self.estimator is not None:  # the input its prediction uses
             self.estimator.command(cmd, sim.unit_angles())
@@ -352,14 +360,38 @@ class ClosedLoop:
             self._advance_fast(until)
             return
         while self.steps < until:
+            if self.faults is not None and self.faults.next_step is not None:
+                self._fault_due()
             if ctrl is not None and self.steps == self._next:
                 meas = self._first if self.steps == 0 else self.measure()
                 self.command(self._call_controller("update", meas))
                 self._k += 1
                 self._next = int(round(self._k * self.period / sim.dt))
             stop = until if ctrl is None else min(self._next, until)
+            if self.faults is not None and self.faults.next_step is not None:
+                stop = min(stop, max(self.faults.next_step, self.steps + 1))
             sim.step(stop - self.steps, self.log)
             self.steps = stop
+
+    def _fault_due(self) -> None:
+        """Switch on the faults due at this step: tell the controller (when it is told) and
+        re-apply the command in force through them."""
+        faults = self.faults
+        if faults.next_step > self.steps:
+            return
+        started = faults.activate(self.steps, self.sim.unit_angles())
+        if self.tell_faults and self.controller is not None:
+            for fault, angle in started:
+                try:
+                    self.controller.on_fault(fault, float(self.sim.time), angle)
+                except MemoryError:
+                    raise
+                except InputError:
+                    raise
+                except Exception as exc:
+                    raise self._user_error("on_fault", f"raised {describe(exc)}") from exc
+        if self._held is not None:
+            self.command(self._held)
 
     # ---- compiled linear-feedback fast path ----
     def _advance_fast(self, until: int) -> None:
@@ -431,6 +463,8 @@ def run_closed_loop(
     compiled: bool | None = None,
     integrator: str = "euler",
     record_hz: float | None = DEFAULT_RECORD_HZ,
+    faults: tuple[Fault | str, ...] = (),
+    fault_aware: bool = False,
 ) -> RunResult:
     """Run ``controller`` against the MuJoCo plant on ``scenario`` and score it.
 
@@ -476,6 +510,10 @@ def run_closed_loop(
     record_hz : the rate (Hz) a recording of this run keeps its smooth signals at (``None``:
         every row), stored in ``trajectory.meta["record_hz"]``; the run and its metrics do not
         depend on it.
+    faults : actuator faults (:class:`~odyssey_sim.closed_loop.faults.Fault`, or
+        ``NAME:KIND@T`` strings) added to the scenario's; none by default (bitwise the run
+        without faults).
+    fault_aware : tell the controller of each fault at its time (its ``on_fault``).
 
     Returns
     -------
@@ -510,6 +548,8 @@ def run_closed_loop(
         integrator=integrator,
         observe_every=observe_every,
         record_hz=record_hz,
+        faults=faults,
+        fault_aware=fault_aware,
     )
     return run(controller, options, observer=observer)
 
@@ -571,6 +611,9 @@ def run(
         "diverged": diverged,
         "held_dofs": list(held),
     }
+    if built.faults:
+        traj.meta["faults"] = [f.describe() for f in built.faults]
+        traj.meta["fault_aware"] = bool(options.fault_aware)
     metrics = compute_metrics(
         traj, controller.name, controller.cycle_s, diverged=diverged, held=held
     )
