@@ -27,7 +27,8 @@ Mass distribution
 Each unit (mass ``m_u``, centre on its axis at ``p_u``, inertia symmetric about the axis) is a
 child body; the hull body's mass centre is ``-sum m_u p_u / m_h`` and its full inertia tensor is
 chosen so that the composite CG is the hull frame origin and the composite inertia about it is
-``diag(I_xx, I_yy, I_zz)`` at every unit angle.
+the hull's ``I_g`` (principal moments or a full tensor with products of inertia) at every unit
+angle.
 """
 
 from __future__ import annotations
@@ -92,7 +93,10 @@ def hull_inertial(vehicle: VehicleSpec) -> tuple[float, np.ndarray, np.ndarray]:
     m_h = hull.mass - m_units
     moment = sum((u.mass * _mj(u.axis_point) for u in vehicle.azimuth_units), np.zeros(3))
     c_h = -moment / m_h
-    i_h = np.diag(hull.inertia).astype(float)  # diagonal: FLIP-invariant
+    if np.ndim(hull.inertia) == 1:
+        i_h = np.diag(hull.inertia).astype(float)  # diagonal: FLIP-invariant
+    else:  # products of inertia: the flip diag(1, -1, -1) changes the xy and xz signs
+        i_h = FLIP @ hull.inertia_tensor() @ FLIP
     for u in vehicle.azimuth_units:
         i_h = i_h - _unit_inertia_mj(u) - shift(u.mass, _mj(u.axis_point))
     i_h = i_h - shift(m_h, c_h)
@@ -166,7 +170,7 @@ def _unit_body(unit: AzimuthUnit, scale: float = 1.0) -> str:
 
 def _fins(vehicle: VehicleSpec) -> str:
     hull = vehicle.hull
-    a, b = hull.length / 2, hull.diameter / 2
+    a, b = hull.length / 2, (hull.diameter or hull.beam or 0.0) / 2
     out = []
     for k, fin in enumerate(vehicle.hull.fins):
         # each fin spans half of span = sqrt(AR * S), root at the hull surface

@@ -6,7 +6,9 @@ analytic linear model (:mod:`odyssey_sim.linear.model`), the recording's 3-D sce
 metrics — so a new vehicle is a new description, not new simulator code.
 
 Frames (:mod:`odyssey_sim.conventions`): every position and direction here is in the paper's
-(Fossen) body frame, origin at the composite CG, ``x`` forward, ``y`` starboard, ``z`` down;
+(Fossen) body frame, origin at the composite CG, ``x`` forward, ``y`` starboard, ``z`` down
+(coefficients published about another reference point are moved here exactly by
+:func:`hull_about_reference_point`; ``docs/vehicles.md``);
 coefficients follow Fossen's signs through the matrices they build (``M_A`` and ``D_L`` are
 the positive matrices of ``M_A nu_dot`` and ``D_L nu``, force ``= -D_L nu - diag(d) |nu| nu``).
 
@@ -33,7 +35,14 @@ from odyssey_sim.errors import InputError
 from odyssey_sim.validation import finite_vector, positive_number, real_number
 
 Vector3 = tuple[float, float, float]
+Matrix3 = tuple[tuple[float, float, float], tuple[float, float, float], tuple[float, float, float]]
 Matrix6 = tuple[tuple[float, ...], ...]
+#: Fossen's DOF names, in the order of ``nu`` and of every 6x6 matrix's rows and columns.
+AXIS_NAMES: tuple[str, ...] = ("surge", "sway", "heave", "roll", "pitch", "yaw")
+#: Relative tolerance of the symmetry and definiteness checks. Entry ``(i, j)`` of a mass-like
+#: matrix has the units of ``sqrt(M_ii M_jj)`` (kg, kg m, kg m^2), so it is compared with that
+#: scale: the checks do not depend on the vehicle's size or the units mix of the DOFs.
+REL_TOL = 1e-9
 
 
 def _unit_vector(value: object, name: str) -> Vector3:
@@ -52,6 +61,114 @@ def _matrix6(value: object, name: str) -> Matrix6:
     if arr.shape != (6, 6) or not np.all(np.isfinite(arr)):
         raise InputError(f"{name} must be a finite 6x6 matrix, got shape {arr.shape}", name)
     return tuple(tuple(float(c) for c in row) for row in arr)
+
+
+def skew(r: object) -> np.ndarray:
+    """Fossen's ``S(r)`` (2021 eq. 2.10): ``S(r) a = r x a``."""
+    x, y, z = (float(c) for c in np.asarray(r, dtype=float))
+    return np.array([[0.0, -z, y], [z, 0.0, -x], [-y, x, 0.0]])
+
+
+def transport(r: object) -> np.ndarray:
+    """Fossen's system transformation matrix ``H(r) = [[I, S(r)^T], [0, I]]`` (2021 eq. 3.42).
+
+    With ``r`` the position of point P from point O (body frame), the velocities satisfy
+    ``nu_P = H(r) nu_O`` (``v_P = v_O + w x r``) and the wrenches ``tau_O = H(r)^T tau_P``; a
+    matrix of ``M nu_dot``, ``D nu`` or ``G eta`` form about P is ``H(r)^T M_P H(r)`` about O.
+    """
+    h = np.eye(6)
+    h[:3, 3:] = skew(r).T
+    return h
+
+
+def move_matrix(matrix: object, r: object) -> np.ndarray:
+    """A 6x6 matrix given about point O expressed about point P, ``r`` = P's position from O:
+    ``H(-r)^T M_O H(-r)`` (exact: ``nu_O = H(-r) nu_P``, ``tau_P = H(-r)^T tau_O``)."""
+    h = transport(-np.asarray(r, dtype=float))
+    return h.T @ np.asarray(matrix, dtype=float) @ h
+
+
+def _entry_scale(matrix: np.ndarray) -> np.ndarray:
+    """``sqrt(|M_ii M_jj|)``: the natural scale of entry ``(i, j)`` (at least 1e-300)."""
+    d = np.sqrt(np.abs(np.diag(matrix)))
+    return np.maximum(np.outer(d, d), 1e-300)
+
+
+def _axis(i: int, n: int) -> str:
+    return AXIS_NAMES[i] if n == 6 else "xyz"[i]
+
+
+def check_symmetric(matrix: np.ndarray, name: str, field_name: str) -> None:
+    """Raise :class:`InputError` naming the worst asymmetric entry of ``matrix`` (relative to
+    the entry scale ``sqrt(M_ii M_jj)``, tolerance :data:`REL_TOL`)."""
+    n = matrix.shape[0]
+    rel = np.abs(matrix - matrix.T) / _entry_scale(matrix)
+    i, j = np.unravel_index(int(np.argmax(rel)), rel.shape)
+    if rel[i, j] > REL_TOL:
+        i, j = min(i, j), max(i, j)
+        raise InputError(
+            f"{name} is not symmetric: entry [{i}, {j}] ({_axis(i, n)}-{_axis(j, n)}) = "
+            f"{matrix[i, j]:.6g} but [{j}, {i}] = {matrix[j, i]:.6g} (difference "
+            f"{rel[i, j]:.2g} of sqrt(M_ii M_jj), tolerance {REL_TOL:g})",
+            field_name,
+        )
+
+
+def check_positive_definite(matrix: np.ndarray, name: str, field_name: str) -> None:
+    """Raise :class:`InputError` unless the symmetric ``matrix`` is positive definite, naming a
+    non-positive diagonal entry or the smallest eigenvalue of the diagonally scaled matrix
+    ``S M S`` (``S = diag(M_ii^-1/2)``, scale-free) and the DOFs of its eigenvector."""
+    n = matrix.shape[0]
+    diag = np.diag(matrix)
+    if diag.min() <= 0:
+        i = int(np.argmin(diag))
+        raise InputError(
+            f"{name} is not positive definite: diagonal entry [{i}, {i}] ({_axis(i, n)}) = "
+            f"{diag[i]:.6g} <= 0",
+            field_name,
+        )
+    s = 1.0 / np.sqrt(diag)
+    eig, vec = np.linalg.eigh(matrix * np.outer(s, s))
+    if eig[0] <= REL_TOL:
+        mode = vec[:, 0]
+        dofs = ", ".join(
+            f"{_axis(k, n)} {mode[k]:+.2f}" for k in np.argsort(-np.abs(mode))[:3] if mode[k]
+        )
+        raise InputError(
+            f"{name} is not positive definite: the diagonally scaled matrix has eigenvalue "
+            f"{eig[0]:.3g} (tolerance {REL_TOL:g}; 1 = uncoupled), mode ({dofs})",
+            field_name,
+        )
+
+
+def _inertia(value: object) -> Vector3 | Matrix3:
+    """A principal ``(I_xx, I_yy, I_zz)`` or a full symmetric 3x3 tensor about the CG, checked:
+    positive definite and physical (each principal moment at most the sum of the others)."""
+    try:
+        arr = np.asarray(value, dtype=float)
+    except (TypeError, ValueError):
+        arr = np.zeros(0)
+    if arr.shape not in ((3,), (3, 3)) or not np.all(np.isfinite(arr)):
+        raise InputError(
+            f"hull.inertia must be 3 moments (I_xx, I_yy, I_zz) or a finite 3x3 tensor about "
+            f"the CG, got {value!r}",
+            "hull.inertia",
+        )
+    tensor = np.diag(arr) if arr.ndim == 1 else arr
+    check_symmetric(tensor, "hull.inertia", "hull.inertia")
+    check_positive_definite(tensor, "hull.inertia", "hull.inertia")
+    principal = np.linalg.eigvalsh(0.5 * (tensor + tensor.T))
+    excess = 2 * principal.max() - principal.sum()
+    if excess > REL_TOL * principal.sum():
+        raise InputError(
+            f"hull.inertia is not a rigid body's: principal moments {np.round(principal, 6)} "
+            f"break the triangle inequality (the largest, {principal.max():.6g}, exceeds the "
+            f"sum of the other two, {principal.sum() - principal.max():.6g})",
+            "hull.inertia",
+        )
+    if arr.ndim == 1:
+        return tuple(float(c) for c in arr)  # type: ignore[return-value]
+    return tuple(tuple(float(c) for c in row) for row in arr)  # type: ignore[return-value]
 
 
 @dataclass(frozen=True)
@@ -173,7 +290,10 @@ class FinPair:
     On the local cross-flow ``w_f = w_r - x q`` it makes the heave force ``-1/2 rho S (C_La
     |u_r| + C_D |w_f|) w_f``: lift (zero at hover, no axial flow) plus the plates' cross-flow
     drag ``drag_coefficient`` ``C_D`` (default 0: none), both acting at the fin station, so
-    their pitch moment is ``-x`` times the force.
+    their pitch moment is ``-x`` times the force. ``roll_drag`` ``k`` (N m s^2, default 0:
+    none) is the same plates' drag when the hull rolls, ``K = -k |p| p`` (the cross-flow ``p y``
+    at span station ``y``, integrated over the span:
+    :func:`~odyssey_sim.vehicles.drag.rotating_plate_drag`).
     """
 
     x: float
@@ -181,6 +301,7 @@ class FinPair:
     lift_slope: float
     aspect_ratio: float
     drag_coefficient: float = 0.0
+    roll_drag: float = 0.0
 
     def __post_init__(self) -> None:
         real_number(self.x, "fin.x")
@@ -188,16 +309,33 @@ class FinPair:
         positive_number(self.lift_slope, "fin.lift_slope", allow_zero=True)
         positive_number(self.aspect_ratio, "fin.aspect_ratio")
         positive_number(self.drag_coefficient, "fin.drag_coefficient", allow_zero=True)
+        positive_number(self.roll_drag, "fin.roll_drag", allow_zero=True)
 
 
 @dataclass(frozen=True)
 class Hull:
     """Rigid-body and hydrodynamic coefficients of the hull (SI, Fossen body frame at the CG).
 
-    ``inertia`` is the composite (hull + units) inertia ``diag(I_xx, I_yy, I_zz)`` about the CG;
-    ``added_mass`` ``M_A`` and ``linear_damping`` ``D_L`` are 6x6; ``quadratic_damping`` the
-    diagonal ``d`` of ``diag(d)|nu|nu``; ``buoyancy`` ``B`` (N) acts up at
-    ``center_of_buoyancy``; ``length``/``diameter`` give the visual ellipsoid.
+    ``inertia`` is the composite (hull + units) inertia about the CG: the principal moments
+    ``(I_xx, I_yy, I_zz)`` or the full symmetric tensor ``I_g`` (3x3, Fossen's
+    ``[[I_x, -I_xy, -I_xz], ...]``, products of inertia allowed); it must be a rigid body's
+    (positive, each principal moment at most the sum of the other two). ``added_mass``
+    ``M_A`` and ``linear_damping`` ``D_L`` are 6x6; ``quadratic_damping`` the diagonal ``d``
+    of ``diag(d)|nu|nu``; ``buoyancy`` ``B`` (N) acts up at ``center_of_buoyancy``;
+    ``length``/``diameter`` give the visual ellipsoid of a submerged hull (a surface vessel
+    gives ``length``, ``beam`` and ``draft`` instead, ``diameter`` may then be left out).
+    Coefficients published about another reference point: :func:`hull_about_reference_point`.
+
+    Model form
+    ----------
+    * ``coriolis`` (default True): the rigid-body and added-mass Coriolis-centripetal terms
+      ``C_RB(nu) nu + C_A(nu_r) nu_r``. ``False`` is Fossen's *linear low-speed* (DP) model
+      ``M nu_dot + D nu_r + G eta = tau`` (the supply vessel, the semi-submersible): the
+      plant then removes the rigid-body terms MuJoCo computes and the Munk terms, keeping
+      the added mass as inertia (unlike ``HydroSwitches(added_mass=False)``).
+    * ``restoring_point`` (m, from the CG): the point whose heave ``G`` measures and about
+      which ``G eta`` acts (a linear model given about a reference point CO other than the
+      CG). ``restoring_matrix()`` is its exact linearization about the CG, ``H^T G H``.
 
     Damping: the plant applies ``D_L nu_r + diag(d)|nu_r|nu_r`` (and the fins' drag), so
     ``D_L`` is the physical linear part only (skin friction, radiation) — the derivative at
@@ -227,14 +365,14 @@ class Hull:
     """
 
     mass: float
-    inertia: Vector3
+    inertia: Vector3 | Matrix3
     added_mass: Matrix6
     linear_damping: Matrix6
     quadratic_damping: tuple[float, ...]
     buoyancy: float
     center_of_buoyancy: Vector3
     length: float
-    diameter: float
+    diameter: float | None = None
     fins: tuple[FinPair, ...] = ()
     design_damping: Matrix6 | None = None
     rho: float = 1025.0
@@ -242,13 +380,19 @@ class Hull:
     restoring: Matrix6 | None = None
     beam: float | None = None
     draft: float | None = None
+    coriolis: bool = True
+    restoring_point: Vector3 = (0.0, 0.0, 0.0)
 
     def __post_init__(self) -> None:
         positive_number(self.mass, "hull.mass")
-        inertia = finite_vector(self.inertia, "hull.inertia", 3)
-        if min(inertia) <= 0:
-            raise InputError(f"hull.inertia must be > 0, got {inertia}", "hull.inertia")
-        object.__setattr__(self, "inertia", inertia)
+        object.__setattr__(self, "inertia", _inertia(self.inertia))
+        if not isinstance(self.coriolis, bool):
+            raise InputError(f"hull.coriolis must be True or False, got {self.coriolis!r}")
+        object.__setattr__(
+            self,
+            "restoring_point",
+            finite_vector(self.restoring_point, "hull.restoring_point", 3),
+        )
         object.__setattr__(self, "added_mass", _matrix6(self.added_mass, "hull.added_mass"))
         object.__setattr__(
             self, "linear_damping", _matrix6(self.linear_damping, "hull.linear_damping")
@@ -263,12 +407,23 @@ class Hull:
             "center_of_buoyancy",
             finite_vector(self.center_of_buoyancy, "hull.center_of_buoyancy", 3),
         )
-        for attr in ("length", "diameter", "rho", "gravity"):
+        for attr in ("length", "rho", "gravity"):
             positive_number(getattr(self, attr), f"hull.{attr}")
+        if self.diameter is not None:
+            positive_number(self.diameter, "hull.diameter")
+        elif self.beam is None or self.draft is None:
+            raise InputError(
+                "hull: give the diameter (a submerged hull's visual) or the beam and draft (a "
+                "surface vessel's)",
+                "hull.diameter",
+            )
         object.__setattr__(self, "fins", tuple(self.fins))
-        m_total = self.rigid_body_mass_matrix() + self.added_mass_matrix()
-        if not np.allclose(m_total, m_total.T) or np.linalg.eigvalsh(m_total).min() <= 0:
-            raise InputError("hull: M_RB + M_A is not symmetric positive definite")
+        check_symmetric(self.added_mass_matrix(), "hull.added_mass M_A", "hull.added_mass")
+        check_positive_definite(
+            self.rigid_body_mass_matrix() + self.added_mass_matrix(),
+            "hull: M_RB + M_A",
+            "hull.added_mass",
+        )
         if self.design_damping is not None:
             object.__setattr__(
                 self, "design_damping", _matrix6(self.design_damping, "hull.design_damping")
@@ -277,9 +432,15 @@ class Hull:
             ("linear_damping", self.linear_damping_matrix()),
             ("design_damping", self.design_damping_matrix()),
         ):
-            if np.linalg.eigvalsh(0.5 * (d_lin + d_lin.T)).min() < -1e-12:
+            sym = 0.5 * (d_lin + d_lin.T)
+            s = 1.0 / np.sqrt(np.maximum(np.abs(np.diag(sym)), 1e-300))
+            eig, vec = np.linalg.eigh(sym * np.outer(s, s))
+            if eig[0] < -REL_TOL:
+                k = int(np.argmax(np.abs(vec[:, 0])))
                 raise InputError(
-                    f"hull.{attr} is not positive semidefinite (it would create energy)",
+                    f"hull.{attr} is not positive semidefinite (it would create energy): its "
+                    f"diagonally scaled symmetric part has eigenvalue {eig[0]:.3g}, mode "
+                    f"mostly {AXIS_NAMES[k]} (diagonal {np.round(np.diag(d_lin), 6).tolist()})",
                     f"hull.{attr}",
                 )
         for attr in ("beam", "draft"):
@@ -294,9 +455,12 @@ class Hull:
                     "hull.restoring: only the Z, phi and theta columns may be non-zero",
                     "hull.restoring",
                 )
-            if np.linalg.eigvalsh(0.5 * (g + g.T)).min() < -1e-9 * scale:
+            eig = np.linalg.eigvalsh(0.5 * (g + g.T))
+            if eig.min() < -1e-9 * scale:
                 raise InputError(
-                    "hull.restoring is not positive semidefinite (the water would create energy)",
+                    "hull.restoring is not positive semidefinite (the water would create "
+                    f"energy): eigenvalue {eig.min():.6g} of its symmetric part, largest entry "
+                    f"{scale:.6g}",
                     "hull.restoring",
                 )
             if abs(self.buoyancy - self.weight) > 1e-12 * self.weight or any(
@@ -304,13 +468,29 @@ class Hull:
             ):
                 raise InputError(
                     "hull: with a restoring matrix the buoyancy must equal the weight and act "
-                    "at the CG (the equilibrium part; G carries every change)",
+                    f"at the CG (the equilibrium part; G carries every change): buoyancy "
+                    f"{self.buoyancy:.10g} N, weight m g = {self.mass:.10g} x {self.gravity:g} "
+                    f"= {self.weight:.10g} N (difference {self.buoyancy - self.weight:.3g} N), "
+                    f"center_of_buoyancy {self.center_of_buoyancy}",
                     "hull.buoyancy",
                 )
+        elif any(c != 0.0 for c in self.restoring_point):
+            raise InputError(
+                "hull.restoring_point is the point of a restoring matrix G; this hull has none",
+                "hull.restoring_point",
+            )
+
+    def inertia_tensor(self) -> np.ndarray:
+        """``I_g`` (3x3) about the CG, Fossen body frame."""
+        arr = np.array(self.inertia, dtype=float)
+        return np.diag(arr) if arr.ndim == 1 else arr
 
     def rigid_body_mass_matrix(self) -> np.ndarray:
-        """``M_RB = diag(m, m, m, I_xx, I_yy, I_zz)`` about the CG (Fossen eq. 3.44)."""
-        return np.diag([self.mass] * 3 + list(self.inertia))
+        """``M_RB = [[m I, 0], [0, I_g]]`` about the CG (Fossen eq. 3.44)."""
+        m_rb = np.zeros((6, 6))
+        m_rb[:3, :3] = self.mass * np.eye(3)
+        m_rb[3:, 3:] = self.inertia_tensor()
+        return m_rb
 
     def added_mass_matrix(self) -> np.ndarray:
         """``M_A`` (6x6)."""
@@ -327,8 +507,16 @@ class Hull:
         return np.array(self.design_damping)
 
     def restoring_matrix(self) -> np.ndarray:
-        """``G`` (6x6) of a floating hull, zeros for a submerged one (module: Surface vessels)."""
-        return np.zeros((6, 6)) if self.restoring is None else np.array(self.restoring)
+        """``G`` (6x6) of a floating hull about the CG, zeros for a submerged one (module:
+        Surface vessels). With a ``restoring_point`` P it is the exact linearization about
+        the CG of ``G_P eta_P``: ``H(r_P)^T G_P H(r_P)`` (``eta_P = H(r_P) eta`` to first
+        order); the plant applies ``G_P`` at P with P's exact heave."""
+        if self.restoring is None:
+            return np.zeros((6, 6))
+        if not any(self.restoring_point):
+            return np.array(self.restoring)
+        h = transport(self.restoring_point)
+        return h.T @ np.array(self.restoring) @ h
 
     @property
     def is_surface_vessel(self) -> bool:
@@ -339,6 +527,126 @@ class Hull:
     def weight(self) -> float:
         """``W = m g`` (N)."""
         return self.mass * self.gravity
+
+
+def rigid_body_about_cg(m_rb: object) -> tuple[float, np.ndarray, np.ndarray]:
+    """``(m, r_g, I_g)`` of a rigid-body mass matrix given about a reference point O.
+
+    Fossen (2021 eq. 3.44): ``M_RB^O = [[m I, -m S(r_g)], [m S(r_g), I_o]]`` with ``r_g`` the
+    CG from O and ``I_o = I_g - m S(r_g)^2`` (parallel axes), so ``I_g = I_o + m S(r_g)^2``.
+    Raises :class:`InputError` naming the entry when the matrix is not of that form (checked
+    relative to the entry scale, :data:`REL_TOL` ... 1e-6 for published 4-digit data).
+    """
+    arr = np.asarray(m_rb, dtype=float)
+    if arr.shape != (6, 6) or not np.all(np.isfinite(arr)):
+        raise InputError(f"M_RB must be a finite 6x6 matrix, got {m_rb!r}", "rigid_body_mass")
+    check_symmetric(arr, "M_RB (about the reference point)", "rigid_body_mass")
+    mass = float(arr[0, 0])
+    positive_number(mass, "M_RB[0, 0] (the mass)")
+    tol = 1e-6  # published matrices carry 4-5 significant digits
+    m11 = arr[:3, :3]
+    bad = np.abs(m11 - mass * np.eye(3)) > tol * mass
+    if bad.any():
+        i, j = np.argwhere(bad)[0]
+        raise InputError(
+            f"M_RB[{i}, {j}] = {m11[i, j]:.6g}: the translational block must be m I with "
+            f"m = M_RB[0, 0] = {mass:.6g}",
+            "rigid_body_mass",
+        )
+    s_rg = -arr[:3, 3:] / mass  # S(r_g)
+    r_g = np.array([s_rg[2, 1], s_rg[0, 2], s_rg[1, 0]])
+    scale = mass * max(float(np.abs(r_g).max()), 1e-300)
+    off = np.abs(arr[:3, 3:] + mass * skew(r_g))
+    if off.max() > tol * scale:
+        i, j = np.unravel_index(int(np.argmax(off)), off.shape)
+        raise InputError(
+            f"M_RB[{i}, {j + 3}] = {arr[i, j + 3]:.6g} does not fit -m S(r_g) with r_g = "
+            f"{np.round(r_g, 6).tolist()} (the coupling block must be skew-symmetric)",
+            "rigid_body_mass",
+        )
+    s = skew(r_g)
+    i_g = arr[3:, 3:] + mass * s @ s
+    return mass, r_g, i_g
+
+
+def hull_about_reference_point(
+    *,
+    r_g: object,
+    added_mass: object,
+    linear_damping: object,
+    rigid_body_mass: object | None = None,
+    mass: float | None = None,
+    inertia: object | None = None,
+    restoring: object | None = None,
+    center_of_buoyancy: object | None = None,
+    buoyancy: float | None = None,
+    design_damping: object | None = None,
+    quadratic_damping: object = (0.0,) * 6,
+    **hull_fields: object,
+) -> Hull:
+    """A :class:`Hull` (about the CG) from coefficients published about a reference point O.
+
+    Parameters
+    ----------
+    r_g : (m) the CG from O, Fossen body frame.
+    rigid_body_mass : ``M_RB`` (6x6) about O (then ``mass`` and ``inertia`` are left out; its
+        ``r_g`` must agree with the one given); or ``mass`` (kg) and ``inertia`` about the
+        **CG** (3 moments or a 3x3 tensor).
+    added_mass, linear_damping, design_damping : 6x6 about O (``M_A nu_dot``, ``D nu``).
+    restoring : ``G`` (6x6) about O of a floating hull; kept as given and applied at O with O's
+        exact heave (``Hull.restoring_point = -r_g``), buoyancy = weight at the CG.
+    center_of_buoyancy : (m) the CB from O (submerged hull); the plant applies ``B`` there
+        and the weight at the CG exactly at every attitude (no first-order shift).
+    buoyancy : (N) default the weight (neutral).
+    quadratic_damping : ``d`` of ``diag(d)|nu|nu`` about the **CG** (a diagonal about O has
+        no exact diagonal form about another point).
+    hull_fields : the other :class:`Hull` fields (length, beam, draft, rho, coriolis, ...).
+
+    The transforms are exact (Fossen 2021 eqs. 3.42-3.46): with ``nu_O = H(-r_g) nu_CG`` and
+    ``tau_CG = H(-r_g)^T tau_O`` every matrix becomes ``H(-r_g)^T X_O H(-r_g)``
+    (:func:`move_matrix`); ``I_g = I_o + m S(r_g)^2``.
+    """
+    r = np.array(finite_vector(r_g, "r_g", 3))
+    if rigid_body_mass is not None:
+        if mass is not None or inertia is not None:
+            raise InputError("give M_RB about O, or the mass and the inertia about the CG")
+        mass, r_from_m, inertia = rigid_body_about_cg(rigid_body_mass)
+        if np.abs(r_from_m - r).max() > 1e-6 * max(1.0, float(np.abs(r).max())):
+            raise InputError(
+                f"r_g = {r.tolist()} but M_RB's coupling block gives r_g = "
+                f"{np.round(r_from_m, 9).tolist()}",
+                "r_g",
+            )
+    elif mass is None or inertia is None:
+        raise InputError("give M_RB about O, or the mass and the inertia about the CG")
+    weight = float(mass) * float(hull_fields.get("gravity", 9.81))  # type: ignore[arg-type]
+    fields: dict[str, object] = dict(
+        mass=mass,
+        inertia=inertia,
+        added_mass=move_matrix(_matrix6(added_mass, "added_mass"), r),
+        linear_damping=move_matrix(_matrix6(linear_damping, "linear_damping"), r),
+        quadratic_damping=quadratic_damping,
+        buoyancy=weight if buoyancy is None else buoyancy,
+    )
+    if design_damping is not None:
+        fields["design_damping"] = move_matrix(_matrix6(design_damping, "design_damping"), r)
+    if restoring is not None:
+        if center_of_buoyancy is not None:
+            raise InputError("a floating hull's buoyancy acts at the CG: give G, not a CB")
+        fields["restoring"] = _matrix6(restoring, "restoring")
+        fields["restoring_point"] = tuple(float(c) for c in -r)
+        fields["center_of_buoyancy"] = (0.0, 0.0, 0.0)
+    else:
+        cb = np.zeros(3) if center_of_buoyancy is None else np.asarray(center_of_buoyancy)
+        cb = np.array(finite_vector(cb, "center_of_buoyancy", 3)) - r
+        fields["center_of_buoyancy"] = tuple(float(c) for c in cb)
+    return Hull(**fields, **hull_fields)  # type: ignore[arg-type]
+
+
+def from_reference_point(position: object, r_g: object) -> Vector3:
+    """A position given from the reference point O (``position``) measured from the CG."""
+    p = np.array(finite_vector(position, "position", 3)) - np.array(finite_vector(r_g, "r_g", 3))
+    return tuple(float(c) + 0.0 for c in p)  # type: ignore[return-value]
 
 
 #: Degrees of freedom a vehicle can hold, in the paper frame: positions and Euler angles.
