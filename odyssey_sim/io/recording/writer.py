@@ -483,9 +483,13 @@ def _write_in_child(write: Callable[[Path], None], file: Path, shown: str) -> bo
 
 def _reported(payload: bytes, shown: str) -> BaseException:
     try:
-        exc = pickle.loads(base64.b64decode(payload.strip()))
-    except Exception:
-        return outputs.OutputError(f"cannot write {shown}: the writer failed")
+        # the report's own line: Rerun's threads may still log after it
+        exc = pickle.loads(base64.b64decode(payload.lstrip().split(b"\n", 1)[0]))
+    except Exception as exc:  # e.g. an exception class whose module cannot be imported here
+        return outputs.OutputError(
+            f"cannot write {shown}: the writer failed and its report is unreadable "
+            f"({type(exc).__name__}: {exc})"[:300]
+        )
     if isinstance(exc, (MemoryError, OSError)):
         res = outputs.resource_error(exc, f"cannot write {shown}")
         if res is not None:
