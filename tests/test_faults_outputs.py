@@ -125,12 +125,17 @@ def _lines(stderr: str) -> list[str]:
 
 
 def _one_line(stderr: str, *words: str) -> str:
+    """The one error line; anything else on stderr may only be the tool's own one-line
+    notices (``odyssey-sim: ...``, e.g. the plant's fallback to its NumPy step): no
+    traceback, no library log or backtrace."""
     assert "Traceback" not in stderr, stderr
     lines = _lines(stderr)
-    assert len(lines) == 1, lines
+    errors = [line for line in lines if line.startswith("odyssey-sim: error:")]
+    assert len(errors) == 1, lines
+    assert all(line.startswith("odyssey-sim: ") for line in lines), lines
     for word in words:
-        assert word in lines[0], lines[0]
-    return lines[0]
+        assert word in errors[0], errors[0]
+    return errors[0]
 
 
 def _hidden(folder: Path) -> list[str]:

@@ -112,9 +112,6 @@ COEFFICIENTS = np.dtype(
         ("buoyancy_on", _i8),
         ("restoring_on", _i8),
     ],
-        # rotating disturbance (RotatingForce): magnitude, rate, phase, e1 (3), e2 (3), world
-        ("disturbance", _f8, (9,)),
-        ("disturbance_on", _i8),
     align=True,
 )
 #: Addresses of the MuJoCo fields (and drive indices) the loop touches (one per simulator).
@@ -225,11 +222,6 @@ def coefficients(hydro) -> np.ndarray:
     r["restoring_on"] = restoring
     return rec
 
-    dist = hydro.disturbance
-    if dist is not None:
-        e1, e2 = dist.axes_mj()
-        r["disturbance"] = (dist.magnitude, dist.rate, dist.phase, *e1, *e2)
-        r["disturbance_on"] = 1
 
 # ---- loading: machine code from our cache, else compiled once by numba ------------------------
 _KERNEL = None  # the ctypes function, once loaded
