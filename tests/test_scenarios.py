@@ -43,6 +43,7 @@ def test_registry_names_exact() -> None:
         "station-keeping",
         "surface-dp",
         "surface-dp-noisy",
+        "rotating-disturbance",
     ]
     assert list(SCENARIOS) == list_scenarios()
     for name, sc in SCENARIOS.items():

@@ -14,7 +14,8 @@ What :func:`build_run` assembles
 2. The scenario: ``options.scenario``, or the plant vehicle's ``default_scenario`` (``default``
    for odyssey4, ``surface-dp`` for csad), as ``odyssey-sim run`` picks it.
 3. The :class:`~odyssey_sim.plant.simulator.Simulator` (timestep ``dt`` s, thrust lag,
-   integrator, the scenario's current, the ideal-wrench actuators when the controller uses
+   integrator, the scenario's current and rotating disturbance (:meth:`Scenario.rotating_force`
+   on the plant vehicle), the ideal-wrench actuators when the controller uses
    them, the compiled step loop when ``options.compiled``).
 4. The run length ``N = max(1, round(T / dt))`` physics steps, ``T`` the duration (s).
 5. The start state (:func:`start_state`): the scenario's 6-DOF pose ``eta0`` and body velocity
@@ -369,6 +370,7 @@ def build_run(
         timestep=options.timestep,
         thrust_lag=options.thrust_lag,
         current=scenario.current,
+        disturbance=scenario.rotating_force(plant),
         ideal_wrench=boolean(ideal_wrench, "ideal_wrench"),
     )
     dt = sim.dt

@@ -45,6 +45,23 @@ Registered scenarios (:data:`SCENARIOS`, look-up with :func:`get_scenario`)
 ``surface-dp-noisy``
     ``surface-dp`` without current and with the ``noisy`` sensor noise (on the paper-state
     entries ``X``, ``Z``, ``theta`` of the measured pose, as every scenario's noise).
+``rotating-disturbance``
+    At rest on the set-point, a world-frame force at the CG turning in the vehicle's plane of
+    action, so the demanded thrust direction must turn with it: magnitude 10 % of the summed
+    thrust limits of the vehicle's azimuth units (:data:`ROTATING_FRACTION`; 20 N on
+    ``odyssey4`` and on ``odyssey4-twin``, 0.9 N on ``csad``), rate 0.75 rad/s
+    (:data:`ROTATING_RATE`, a period of 8.4 s), phase 0 (the force starts along +X), no
+    current, no noise, 30 s. The plane (``disturbance_plane=None``) is the vehicle's:
+    ``X``-``Y`` when it holds ``Y`` and not ``Z`` (a surface vessel), else ``X``-``Z``
+    (:meth:`Scenario.rotating_force`); the force turns from +X towards +Z (down) or +Y
+    (starboard). Any field can be changed with :meth:`Scenario.replace`
+    (``disturbance_N`` adds an absolute magnitude, ``disturbance_phase_rad`` shifts it).
+
+Set-point changes in several directions (:func:`direction_offsets`, not registered): ``n``
+scenarios ``offset-xz-045`` ... (or ``offset-xy-...``), each a start ``distance`` (0.3 m)
+from the set-point in the plane at ``360 k / n`` degrees from +X (towards +Z, or +Y), at rest,
+units on the controller's phase, no current or noise, 30 s (120 s in the ``XY`` plane, the
+``surface-dp`` length).
 
 Measurement noise
 -----------------
@@ -78,6 +95,7 @@ __all__ = [
     "MeasurementNoise",
     "SCENARIOS",
     "Scenario",
+    "direction_offsets",
     "get_scenario",
     "list_scenarios",
 ]
@@ -197,6 +215,16 @@ class Scenario:
         state ``initial_state`` (pure surge/heave/pitch) is the start.
     initial_velocity : sequence of 6 float or None
         With ``initial_pose``: the body velocity ``nu0 = [u, v, w, p, q, r]`` (``None``: rest).
+    disturbance_N, disturbance_fraction : float
+        Magnitude of a rotating world-frame disturbance force at the CG: ``disturbance_N``
+        newtons plus ``disturbance_fraction`` times the summed thrust limits of the vehicle's
+        azimuth units (both ``>= 0``; both 0: no disturbance).
+    disturbance_rate_rad_s, disturbance_phase_rad : float
+        Its turning rate (rad/s) and its angle at ``t = 0`` (rad) from +X:
+        ``f(t) = F (cos(w t + phi) e1 + sin(w t + phi) e2)``.
+    disturbance_plane : str or None
+        ``"XZ"`` or ``"XY"`` (paper axes ``e1 e2``); ``None``: the vehicle's plane of action
+        (:meth:`rotating_force`).
 
     Every field is validated on construction (also by :func:`dataclasses.replace`); a bad value
     raises :class:`~odyssey_sim.errors.InputError` naming the field. Vectors are stored as
@@ -212,6 +240,11 @@ class Scenario:
     duration_s: float = 30.0
     initial_pose: tuple[float, ...] | None = None
     initial_velocity: tuple[float, ...] | None = None
+    disturbance_N: float = 0.0
+    disturbance_fraction: float = 0.0
+    disturbance_rate_rad_s: float = 0.0
+    disturbance_phase_rad: float = 0.0
+    disturbance_plane: str | None = None
 
     def __post_init__(self) -> None:
         if not isinstance(self.name, str) or not self.name.strip():
@@ -244,6 +277,44 @@ class Scenario:
         if duration <= 0:
             raise InputError(f"scenario field 'duration_s' must be > 0, got {self.duration_s!r}")
         set_(self, "duration_s", duration)
+        for field_name in ("disturbance_N", "disturbance_fraction"):
+            value = _real(getattr(self, field_name), field_name)
+            if value < 0:
+                raise InputError(f"scenario field {field_name!r} must be >= 0, got {value!r}")
+            set_(self, field_name, value)
+        for field_name in ("disturbance_rate_rad_s", "disturbance_phase_rad"):
+            set_(self, field_name, _real(getattr(self, field_name), field_name))
+        if self.disturbance_plane not in (None, *DISTURBANCE_PLANES):
+            raise InputError(
+                f"scenario field 'disturbance_plane' must be one of "
+                f"{', '.join(DISTURBANCE_PLANES)} or None, got {self.disturbance_plane!r}"
+            )
+
+    @property
+    def has_disturbance(self) -> bool:
+        """Whether the scenario has a rotating disturbance force."""
+        return self.disturbance_N > 0 or self.disturbance_fraction > 0
+
+    def rotating_force(self, vehicle):  # type: ignore[no-untyped-def]
+        """The :class:`~odyssey_sim.plant.hydrodynamics.RotatingForce` this scenario applies to
+        ``vehicle`` (a :class:`~odyssey_sim.vehicles.spec.VehicleSpec`), ``None`` without one.
+
+        The magnitude is ``disturbance_N + disturbance_fraction * sum`` of the vehicle's azimuth
+        units' thrust limits; the plane is ``disturbance_plane``, else ``"XY"`` for a vehicle
+        that holds ``Y`` and not ``Z`` and ``"XZ"`` otherwise.
+        """
+        if not self.has_disturbance:
+            return None
+        from odyssey_sim.plant.hydrodynamics import RotatingForce
+
+        capacity = sum(t.max_thrust for u in vehicle.azimuth_units for t in u.thrusters)
+        plane = self.disturbance_plane or vehicle_plane(vehicle)
+        return RotatingForce(
+            self.disturbance_N + self.disturbance_fraction * capacity,
+            self.disturbance_rate_rad_s,
+            self.disturbance_phase_rad,
+            plane,
+        )
 
     def unit_angles(self, steady: Mapping[str, float] | None = None) -> float | dict[str, float]:
         """Start angle of the units (rad): the forced ``initial_assembly_angle`` (one number
@@ -294,6 +365,19 @@ class Scenario:
             "duration_s": self.duration_s,
             **(
                 {}
+                if not self.has_disturbance
+                else {
+                    "disturbance": {
+                        "N": self.disturbance_N,
+                        "fraction": self.disturbance_fraction,
+                        "rate_rad_s": self.disturbance_rate_rad_s,
+                        "phase_rad": self.disturbance_phase_rad,
+                        "plane": self.disturbance_plane,
+                    }
+                }
+            ),
+            **(
+                {}
                 if self.initial_pose is None
                 else {
                     "initial_pose": dict(zip(POSE_NAMES, self.initial_pose, strict=True)),
@@ -306,6 +390,20 @@ class Scenario:
 
 
 # ---- the named scenarios -------------------------------------------------------------------
+#: Planes a rotating disturbance or a set-point family may lie in (paper axes).
+DISTURBANCE_PLANES: tuple[str, ...] = ("XZ", "XY")
+#: ``rotating-disturbance``: magnitude, fraction of the azimuth units' summed thrust limits.
+ROTATING_FRACTION = 0.1
+#: ``rotating-disturbance``: turning rate (rad/s).
+ROTATING_RATE = 0.75
+
+
+def vehicle_plane(vehicle) -> str:  # type: ignore[no-untyped-def]
+    """A vehicle's plane of action: ``"XY"`` when it holds ``Y`` and not ``Z``, else ``"XZ"``."""
+    held = tuple(vehicle.held_dofs)
+    return "XY" if "Y" in held and "Z" not in held else "XZ"
+
+
 #: Default offset: X0 = 0.3 m, Z0 = 0.3 m, theta0 = 5 deg nose-up, at rest (Figs. 2 and 4 scale).
 DEFAULT_OFFSET: tuple[float, ...] = (0.3, 0.3, math.radians(5.0), 0.0, 0.0, 0.0)
 #: [G] DVL / depth / AHRS-grade noise: 5 mm, 5 mm, 0.2 deg, 5 mm/s, 5 mm/s, 0.5 deg/s.
@@ -395,10 +493,50 @@ _SCENARIO_LIST = (
         duration_s=120.0,
         initial_pose=SURFACE_DP_POSE,
     ),
+    Scenario(
+        "rotating-disturbance",
+        "at rest on the set-point, a force of 10 % of the azimuth units' thrust turning at "
+        "0.75 rad/s in the vehicle's plane (X-Z, or X-Y for a surface vessel), 30 s",
+        (0.0,) * 6,
+        disturbance_fraction=ROTATING_FRACTION,
+        disturbance_rate_rad_s=ROTATING_RATE,
+    ),
 )
 
 #: Registry of named scenarios, in definition order.
 SCENARIOS: dict[str, Scenario] = {s.name: s for s in _SCENARIO_LIST}
+
+
+def direction_offsets(plane: str = "XZ", n: int = 8, distance: float = 0.3) -> tuple[Scenario, ...]:
+    """``n`` set-point changes of ``distance`` (m) in ``plane`` (module docstring), one every
+    ``360 / n`` degrees from +X; unregistered scenarios named ``offset-<plane>-<degrees>``."""
+    if plane not in DISTURBANCE_PLANES:
+        raise InputError(f"plane must be one of {', '.join(DISTURBANCE_PLANES)}, got {plane!r}")
+    if isinstance(n, bool) or not isinstance(n, int) or not 1 <= n <= 360:
+        raise InputError(f"n must be an integer in [1, 360], got {n!r}")
+    d = _real(distance, "distance")
+    if d <= 0:
+        raise InputError(f"distance must be > 0, got {distance!r}")
+    out = []
+    for k in range(n):
+        deg = 360.0 * k / n
+        a, b = d * math.cos(math.radians(deg)), d * math.sin(math.radians(deg))
+        name = f"offset-{plane.lower()}-{deg:03.0f}"
+        what = f"set-point change {d:g} m at {deg:g} deg from +X towards +{plane[1]}, at rest"
+        if plane == "XZ":
+            out.append(Scenario(name, what, (a, b, 0.0, 0.0, 0.0, 0.0)))
+        else:
+            out.append(
+                Scenario(
+                    name,
+                    what,
+                    (a, 0.0, 0.0, 0.0, 0.0, 0.0),
+                    current=(0.0, 0.0, 0.0),
+                    duration_s=120.0,
+                    initial_pose=(a, b, 0.0, 0.0, 0.0, 0.0),
+                )
+            )
+    return tuple(out)
 
 
 def list_scenarios() -> list[str]:

@@ -111,6 +111,9 @@ COEFFICIENTS = np.dtype(
         ("damping_on", _i8),
         ("buoyancy_on", _i8),
         ("restoring_on", _i8),
+        # rotating disturbance (RotatingForce): magnitude, rate, phase, e1 (3), e2 (3), world
+        ("disturbance", _f8, (9,)),
+        ("disturbance_on", _i8),
     ],
     align=True,
 )
@@ -220,6 +223,11 @@ def coefficients(hydro) -> np.ndarray:
     r["damping_on"] = sw.damping
     r["buoyancy_on"] = sw.buoyancy
     r["restoring_on"] = restoring
+    dist = hydro.disturbance
+    if dist is not None:
+        e1, e2 = dist.axes_mj()
+        r["disturbance"] = (dist.magnitude, dist.rate, dist.phase, *e1, *e2)
+        r["disturbance_on"] = 1
     return rec
 
 

@@ -33,6 +33,15 @@ Equations (Fossen 2021, eqs. 6.1, 10.3), body frame at the CG, relative velocity
   :mod:`odyssey_sim.plant.state`) enter; ``-FLIP6 G eta`` is the MuJoCo body wrench.
   It is the linear model MCSimPython and Fossen's DP models use: exact for the small heave,
   roll and pitch of station keeping, not for capsizing.
+* A rotating disturbance (:class:`RotatingForce`, the ``rotating-disturbance`` scenario): a
+  force of magnitude ``F`` at the CG, fixed in the *world* frame, turning at ``omega`` in a
+  plane spanned by two paper-frame axes ``(e1, e2)``::
+
+      f_world(t) = F (cos(omega t + phi) e1 + sin(omega t + phi) e2),   body: R^T f_world
+
+  (:meth:`Hydrodynamics._add_rotating_force`; the compiled twin is ``rotating_force`` in
+  :mod:`odyssey_sim.plant.step_kernel`). Like the external wrench it goes through the
+  added-mass solve.
 
 Why this route (and not MuJoCo built-ins)
 -----------------------------------------
@@ -81,6 +90,49 @@ class HydroSwitches:
     buoyancy: bool = True  # hydrostatics: buoyancy and, for a surface vessel, G
 
 
+#: Paper-frame unit vectors of the axes a rotating disturbance may turn between.
+_PAPER_AXES = {"X": (1.0, 0.0, 0.0), "Y": (0.0, 1.0, 0.0), "Z": (0.0, 0.0, 1.0)}
+
+
+@dataclass(frozen=True)
+class RotatingForce:
+    """A world-frame force at the CG of constant magnitude turning at a constant rate.
+
+    ``f(t) = magnitude (cos(rate t + phase) e1 + sin(rate t + phase) e2)``, ``e1, e2`` the
+    paper-frame (X forward, Y starboard, Z down) unit axes named by ``plane`` (``"XZ"``: from
+    +X towards +Z, i.e. down; ``"XY"``: from +X towards +Y, i.e. starboard), ``t`` the
+    simulation time (s). ``magnitude`` (N) >= 0, ``rate`` (rad/s) and ``phase`` (rad) finite.
+    """
+
+    magnitude: float
+    rate: float
+    phase: float = 0.0
+    plane: str = "XZ"
+
+    def __post_init__(self) -> None:
+        values = (self.magnitude, self.rate, self.phase)
+        if not all(math.isfinite(float(v)) for v in values) or self.magnitude < 0:
+            raise ValueError(f"rotating force needs magnitude >= 0, finite rate and phase: {self}")
+        if (
+            len(self.plane) != 2
+            or self.plane[0] == self.plane[1]
+            or not set(self.plane) <= set(_PAPER_AXES)
+        ):
+            raise ValueError(f"rotating force plane must be two of X, Y, Z, got {self.plane!r}")
+
+    def axes_mj(self) -> tuple[np.ndarray, np.ndarray]:
+        """``(e1, e2)`` in the MuJoCo world frame."""
+        return tuple(FLIP @ np.array(_PAPER_AXES[a]) for a in self.plane)  # type: ignore[return-value]
+
+    def world_force_mj(self, t: float) -> np.ndarray:
+        """``f(t)`` in the MuJoCo world frame (N): the operations of the step, in their order."""
+        e1, e2 = self.axes_mj()
+        angle = self.rate * t + self.phase
+        a_c = self.magnitude * math.cos(angle)
+        a_s = self.magnitude * math.sin(angle)
+        return a_c * e1 + a_s * e2
+
+
 class Hydrodynamics:
     """Hydrodynamic forces on the hull body of a compiled vehicle model.
 
@@ -91,6 +143,7 @@ class Hydrodynamics:
     hull : the vehicle's hull coefficients (Fossen body frame).
     current : steady water current in the paper's inertial frame ``(X, Y, Z)`` (m/s, Z down).
     switches : which terms are on.
+    disturbance : an optional :class:`RotatingForce` (None: none).
     """
 
     def __init__(
@@ -99,8 +152,13 @@ class Hydrodynamics:
         hull: Hull,
         current: tuple[float, float, float] = (0.0, 0.0, 0.0),
         switches: HydroSwitches | None = None,
+        disturbance: RotatingForce | None = None,
     ) -> None:
         switches = switches or HydroSwitches()
+        if disturbance is not None and not isinstance(disturbance, RotatingForce):
+            raise ValueError(f"disturbance must be a RotatingForce, got {disturbance!r}")
+        #: The rotating disturbance, None when there is none (or its magnitude is 0).
+        self.disturbance = disturbance if disturbance and disturbance.magnitude > 0 else None
         self.hull = hull
         self.switches = switches
         self.hull_id = model.body("hull").id
@@ -223,6 +281,11 @@ class Hydrodynamics:
             g -= r[:, 0] * heave + r[:, 1] * phi + r[:, 2] * theta
         return g
 
+    def _add_rotating_force(self, rot: np.ndarray, t: float, g: np.ndarray) -> None:
+        """Add the rotating disturbance at time ``t``, in the body frame, to ``g`` (in place)."""
+        f = self.disturbance.world_force_mj(t)  # type: ignore[union-attr]
+        g[:3] += _rot_t(rot, f)
+
     def solve(
         self, data: mujoco.MjData, lock_assembly: bool = False
     ) -> tuple[np.ndarray, np.ndarray]:
@@ -239,6 +302,8 @@ class Hydrodynamics:
         qvel = data.qvel
         v_r = _rot_t(rot, qvel[:3] - self.current_world_mj)
         g = self._wrench(rot, v_r, qvel[3:6].copy(), data.qpos[:3], self.external_wrench.copy())
+        if self.disturbance is not None:
+            self._add_rotating_force(rot, float(data.time), g)
         f_mj = data.qfrc_actuator + data.qfrc_passive - data.qfrc_bias
         rhs = f_mj.copy()
         rhs[:3] = _rot_t(rot, f_mj[:3])

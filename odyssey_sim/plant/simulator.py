@@ -40,7 +40,7 @@ from odyssey_sim.interfaces import LinearFeedback, Measurement, PlantCommand
 from odyssey_sim.plant import compiled_step
 from odyssey_sim.plant.compiled_step import CompiledStepper
 from odyssey_sim.plant.drive import Drive
-from odyssey_sim.plant.hydrodynamics import Hydrodynamics, HydroSwitches
+from odyssey_sim.plant.hydrodynamics import Hydrodynamics, HydroSwitches, RotatingForce
 from odyssey_sim.plant.mjcf import IDEAL_ACTUATORS, build_mjcf, drive_name
 from odyssey_sim.plant.state import paper_state, pose_and_rate
 from odyssey_sim.validation import real_number
@@ -187,6 +187,8 @@ class Simulator:
     thrust_lag : first-order thruster force lag on/off.
     current : steady current in the paper's inertial frame, ``(X, Z)`` or ``(X, Y, Z)`` (m/s).
     hydro : which hydrodynamic terms are on (all by default).
+    disturbance : a :class:`~odyssey_sim.plant.hydrodynamics.RotatingForce` (a world-frame force
+        at the CG turning in a plane; None: none), applied by both step implementations.
     ideal_wrench : add the ideal body-wrench actuators (for the direct-LQR idealisation).
     mjcf_path : optional MJCF file instead of the generated model.
     integrator : ``"euler"`` (default, semi-implicit Euler) or ``"implicitfast"`` (MuJoCo's
@@ -209,6 +211,7 @@ class Simulator:
         thrust_lag: bool = True,
         current: tuple[float, ...] = (0.0, 0.0),
         hydro: HydroSwitches | None = None,
+        disturbance: RotatingForce | None = None,
         ideal_wrench: bool = False,
         mjcf_path: str | Path | None = None,
         compiled: bool | None = None,
@@ -231,8 +234,12 @@ class Simulator:
         self.data = mujoco.MjData(self.model)
         self._warning_stats = [self.data.warning[w] for w in _BAD_WARNINGS]
         current3 = _current3(current)
+        if disturbance is not None and not isinstance(disturbance, RotatingForce):
+            raise InputError(
+                f"disturbance must be a RotatingForce, got {disturbance!r}", "disturbance"
+            )
         self.hydro = Hydrodynamics(
-            self.model, self.vehicle.hull, current3, hydro or HydroSwitches()
+            self.model, self.vehicle.hull, current3, hydro or HydroSwitches(), disturbance
         )
         self.dt = float(self.model.opt.timestep)
         self.units = tuple(_Unit(self.model, u) for u in self.vehicle.azimuth_units)

@@ -15,9 +15,10 @@ The loop is split into the helpers below, each the twin of one piece of the NumP
 (same floating-point operations in the same order, so the trajectory is the same bit for bit):
 :func:`drive_rates` (:meth:`Drive.rate`), :func:`feedback` (:meth:`LinearFeedback.evaluate` on
 :func:`~odyssey_sim.plant.state.paper_state`), :func:`hydro_wrench`
-(:meth:`Hydrodynamics.wrench`) and :func:`added_mass_solve` (:meth:`Hydrodynamics.solve`).
-MuJoCo's ``mj_step1``, ``mj_fwdActuation`` and ``mj_step2`` are linked by symbol name from the
-wheel's shared library, loaded process-wide.
+(:meth:`Hydrodynamics.wrench`), :func:`rotating_force` (the rotating disturbance,
+:meth:`Hydrodynamics._add_rotating_force`) and :func:`added_mass_solve`
+(:meth:`Hydrodynamics.solve`). MuJoCo's ``mj_step1``, ``mj_fwdActuation`` and ``mj_step2``
+are linked by symbol name from the wheel's shared library, loaded process-wide.
 """
 
 from __future__ import annotations
@@ -233,6 +234,22 @@ def hydro_wrench(c, rot, qpos, qvel, ext, nu_r, g):
 
 
 @numba.njit(**_JIT)
+def rotating_force(c, rot, t, g):
+    """:meth:`Hydrodynamics._add_rotating_force`: the world-frame rotating disturbance at time
+    ``t``, in the body frame, added to ``g``."""
+    d = c.disturbance
+    angle = d[1] * t + d[2]
+    a_c = d[0] * math.cos(angle)
+    a_s = d[0] * math.sin(angle)
+    f0 = a_c * d[3] + a_s * d[6]
+    f1 = a_c * d[4] + a_s * d[7]
+    f2 = a_c * d[5] + a_s * d[8]
+    g[0] += rot[0] * f0 + rot[3] * f1 + rot[6] * f2
+    g[1] += rot[1] * f0 + rot[4] * f1 + rot[7] * f2
+    g[2] += rot[2] * f0 + rot[5] * f1 + rot[8] * f2
+
+
+@numba.njit(**_JIT)
 def added_mass_solve(c, v, rot, g, act, pas, bias, applied, b, a):
     """:meth:`Hydrodynamics.solve`: ``qfrc_applied`` such that MuJoCo's acceleration solves
     ``(M + J^T M_A J) qacc = f`` (``b``, ``a``: scratch of ``nv``)."""
@@ -319,6 +336,8 @@ def run(coefficients, views, call):
         step1(v.model, v.data)
         fwd_actuation(v.model, v.data)
         hydro_wrench(c, rot, qpos, qvel, ext, nu_r, g)
+        if c.disturbance_on:
+            rotating_force(c, rot, k.t, g)
         added_mass_solve(c, v, rot, g, act, pas, bias, applied, b, a)
         step2(v.model, v.data)
         k.t += k.dt
