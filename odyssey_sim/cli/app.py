@@ -72,6 +72,7 @@ COMMAND_MODULES: tuple[str, ...] = (
     "odyssey_sim.cli.vehicles",
     "odyssey_sim.cli.view",
     "odyssey_sim.cli.timescale",
+    "odyssey_sim.cli.failures",
 )
 
 

@@ -437,6 +437,20 @@ def add_parser(sub: Any) -> None:
         help="log every N physics steps",
     )
     run.add_argument(
+        "--fault",
+        action="append",
+        metavar="NAME:KIND@T",
+        help="an actuator fault (repeatable): THRUSTER:dead@T (no thrust from T s on, whatever "
+        "is commanded; UNIT:dead kills every thruster of the unit) or UNIT:stuck@T (the unit's "
+        "drive holds the angle it has at T); see `odyssey-sim vehicles` for the names",
+    )
+    run.add_argument(
+        "--fault-aware",
+        action="store_true",
+        help="tell the controller of each --fault at its time (dp-allocation drops the failed "
+        "actuator from its allocation, split-zoh switches to a design without it)",
+    )
+    run.add_argument(
         "--record-hz",
         type=record_rate,
         default=DEFAULT_RECORD_HZ,
@@ -481,7 +495,37 @@ def preflight(args: argparse.Namespace) -> tuple[Any, float, int]:
     check_cycle_fits(options, duration)
     check_period(controller, args.timestep)
     check_live(args)
+    args.faults = check_fault_flags(args, controller, duration)
     return controller, duration, steps
+
+
+def check_fault_flags(args: argparse.Namespace, controller: Any, duration: float) -> tuple:
+    """``--fault`` as faults checked on the controller's vehicle, and ``--fault-aware``."""
+    from odyssey_sim.closed_loop.faults import check_faults, parse_fault
+
+    faults = tuple(parse_fault(text, "--fault") for text in args.fault or ())
+    if args.fault_aware and not faults:
+        raise InputError("--fault-aware needs a --fault to tell the controller of", "--fault-aware")
+    if not faults:
+        return faults
+    check_faults(faults, controller.vehicle, "--fault")
+    for f in faults:
+        if f.time >= duration:
+            raise InputError(
+                f"--fault: {f.label} comes after the run's end ({duration:g} s)", "--fault"
+            )
+    if controller.uses_ideal_wrench:
+        raise InputError(
+            f"--fault: controller {controller.name!r} commands the ideal body wrench, not the "
+            "thrusters or units that fail",
+            "--fault",
+        )
+    if args.fault_aware and not hasattr(controller, "on_fault"):
+        raise InputError(
+            f"--fault-aware: controller {controller.name!r} cannot be told of a fault",
+            "--fault-aware",
+        )
+    return faults
 
 
 def handle(args: argparse.Namespace) -> int:
@@ -523,6 +567,7 @@ def _run(args, controller, duration, steps, outputs, rrd, metrics_file, live=Non
             estimator=args.estimator,
             compiled=args.compiled,
             record_hz=args.record_hz,
+            **({"faults": args.faults, "fault_aware": args.fault_aware} if args.faults else {}),
             **({} if live is None else {"observer": live}),  # streamed as it runs
         )
         bar.advance_to(math.ceil(duration))

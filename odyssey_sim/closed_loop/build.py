@@ -28,7 +28,10 @@ What :func:`build_run` assembles
    the :class:`~odyssey_sim.closed_loop.runner.ClosedLoop` schedule.
 7. The compiled linear-feedback fast path, when the plant is compiled and the controller's law
    is a :class:`~odyssey_sim.interfaces.LinearFeedback` evaluated every physics step with no
-   noise, estimator, observer or per-call hook (the same commands bit for bit).
+   noise, estimator, observer, per-call hook or actuator fault (the same commands bit for bit).
+8. The actuator faults (:mod:`odyssey_sim.closed_loop.faults`): the scenario's and
+   ``options.faults``, applied by the loop to every command from their times; with
+   ``options.fault_aware`` the controller is told of each (its ``on_fault``).
 
 Every option is validated once, in :class:`RunOptions`; a bad one raises
 :class:`~odyssey_sim.errors.InputError` whose message starts with the option's name and uses the
@@ -45,6 +48,7 @@ from typing import TYPE_CHECKING, Any
 import numpy as np
 
 from odyssey_sim.closed_loop.estimation import ESTIMATORS, make_estimator
+from odyssey_sim.closed_loop.faults import Fault, FaultSchedule, check_faults, faults_option
 from odyssey_sim.closed_loop.scenarios import Scenario, get_scenario
 from odyssey_sim.errors import InputError
 from odyssey_sim.interfaces import Controller
@@ -187,6 +191,13 @@ class RunOptions:
         "highest recorded rate (Hz) of the smooth signals and 3-D poses; None: every logged row",
         lambda v, n: _record_hz(v),
     )
+    faults: tuple[Fault, ...] = _opt(
+        (), "actuator faults added to the scenario's (Fault objects or NAME:KIND@T strings)",
+        faults_option,
+    )  # fmt: skip
+    fault_aware: bool = _opt(
+        False, "tell the controller of each fault at its time (its on_fault method)", boolean
+    )
 
     def __post_init__(self) -> None:
         for f in dataclasses.fields(self):
@@ -272,6 +283,8 @@ class BuiltRun:
     log: bool = True
     fast: bool = True
     on_command: Callable[[ClosedLoop], None] | None = None
+    #: The run's actuator faults (the scenario's, then the options'), checked on the plant.
+    faults: tuple[Fault, ...] = ()
 
     @property
     def dt(self) -> float:
@@ -290,6 +303,9 @@ class BuiltRun:
         log = StepLog(sim.model, self.n_steps + 2, 1) if self.log else None
         loop = ClosedLoop(sim, ctrl, noise=noise, log=log)  # validates the update period
         loop.on_command = self.on_command
+        if self.faults:
+            loop.faults = FaultSchedule(self.faults, sim.vehicle, sim.dt)
+            loop.tell_faults = self.options.fault_aware
         if ctrl is not None and self.options.estimator != "truth":
             loop.estimator = make_estimator(
                 self.options.estimator, ctrl, sim.model, loop.period, seed=seed
@@ -302,6 +318,7 @@ class BuiltRun:
             and noise is None
             and loop.estimator is None
             and self.on_command is None
+            and not self.faults
             and loop.period == sim.dt
         ):
             ids = [sim.model.actuator(IDEAL_ACTUATORS[a]).id for a in feedback.axes]
@@ -309,6 +326,32 @@ class BuiltRun:
             loop.fast_axes = tuple(feedback.axes)
         self.loop = loop
         return loop
+
+
+def _check_run_faults(
+    faults: tuple[Fault, ...],
+    plant: VehicleSpec,
+    controller: Controller | None,
+    options: RunOptions,
+) -> None:
+    """InputError for faults the run cannot have: an actuator the plant lacks, a controller
+    that commands the ideal wrench (no thruster of it can fail), ``fault_aware`` for a
+    controller that cannot be told (no ``on_fault``)."""
+    if not faults:
+        return
+    check_faults(faults, plant, "faults")
+    if controller is not None and controller.uses_ideal_wrench:
+        raise InputError(
+            f"faults: controller {controller.name!r} commands the ideal body wrench, not the "
+            "thrusters or units that fail",
+            "faults",
+        )
+    if options.fault_aware and controller is not None and not hasattr(controller, "on_fault"):
+        raise InputError(
+            f"fault_aware: controller {controller.name!r} cannot be told of a fault (it has no "
+            "on_fault method)",
+            "fault_aware",
+        )
 
 
 def build_run(
@@ -384,6 +427,8 @@ def build_run(
     # the DOFs scored are the controller's (a 6-DOF design on odyssey4 holds all six; the
     # paper's designs the vehicle's X, Z, theta)
     held = tuple(getattr(controller, "held_dofs", plant.held_dofs))
+    faults = scenario.faults + options.faults
+    _check_run_faults(faults, plant, controller, options)
     built = BuiltRun(
         options=options,
         controller=controller,
@@ -397,6 +442,7 @@ def build_run(
         log=log,
         fast=fast,
         on_command=on_command,
+        faults=faults,
     )
     loop = built.restart()
     if start_loop:

@@ -101,7 +101,9 @@ def parse_fault(text: str, flag: str = "--fault") -> Fault:
     try:
         t = float(when)
     except ValueError:
-        raise InputError(f"{flag}: the fault time must be a number of seconds, got {when!r}", flag)
+        raise InputError(
+            f"{flag}: the fault time must be a number of seconds, got {when!r}", flag
+        ) from None
     try:
         return Fault(name, kind, t)
     except InputError as exc:
@@ -168,7 +170,9 @@ class FaultSchedule:
         #: Dead thruster names, and each stuck unit's frozen angle (rad), of the active faults.
         self.dead: set[str] = set()
         self.stuck: dict[str, float] = {}
-        self._thrusters = {u.name: tuple(t.name for t in u.thrusters) for u in vehicle.azimuth_units}
+        self._thrusters = {
+            u.name: tuple(t.name for t in u.thrusters) for u in vehicle.azimuth_units
+        }
 
     @property
     def next_step(self) -> int | None:
@@ -240,7 +244,9 @@ def vehicle_after(
                     for p, q in zip(u.axis_point, rotate_about(u.axis, a, t.position), strict=True)
                 )
                 direction = tuple(float(c) for c in rotate_about(u.axis, a, t.direction))
-                fixed.append(Thruster(t.name, pos, direction, t.max_thrust, t.time_constant, t.gain))
+                fixed.append(
+                    Thruster(t.name, pos, direction, t.max_thrust, t.time_constant, t.gain)
+                )
             continue
         units.append(u if len(live) == len(u.thrusters) else replace(u, thrusters=live))
     fixed += [t for t in vehicle.fixed_thrusters if t.name not in dead]

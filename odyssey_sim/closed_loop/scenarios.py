@@ -88,6 +88,7 @@ from dataclasses import dataclass
 
 import numpy as np
 
+from odyssey_sim.closed_loop.faults import Fault, faults_option
 from odyssey_sim.conventions import STATE_NAMES
 from odyssey_sim.errors import InputError
 
@@ -215,6 +216,8 @@ class Scenario:
         state ``initial_state`` (pure surge/heave/pitch) is the start.
     initial_velocity : sequence of 6 float or None
         With ``initial_pose``: the body velocity ``nu0 = [u, v, w, p, q, r]`` (``None``: rest).
+    faults : sequence of :class:`~odyssey_sim.closed_loop.faults.Fault`
+        Actuator faults of the run (a thruster dead, a unit stuck from a time); default none.
     disturbance_N, disturbance_fraction : float
         Magnitude of a rotating world-frame disturbance force at the CG: ``disturbance_N``
         newtons plus ``disturbance_fraction`` times the summed thrust limits of the vehicle's
@@ -245,6 +248,7 @@ class Scenario:
     disturbance_rate_rad_s: float = 0.0
     disturbance_phase_rad: float = 0.0
     disturbance_plane: str | None = None
+    faults: tuple[Fault, ...] = ()
 
     def __post_init__(self) -> None:
         if not isinstance(self.name, str) or not self.name.strip():
@@ -277,6 +281,7 @@ class Scenario:
         if duration <= 0:
             raise InputError(f"scenario field 'duration_s' must be > 0, got {self.duration_s!r}")
         set_(self, "duration_s", duration)
+        set_(self, "faults", faults_option(self.faults, "faults"))
         for field_name in ("disturbance_N", "disturbance_fraction"):
             value = _real(getattr(self, field_name), field_name)
             if value < 0:
@@ -386,6 +391,7 @@ class Scenario:
                     ),
                 }
             ),
+            **({"faults": [f.describe() for f in self.faults]} if self.faults else {}),
         }
 
 
