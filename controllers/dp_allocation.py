@@ -33,6 +33,7 @@ Allocation, every control step ``dt = 1/control_rate_hz``
 
 from __future__ import annotations
 
+import dataclasses
 import math
 from typing import Any
 
@@ -178,9 +179,67 @@ class DPAllocation(Controller):
         self.unit_names = tuple(u.name for u in self.vehicle.azimuth_units)
         self.steady_unit_rates = {name: 0.0 for name in self.unit_names}
         self._thrusts = np.zeros(len(self.unit_names))
+        #: The allocation problem of the intact vehicle; ``problem`` loses what fails when the
+        #: controller is told (:meth:`on_fault`).
+        self.nominal_problem = self.problem
+        self._dead: set[str] = set()
+        self._stuck: dict[int, float] = {}
 
     def reset(self, measurement: Measurement) -> None:
         self._thrusts = np.zeros(len(self.unit_names))
+        self.problem = self.nominal_problem
+        self._dead, self._stuck = set(), {}
+
+    # ---- failure awareness ----
+    def on_fault(self, fault: Any, t: float, angle: float | None) -> None:
+        """Told of an actuator fault (:mod:`odyssey_sim.closed_loop.faults`) at ``t`` (s): a
+        dead thruster leaves the allocation (its unit's thrust limit drops by its share, a
+        unit without a live thruster loses its columns; a dead fixed thruster its column), a
+        stuck unit keeps ``angle`` (rad): its turn is bounded to 0 in the QP, and the
+        pseudo-inverse gives it the part of its force along that angle."""
+        p = self.problem
+        units = self.vehicle.azimuth_units
+        if fault.kind == "stuck":
+            j = self.unit_names.index(fault.actuator)
+            self._stuck[j] = float(angle)
+            rates = p.rate_limits.copy()
+            rates[j] = 0.0
+            self.problem = dataclasses.replace(p, rate_limits=rates)
+            return
+        if fault.actuator in self.unit_names:
+            unit = units[self.unit_names.index(fault.actuator)]
+            self._dead.update(t_.name for t_ in unit.thrusters)
+        else:
+            self._dead.add(fault.actuator)
+        unit_cols, limits = list(p.unit_cols), p.unit_limits.copy()
+        for j, u in enumerate(units):
+            live = sum(t_.max_thrust for t_ in u.thrusters if t_.name not in self._dead)
+            limits[j] = min(limits[j], live)
+            if live == 0.0:
+                unit_cols[j] = np.zeros_like(unit_cols[j])
+        fixed_cols, fixed_limits = p.fixed_cols.copy(), p.fixed_limits.copy()
+        for i, name in enumerate(self.model.fixed_names):
+            if name in self._dead:
+                fixed_cols[:, i] = 0.0
+                fixed_limits[i] = 0.0
+        self.problem = dataclasses.replace(
+            p,
+            unit_cols=tuple(unit_cols),
+            unit_limits=limits,
+            fixed_cols=fixed_cols,
+            fixed_limits=fixed_limits,
+        )
+
+    def _split(self, unit: Any, total: float) -> tuple[float, ...]:
+        """A unit's thrust shared by its thrusters (by the live ones, in proportion to their
+        limits, once told some are dead)."""
+        if not self._dead or not any(t_.name in self._dead for t_ in unit.thrusters):
+            return equal_split(unit, total)
+        live = [0.0 if t_.name in self._dead else t_.max_thrust for t_ in unit.thrusters]
+        cap = sum(live)
+        return tuple(0.0 if cap == 0.0 else total * m / cap for m in live)
+
+    # ---- end of the failure awareness ----
 
     def wrench(self, state: np.ndarray) -> np.ndarray:
         """The vessel loop's generalized force ``τ = -U K x`` on the held DOFs."""
@@ -209,6 +268,10 @@ class DPAllocation(Controller):
             levels = mags.copy()
             refs = np.empty(k)
             for j in range(k):
+                if j in self._stuck:  # told: the force's part along the stuck angle
+                    refs[j] = angles[j]
+                    levels[j] = mags[j] * math.cos(targets[j] - self._stuck[j])
+                    continue
                 if mags[j] <= TURN_DEADBAND * self.problem.unit_limits[j]:
                     refs[j] = angles[j]  # a vanishing force has no direction: hold
                     continue
@@ -224,7 +287,7 @@ class DPAllocation(Controller):
         self._thrusts = levels[:k].copy()
         units = {
             u.name: UnitCommand(
-                thrust=equal_split(u, float(levels[j])), rate=float(rates[j]), angle=float(refs[j])
+                thrust=self._split(u, float(levels[j])), rate=float(rates[j]), angle=float(refs[j])
             )
             for j, u in enumerate(self.vehicle.azimuth_units)
         }

@@ -80,6 +80,7 @@ Defaults are the paper's Fig. 4 values: ``Δt = 1.0 s``, ``Q = diag(1e4, 1e4, 1e
 
 from __future__ import annotations
 
+import dataclasses
 import math
 import warnings
 from dataclasses import dataclass
@@ -619,6 +620,13 @@ class SplitZOH(Controller):
             u.name: a.angle(0.0) - lag
             for u, a, lag in zip(self.units, d.azimuths, d.phase_lags, strict=True)
         }
+        #: The design of the intact vehicle (a told fault switches ``design`` away from it).
+        self.nominal_design = d
+        self._faults_told: tuple[set[str], dict[str, float]] = (set(), {})
+        self._pending: SplitZOHDesign | None = None
+        self._stuck_units: dict[str, float] = {}
+        #: One line per told fault the remaining actuators could not be redesigned for.
+        self.redesign_notes: list[str] = []
         self._reset_state(0.0, {u.name: 0.0 for u in self.units})
 
     # ---- the design, read through (analysis code and tests use these names) ----------------
@@ -678,8 +686,62 @@ class SplitZOH(Controller):
         self.history: list[tuple[float, np.ndarray, np.ndarray]] = []
 
     def reset(self, measurement: Measurement) -> None:
+        self.design, self.units = self.nominal_design, self.vehicle.azimuth_units
+        self._faults_told, self._pending, self._stuck_units = (set(), {}), None, {}
+        self.redesign_notes = []
         angles = {u.name: float(measurement.unit_angles[u.name]) for u in self.units}
         self._reset_state(float(measurement.t), angles)
+
+    # ---- failure awareness ----
+    def on_fault(self, fault: Any, t: float, angle: float | None) -> None:
+        """Told of an actuator fault (:mod:`odyssey_sim.closed_loop.faults`) at ``t`` (s):
+        design again for the vehicle the remaining actuators make
+        (:func:`~odyssey_sim.closed_loop.faults.vehicle_after`: a dead thruster gone, a stuck
+        unit a fixed thruster at its frozen ``angle``), with the same cycle, ``n`` and the
+        remaining units' phases, and switch to it at the next cycle start. Where no design
+        stabilises the held DOFs, one line goes to :attr:`redesign_notes` (and a
+        :class:`UserWarning`) and the current design stays."""
+        from odyssey_sim.closed_loop.faults import vehicle_after
+
+        dead, stuck = self._faults_told
+        if fault.kind == "stuck":
+            stuck[fault.actuator] = float(angle)
+        else:
+            dead.add(fault.actuator)
+        intact = self.vehicle
+        after = vehicle_after(intact, dead, stuck)
+        phases = self.nominal_design.phases
+        phase_of = {u.name: phi for u, phi in zip(intact.azimuth_units, phases, strict=True)}
+        try:
+            config = dataclasses.replace(
+                self.config,
+                vehicle=after,
+                cycle=self.nominal_design.cycle,
+                phases=tuple(phase_of[u.name] for u in after.azimuth_units) or None,
+            )
+            with warnings.catch_warnings():
+                warnings.simplefilter("ignore", UserWarning)
+                design = design_split_zoh(config)
+        except InputError as exc:
+            note = f"split-zoh: no design for the remaining actuators after {fault.label}: {exc}"
+            self.redesign_notes.append(note)
+            warnings.warn(note, UserWarning, stacklevel=2)
+            return
+        self._pending = design
+
+    def _switch_design(self) -> None:
+        """Start the pending redesign (at a cycle start): the remaining units keep their phase
+        locks and delay states; a stuck unit is driven as the design's fixed thruster."""
+        new, self._pending = self._pending, None
+        old = {u.name: j for j, u in enumerate(self.units)}
+        names = [u.name for u in new.vehicle.azimuth_units]
+        self._delay = np.array([self._delay[old[n]] for n in names])
+        self.alpha_locks = tuple(self.alpha_locks[old[n]] for n in names)
+        self.units = new.vehicle.azimuth_units
+        self.design = new
+        self._stuck_units = dict(self._faults_told[1])
+
+    # ---- end of the failure awareness ----
 
     def levels(self, state: np.ndarray, delay: float | ArrayLike) -> np.ndarray:
         """``u[k] = clip(-K [x; x_d], ±limits)`` (N): every channel of one cycle.
@@ -694,6 +756,8 @@ class SplitZOH(Controller):
         return self.design.levels(x, delay)
 
     def _new_cycle(self, measurement: Measurement) -> None:
+        if self._pending is not None:
+            self._switch_design()
         d = self.design
         state = held_state(measurement, self.held_dofs)
         u = self.levels(state, self._delay)
@@ -715,6 +779,10 @@ class SplitZOH(Controller):
         fixed = {
             name: float(f) for name, f in zip(self.design.fixed_names, self._u_fixed, strict=True)
         }
+        for name, angle in self._stuck_units.items():  # its thrusters are the design's fixed
+            unit = self.vehicle.unit(name)
+            thrust = tuple(float(fixed.pop(t.name, 0.0)) for t in unit.thrusters)
+            units[name] = UnitCommand(thrust=thrust, rate=0.0, angle=angle)
         return PlantCommand(units=units, fixed=fixed, subinterval=i + 1)
 
     def update(self, measurement: Measurement) -> PlantCommand:
