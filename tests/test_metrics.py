@@ -11,12 +11,14 @@ import pytest
 from odyssey_sim.closed_loop.metrics import (
     DEFAULT_BAND,
     DEFAULT_DEADBAND,
+    DWELL_FRACTION,
     METRIC_KEYS,
     ReversalDeadband,
     SettlingBand,
     acceptable,
     azimuth_travel,
     compute_metrics,
+    integral_errors,
     overshoot,
     settling_time,
     sign_changes,
@@ -40,6 +42,10 @@ DESIGN_KEYS = {
     "diverged",
     # added by issue 11 (keys may be added, never removed)
     "holding_rms",
+    # the settling dwell and the integral errors
+    "settle_dwell_s",
+    "iae",
+    "ise",
 }
 
 
@@ -111,7 +117,7 @@ def test_metric_keys_equal_design_contract() -> None:
     m = compute_metrics(make_traj(t, X=0.3 * np.exp(-t)), "direct-lqr", None)
     assert set(m) == DESIGN_KEYS
     assert set(METRIC_KEYS) == DESIGN_KEYS and len(METRIC_KEYS) == len(DESIGN_KEYS)
-    for key in ("settling_time_s", "overshoot", "final_error", "holding_rms"):
+    for key in ("settling_time_s", "overshoot", "final_error", "holding_rms", "iae", "ise"):
         assert set(m[key]) == {"X", "Z", "theta"}
     assert m["controller"] == "direct-lqr"
     assert m["cycle_s"] is None
@@ -509,3 +515,87 @@ def test_holding_rms_is_the_rms_of_the_last_half() -> None:
     s = 0.01 * np.sin(2 * np.pi * t)
     m = compute_metrics(make_traj(t, X=s), "split-zoh", 1.0)
     assert m["holding_rms"]["X"] == pytest.approx(0.01 / np.sqrt(2), rel=2e-3)
+
+
+# ---- settling dwell ------------------------------------------------------------------------
+def test_default_dwell_is_a_tenth_of_the_run() -> None:
+    assert DWELL_FRACTION == 0.1
+    t = _grid(30.0, 0.01)
+    m = compute_metrics(make_traj(t, X=0.3 * np.exp(-t)), "c", None)
+    assert m["settle_dwell_s"] == pytest.approx(3.0, abs=1e-9)
+    m = compute_metrics(make_traj(t, X=0.3 * np.exp(-t)), "c", None, settle_dwell=0.5)
+    assert m["settle_dwell_s"] == 0.5
+
+
+def test_entering_the_band_in_the_last_samples_is_not_settled() -> None:
+    # an exponential that reaches the 1 cm band at T = tau ln 30: with a 30 s run and a 3 s
+    # dwell it settles iff T <= 27 s (the nonlinear mapping's "29.29 s of 30" is not settled)
+    t = _grid(30.0, 0.01)
+    for tau, settled in ((27.0 / math.log(30.0) - 0.05, True), (29.3 / math.log(30.0), False)):
+        x = 0.3 * np.exp(-t / tau)
+        m = compute_metrics(make_traj(t, X=x), "c", None)
+        ts = m["settling_time_s"]["X"]
+        assert (ts is not None) is settled, (tau, ts)
+        assert acceptable(m) is settled
+        # without a dwell both count, as before
+        m0 = compute_metrics(make_traj(t, X=x), "c", None, settle_dwell=0.0)
+        assert m0["settling_time_s"]["X"] == pytest.approx(tau * math.log(30.0), abs=0.011)
+
+
+def test_dwell_boundary_in_settling_time() -> None:
+    t = _grid(10.0, 0.5)
+    x = np.zeros(t.size)
+    x[: int(np.flatnonzero(t == 7.0)[0])] = 1.0  # outside until 6.5 s, inside from 7.0 s
+    assert settling_time(t, x, 0.01, dwell=3.0) == 7.0  # 10 - 7 = 3 >= 3: exactly the dwell
+    assert settling_time(t, x, 0.01, dwell=3.01) is None
+    assert settling_time(t, np.zeros(t.size), 0.01, dwell=10.0) == 0.0
+    assert settling_time(t, np.zeros(t.size), 0.01, dwell=10.5) is None  # run shorter than dwell
+    for bad in (-1.0, math.nan, math.inf, "1"):
+        with pytest.raises(InputError, match="dwell"):
+            settling_time(t, x, 0.01, dwell=bad)  # type: ignore[arg-type]
+        with pytest.raises(InputError, match="settle_dwell"):
+            compute_metrics(make_traj(t), "c", None, settle_dwell=bad)  # type: ignore[arg-type]
+
+
+# ---- integral errors -----------------------------------------------------------------------
+@pytest.mark.parametrize(("x0", "tau"), [(0.3, 2.0), (-0.2, 0.7)])
+def test_iae_ise_of_an_exponential(x0: float, tau: float) -> None:
+    # x = x0 e^{-t/tau} on [0, T]: IAE = |x0| tau (1 - e^{-T/tau}),
+    # ISE = x0^2 tau / 2 (1 - e^{-2T/tau})
+    duration = 10.0
+    t = _grid(duration, 0.001)
+    x = x0 * np.exp(-t / tau)
+    m = compute_metrics(make_traj(t, X=x, theta=x), "c", None)
+    iae = abs(x0) * tau * (1 - math.exp(-duration / tau))
+    ise = x0 * x0 * tau / 2 * (1 - math.exp(-2 * duration / tau))
+    for dof in ("X", "theta"):
+        assert m["iae"][dof] == pytest.approx(iae, rel=1e-6)
+        assert m["ise"][dof] == pytest.approx(ise, rel=1e-6)
+    assert m["iae"]["Z"] == 0.0 and m["ise"]["Z"] == 0.0
+
+
+def test_iae_of_a_sine_and_a_single_sample() -> None:
+    t = _grid(2.0 * math.pi, 2.0 * math.pi / 20000)
+    iae, ise = integral_errors(t, np.sin(t))
+    assert iae == pytest.approx(4.0, rel=1e-6) and ise == pytest.approx(math.pi, rel=1e-6)
+    assert integral_errors(np.array([0.0]), np.array([3.0])) == (0.0, 0.0)
+
+
+def test_iae_moves_smoothly_where_the_settling_time_flips() -> None:
+    # a time constant 0.2 % either side of the dwell boundary: the settling time flips between
+    # a number and None, the IAE moves by about 0.2 %
+    t = _grid(30.0, 0.01)
+    tau0 = 27.0 / math.log(30.0)
+    lo = compute_metrics(make_traj(t, X=0.3 * np.exp(-t / (0.998 * tau0))), "c", None)
+    hi = compute_metrics(make_traj(t, X=0.3 * np.exp(-t / (1.002 * tau0))), "c", None)
+    assert lo["settling_time_s"]["X"] is not None and hi["settling_time_s"]["X"] is None
+    assert hi["iae"]["X"] / lo["iae"]["X"] - 1 == pytest.approx(0.004, abs=0.002)
+    assert 0 < hi["ise"]["X"] / lo["ise"]["X"] - 1 < 0.01
+
+
+def test_iae_ise_none_when_diverged() -> None:
+    t = _grid(5.0, 0.01)
+    m = compute_metrics(make_traj(t, X=0.3 * np.exp(-t)), "c", None, diverged=True)
+    assert m["iae"] == {"X": None, "Z": None, "theta": None}
+    assert m["ise"] == {"X": None, "Z": None, "theta": None}
+    json.dumps(m, allow_nan=False)

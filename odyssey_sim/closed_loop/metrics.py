@@ -6,7 +6,12 @@ numpy type, never NaN) with exactly these keys::
 
     controller, cycle_s, duration_s, settling_time_s {X, Z, theta}, overshoot {X, Z, theta},
     peak_thrust_N, thrust_effort_Ns, azimuth_travel_rad, thrust_reversals,
-    final_error {X, Z, theta}, diverged
+    final_error {X, Z, theta}, diverged, holding_rms {X, Z, theta}, settle_dwell_s,
+    iae {X, Z, theta}, ise {X, Z, theta}
+
+(one entry per held DOF in the per-DOF objects: ``Y``, ``phi``, ``psi`` too where a vehicle
+holds them). They are computed on the full-rate trajectory the runner hands over (every
+physics step), never on a thinned log.
 
 Definitions (all sample-based, on the logged samples ``t_0 < t_1 < ... < t_{N-1}``; ``x_i`` is
 the true paper state ``X`` (m), ``Z`` (m) or ``theta`` (rad), the set-point is ``x_i = 0``)
@@ -14,13 +19,28 @@ the true paper state ``X`` (m), ``Z`` (m) or ``theta`` (rad), the set-point is `
 Settling band (:class:`SettlingBand`, defined once here)
     ``b_i = max(rel * |x_i(t_0)|, floor_i)`` with ``rel = 0.02`` (2 % of the initial offset)
     and floors 1 cm for ``X`` and ``Z`` and 0.1 deg for ``theta``.
+Settling dwell ``settle_dwell_s`` (s)
+    ``T_d = DWELL_FRACTION * (t_{N-1} - t_0)`` with ``DWELL_FRACTION = 0.1``: the last tenth
+    of the run, unless the caller passes ``settle_dwell``. Why a fixed fraction of the run: a
+    settling time is a claim about the run ("settled within the run"), and the evidence for
+    "it stays in its band" must scale with the run the scenario was sized for (30 s for
+    Odyssey IV, 60 s for the six-DOF and surface-vessel scenarios), so the same fraction is the
+    same standard of evidence on every vehicle. The fraction is sized by the slowest lightly
+    damped mode the band must see: Odyssey IV's pitch pendulum, ``omega = 1.53`` rad/s, makes a
+    residual pitch oscillation cross the band every half period ``pi / omega = 2.05`` s, and
+    the dwell (3 s of a 30 s run) is longer, so an oscillation larger than the band is seen
+    leaving it; it is also ``~3`` time constants of the reference direct LQR's slowest pole
+    (``|p| = 0.93`` rad/s, ``1 / |p| = 1.08`` s), within which a first-order tail that is
+    still decaying would leave ``e^-3 = 5 %`` of its size. Not tuned to any result.
 Settling time ``settling_time_s[i]`` (s)
     ``T_i = t_k - t_0`` for the smallest ``k`` such that ``|x_i(t_j)| <= b_i`` for every
     ``j >= k``: the earliest sample after which the state stays in its band to the end of the
-    run. A state inside its band at every sample (including one that *starts* inside) has
-    ``T_i = 0``; one that starts inside, leaves and comes back settles when it comes back.
-    ``None`` ("never settled") when the last sample is outside the band, when the column is
-    non-finite, and for every state of a diverged run.
+    run — counted only if it then stays there for at least the dwell,
+    ``t_{N-1} - t_k >= T_d``. A state inside its band at every sample (including one that
+    *starts* inside) has ``T_i = 0``; one that starts inside, leaves and comes back settles
+    when it comes back. ``None`` ("not settled within the run") when the state enters its band
+    for the last time less than ``T_d`` before the end, when the last sample is outside the
+    band, when the column is non-finite, and for every state of a diverged run.
 Overshoot ``overshoot[i]`` (dimensionless)
     ``OS_i = max(0, max_t(-sign(x_i(t_0)) x_i(t))) / |x_i(t_0)|``: the largest excursion to the
     side of zero opposite the initial offset, as a fraction of the offset (0 if it never
@@ -46,15 +66,27 @@ Overshoot ``overshoot[i]`` (dimensionless)
     ``sqrt(mean(x_i²))`` over the samples of the run's last half (``t_k >= t_0 + T/2``, ``T``
     the duration): how well the DOF is *held* once the transient is over (in a current or
     under noise it is the standing error); ``None`` when non-finite or the run diverged.
+``iae[i]`` (m s or rad s)
+    Integral of the absolute error ``int |x_i| dt`` over the run (trapezoid rule on the
+    samples): unlike a settling time it moves continuously with the response, so a small change
+    of the plant moves it a little, never by a jump. ``None`` when non-finite or diverged.
+``ise[i]`` (m² s or rad² s)
+    Integral of the squared error ``int x_i² dt`` (trapezoid), weighting the large early
+    errors; ``None`` likewise.
 ``diverged``
     The caller's flag, forced ``True`` when the state, applied force, thrust or azimuth series
     contains a non-finite value; metrics built on a non-finite series are ``None``.
 ``duration_s``
     ``t_{N-1} - t_0`` (s).
 
-:func:`acceptable` is the pass/fail rule used by the cycle-time sweeps ("the controller is
-acceptable at this cycle time"): not diverged and every one of ``X``, ``Z``, ``theta`` settled
-within the run (optionally by a given time).
+:func:`acceptable` is the reference-free pass/fail rule of the sweeps and Monte Carlo
+studies: not diverged and every held DOF settled within the run (with the dwell, which
+``settling_time_s`` already carries; optionally by a given time). The full verdict, which also
+bounds the thrust effort by an ideal-actuator reference run, is
+:func:`odyssey_sim.closed_loop.verdict.acceptable`; this one stays reference-free because it is
+called on every point of a sweep or Monte Carlo sample, where a hidden extra simulation per
+call would double the study's cost and couple a pure function of a metrics dict to the
+simulator.
 """
 
 from __future__ import annotations
@@ -71,6 +103,7 @@ from odyssey_sim.errors import InputError
 __all__ = [
     "DEFAULT_BAND",
     "DEFAULT_DEADBAND",
+    "DWELL_FRACTION",
     "METRIC_KEYS",
     "POSE_STATES",
     "ReversalDeadband",
@@ -78,6 +111,7 @@ __all__ = [
     "acceptable",
     "azimuth_travel",
     "compute_metrics",
+    "integral_errors",
     "overshoot",
     "settling_time",
     "sign_changes",
@@ -98,7 +132,12 @@ METRIC_KEYS: tuple[str, ...] = (
     "final_error",
     "diverged",
     "holding_rms",
+    "settle_dwell_s",
+    "iae",
+    "ise",
 )
+#: Default settling dwell as a fraction of the run's duration (module docstring).
+DWELL_FRACTION = 0.1
 #: The pose states scored by default (the paper's vertical-plane vehicle).
 POSE_STATES: tuple[str, ...] = ("X", "Z", "theta")
 #: Every DOF a vehicle can hold, with its column in ``Trajectory.pose``.
@@ -187,14 +226,17 @@ DEFAULT_DEADBAND = ReversalDeadband()
 
 
 # ---- the individual metrics (plain functions over arrays) ------------------------------------
-def settling_time(t: np.ndarray, x: np.ndarray, band: float) -> float | None:
-    """Earliest ``t_k - t_0`` after which ``|x| <= band`` holds at every later sample.
+def settling_time(t: np.ndarray, x: np.ndarray, band: float, dwell: float = 0.0) -> float | None:
+    """Earliest ``t_k - t_0`` after which ``|x| <= band`` holds at every later sample, provided
+    the state then stays inside for ``t_{N-1} - t_k >= dwell`` (s).
 
-    Returns 0 when every sample is inside, ``None`` when the last sample is outside (or any
-    sample is non-finite).
+    Returns 0 when every sample is inside (and the run is at least ``dwell`` long), ``None``
+    when the last sample is outside, when the last entry into the band is less than ``dwell``
+    before the end, or when any sample is non-finite.
     """
     t = np.asarray(t, dtype=float)
     x = np.asarray(x, dtype=float)
+    dwell = _check_nonneg(dwell, "dwell")
     if not np.all(np.isfinite(x)):
         return None
     outside = np.abs(x) > band
@@ -202,7 +244,20 @@ def settling_time(t: np.ndarray, x: np.ndarray, band: float) -> float | None:
         return None
     idx = np.flatnonzero(outside)
     k = 0 if idx.size == 0 else int(idx[-1]) + 1
+    if t[-1] - t[k] < dwell:
+        return None
     return float(t[k] - t[0])
+
+
+def integral_errors(t: np.ndarray, x: np.ndarray) -> tuple[float, float]:
+    """``(int |x| dt, int x^2 dt)`` by the trapezoid rule (0, 0 for a single sample)."""
+    t = np.asarray(t, dtype=float)
+    x = np.asarray(x, dtype=float)
+    if x.size < 2:
+        return 0.0, 0.0
+    dt = np.diff(t)
+    a, s = np.abs(x), x * x
+    return float(np.sum(0.5 * (a[1:] + a[:-1]) * dt)), float(np.sum(0.5 * (s[1:] + s[:-1]) * dt))
 
 
 def overshoot(x: np.ndarray, floor: float) -> float | None:
@@ -269,6 +324,7 @@ def compute_metrics(
     band: SettlingBand = DEFAULT_BAND,
     deadband: ReversalDeadband = DEFAULT_DEADBAND,
     held: Sequence[str] = POSE_STATES,
+    settle_dwell: float | None = None,
 ) -> dict[str, object]:
     """Score one run. See the module docstring for every definition.
 
@@ -288,6 +344,9 @@ def compute_metrics(
     deadband : ReversalDeadband
         Thrust-reversal deadband (default :data:`DEFAULT_DEADBAND`).
     held : the DOFs scored (the vehicle's ``held_dofs``; default ``X``, ``Z``, ``theta``).
+    settle_dwell : float or None
+        Settling dwell ``T_d`` (s, >= 0); ``None`` (default) is ``DWELL_FRACTION`` of the
+        run's duration (module docstring).
 
     Returns
     -------
@@ -315,6 +374,11 @@ def compute_metrics(
     if not _finite(t) or np.any(np.diff(t) <= 0):
         raise InputError("trajectory time must be finite and strictly increasing")
     n = t.size
+    duration = float(t[-1] - t[0])
+    if settle_dwell is None:
+        dwell = DWELL_FRACTION * duration
+    else:
+        dwell = _check_nonneg(settle_dwell, "settle_dwell")
     unknown = [s for s in held if s not in _POSE_COLUMNS]
     if unknown or not held:
         raise InputError(f"held DOFs must be among {POSE_NAMES}, got {tuple(held)!r}")
@@ -339,14 +403,17 @@ def compute_metrics(
     over: dict[str, float | None] = {}
     final: dict[str, float | None] = {}
     holding: dict[str, float | None] = {}
+    iae: dict[str, float | None] = {}
+    ise: dict[str, float | None] = {}
     last_half = t >= t[0] + 0.5 * (t[-1] - t[0])
     for name in held:
         x = pose[:, _POSE_COLUMNS[name]]
-        settling[name] = None if div else settling_time(t, x, band.width(name, x[0]))
+        settling[name] = None if div else settling_time(t, x, band.width(name, x[0]), dwell)
         over[name] = overshoot(x, band.floor(name))
         final[name] = float(abs(x[-1])) if math.isfinite(x[-1]) else None
         tail = x[last_half]
         holding[name] = None if div else float(np.sqrt(np.mean(tail * tail)))
+        iae[name], ise[name] = (None, None) if div else integral_errors(t, x)
 
     # thrust reversals: sign changes of each unit's total thrust level, summed over the units
     groups = getattr(traj, "unit_thrusters", None) or (tuple(range(thrust.shape[1])),)
@@ -357,7 +424,7 @@ def compute_metrics(
     return {
         "controller": controller,
         "cycle_s": cycle_s,
-        "duration_s": float(t[-1] - t[0]),
+        "duration_s": duration,
         "settling_time_s": settling,
         "overshoot": over,
         "peak_thrust_N": float(np.max(np.linalg.norm(force, axis=1))) if force_ok else None,
@@ -367,6 +434,9 @@ def compute_metrics(
         "final_error": final,
         "diverged": div,
         "holding_rms": holding,
+        "settle_dwell_s": dwell,
+        "iae": iae,
+        "ise": ise,
     }
 
 
@@ -381,8 +451,11 @@ def acceptable(metrics: Mapping[str, object], *, max_settling_s: float | None = 
     """Whether a run counts as "acceptable" (the cycle-time sweep's pass/fail rule).
 
     ``True`` iff the run did not diverge and every held DOF (each key of ``settling_time_s``:
-    ``X``, ``Z``, ``theta`` for the paper's vehicle) settled within the run (not ``None``),
-    and — when ``max_settling_s`` is given — each settling time is ``<= max_settling_s``.
+    ``X``, ``Z``, ``theta`` for the paper's vehicle) settled within the run (not ``None``; the
+    settling times carry the dwell ``settle_dwell_s``), and — when ``max_settling_s`` is
+    given — each settling time is ``<= max_settling_s``. Reference-free by design (module
+    docstring); the verdict with the effort bound is
+    :func:`odyssey_sim.closed_loop.verdict.acceptable`.
     """
     if metrics["diverged"]:
         return False

@@ -1,7 +1,7 @@
 """Fixed-width text tables printed by the command line.
 
 :func:`format_metrics_table` is the metrics table of ``run`` and ``sweep`` (one row per run, a
-settling-time and an overshoot column per held DOF); :func:`format_summary` is the report of
+settling-time, an overshoot and an IAE column per held DOF); :func:`format_summary` is the report of
 ``odyssey-sim robustness`` (a :class:`~odyssey_sim.studies.montecarlo.MonteCarloResult`). Pure
 formatting: it reads the result's fields and
 :meth:`~odyssey_sim.studies.montecarlo.MonteCarloResult.comparison`, computes nothing.
@@ -181,11 +181,14 @@ def format_metrics_table(runs: Sequence[Mapping[str, object]]) -> str:
     """Fixed-width text table, one row per run (a header and a rule first).
 
     Columns: controller, cycle time (``cont`` for a continuous controller), ``Ts_<dof>``
-    settling time (s; ``never`` when not settled) and ``OS_<dof>`` overshoot (fraction of the
-    initial offset) of every held DOF, peak thrust (N), thrust effort (N s), azimuth travel
-    (rad), thrust reversals, diverged, and ``ok`` (:func:`~odyssey_sim.closed_loop.metrics.
-    acceptable`: no divergence and every held DOF settled). A DOF a run does not hold shows
-    ``-``.
+    settling time (s; ``never`` when not settled within the run, i.e. not in its band for the
+    last ``settle_dwell_s``), ``OS_<dof>`` overshoot (fraction of the initial offset) and
+    ``IAE_<dof>`` integral of the absolute error (m s or rad s) of every held DOF, peak thrust
+    (N), thrust effort (N s), azimuth travel (rad), thrust reversals, diverged, and ``ok``
+    (:func:`~odyssey_sim.closed_loop.metrics.acceptable`: no divergence and every held DOF
+    settled with the dwell; the reference-free rule, the table runs no reference). A DOF a run
+    does not hold shows ``-``; a metrics dict without ``iae`` (written before it existed) shows
+    ``-`` in the IAE columns.
     """
     runs = _check_runs(runs)
     dofs = _held(runs)
@@ -193,6 +196,7 @@ def format_metrics_table(runs: Sequence[Mapping[str, object]]) -> str:
         [("controller", 20), ("cycle_s", 7)]
         + [(f"Ts_{_SHORT.get(d, d)}", 7) for d in dofs]
         + [(f"OS_{_SHORT.get(d, d)}", 7) for d in dofs]
+        + [(f"IAE_{_SHORT.get(d, d)}", 7) for d in dofs]
         + [("peak_N", 8), ("effort_Ns", 10), ("az_rad", 8), ("rev", 7), ("div", 4), ("ok", 3)]
     )
     header = " ".join(
@@ -202,12 +206,14 @@ def format_metrics_table(runs: Sequence[Mapping[str, object]]) -> str:
     for m in runs:
         ts = m.get("settling_time_s") or {}
         os_ = m.get("overshoot") or {}
+        iae = m.get("iae") if isinstance(m.get("iae"), Mapping) else {}
         held = dict.fromkeys(ts)  # type: ignore[arg-type]
         cells = [
             str(m["controller"])[:20],
             _cell(m["cycle_s"], ".2f", 7, "cont"),
             *(_cell(ts.get(d), ".2f", 7, "never" if d in held else "-") for d in dofs),  # type: ignore[union-attr]
             *(_cell(os_.get(d), ".3f", 7) for d in dofs),  # type: ignore[union-attr]
+            *(_cell(iae.get(d), ".3f", 7) for d in dofs),  # type: ignore[union-attr]
             _cell(m["peak_thrust_N"], ".1f", 8),
             _cell(m["thrust_effort_Ns"], ".1f", 10),
             _cell(m["azimuth_travel_rad"], ".1f", 8),

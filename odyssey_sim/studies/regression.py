@@ -151,6 +151,13 @@ FLOORS: dict[str, float] = {
     # issue 11: RMS holding error over the last half, as final_error
     "holding_rms": 1e-4,
     "holding_rms.theta": math.radians(0.1) / 100.0,
+    # the settling dwell is a fraction of the duration: as duration_s
+    "settle_dwell_s": 1e-6,
+    # integral errors: 1 % of the band floor (IAE) or of its square (ISE) held for 1 s
+    "iae": 1e-4,
+    "iae.theta": math.radians(0.1) / 100.0,
+    "ise": 1e-6,
+    "ise.theta": (math.radians(0.1) / 10.0) ** 2,
 }
 
 #: Metrics compared exactly whatever their value (identity of the run).
