@@ -421,3 +421,101 @@ def nu_dot_from_mujoco(qpos: np.ndarray, qvel: np.ndarray, qacc: np.ndarray) -> 
     nu1, w = y[7:10], y[10:13]
     lin = rot.T @ (_FLIP @ np.asarray(qacc[:3], float)) - np.cross(w, nu1)
     return np.concatenate((lin, _FLIP @ np.asarray(qacc[3:6], float)))
+
+
+# ---- Fossen's published linear low-speed DP models (supply vessel, semi-submersible) -------
+# Written from the source parameter sets' raw [S] fields (the bis matrices of supply.py, the
+# matrices about CO of semisub.py), in the source's own form and reference point: nothing from
+# odyssey_sim.vehicles.spec (no H(r) transform, no Hull), nothing from the plant.
+
+
+def rzyx(phi: float, theta: float, psi: float) -> np.ndarray:
+    """Fossen's ``R_zyx`` (2021 eq. 2.18), NED-from-body."""
+    cf, sf = np.cos(phi), np.sin(phi)
+    ct, st = np.cos(theta), np.sin(theta)
+    cp, sp = np.cos(psi), np.sin(psi)
+    return np.array(
+        [
+            [cp * ct, -sp * cf + cp * st * sf, sp * sf + cp * cf * st],
+            [sp * ct, cp * cf + sf * st * sp, -cp * sf + st * sp * cf],
+            [-st, ct * sf, ct * cf],
+        ]
+    )
+
+
+def tzyx(phi: float, theta: float) -> np.ndarray:
+    """Fossen's ``T_zyx`` (2021 eq. 2.28): Euler-angle rates from body rates."""
+    cf, sf = np.cos(phi), np.sin(phi)
+    ct, tt = np.cos(theta), np.tan(theta)
+    return np.array([[1.0, sf * tt, cf * tt], [0.0, cf, -sf], [0.0, sf / ct, cf / ct]])
+
+
+def supply_dp_reference(params, forces, t_end, current=(0.0, 0.0), t_eval=None):
+    """Fossen's supply vessel, ``M nu_dot + D nu_r = tau``, ``eta_dot = R(psi) nu`` (3-DOF).
+
+    ``forces``: thrust (N) of the six thrusters (tunnel 1-4 along +y at ``tunnel_x``, main
+    5-6 along +x at ``main_y``), held from t = 0; ``current``: (X, Y) NED (m/s). Returns
+    ``solve_ivp``'s solution of ``[x, y, psi, u, v, r]``.
+    """
+    p = params
+    t_inv = np.diag([1.0, 1.0, p.length])
+    m3 = p.mass * t_inv @ np.array(p.m_bis) @ t_inv
+    d3 = p.mass * np.sqrt(p.gravity / p.length) * t_inv @ np.array(p.d_bis) @ t_inv
+    config = np.array(
+        [
+            [0, 0, 0, 0, 1, 1],
+            [1, 1, 1, 1, 0, 0],
+            [*p.tunnel_x, -p.main_y[0], -p.main_y[1]],
+        ],
+        float,
+    )
+    tau = config @ np.asarray(forces, float)
+    m_inv = np.linalg.inv(m3)
+    v_c = np.asarray(current, float)
+
+    def rhs(_t, s):
+        psi = s[2]
+        c, si = np.cos(psi), np.sin(psi)
+        rot = np.array([[c, -si, 0.0], [si, c, 0.0], [0.0, 0.0, 1.0]])
+        nu_c = np.array([c * v_c[0] + si * v_c[1], -si * v_c[0] + c * v_c[1], 0.0])
+        return np.concatenate((rot @ s[3:], m_inv @ (tau - d3 @ (s[3:] - nu_c))))
+
+    return solve_ivp(
+        rhs, (0.0, t_end), np.zeros(6), rtol=RTOL, atol=ATOL, t_eval=t_eval, method="DOP853"
+    )
+
+
+def semisub_dp_reference(params, forces, t_end, t_eval=None):
+    """Fossen's semi-submersible at CO: ``M nu_dot + D nu + G eta = tau`` (6-DOF, matrices
+    about CO), ``eta_dot = J(eta) nu`` (ZYX Euler angles); ``tau = [X, Y, 0, 0, 0, N]`` of the
+    source's configuration matrix (tunnel thrusters along +y at ``tunnel_x``, mains along +x
+    at ``y = +-L/2``). Returns ``solve_ivp``'s solution of ``[eta_CO, nu_CO]`` (12,)."""
+    p = params
+    m = p.scale_mass * (np.array(p.m_rb, float) + np.array(p.m_a, float))
+    d = p.scale_damping * np.array(p.d, float)
+    g = p.scale_mass * np.diag(p.g_diag)
+    half = p.length / 2
+    config = np.array([[0, 0, 0, 0, 1, 1], [1, 1, 1, 1, 0, 0], [*p.tunnel_x, -half, half]], float)
+    t3 = config @ np.asarray(forces, float)
+    tau = np.array([t3[0], t3[1], 0.0, 0.0, 0.0, t3[2]])
+    m_inv = np.linalg.inv(m)
+
+    def rhs(_t, s):
+        eta, nu = s[:6], s[6:]
+        phi, theta, psi = eta[3:]
+        eta_dot = np.concatenate((rzyx(phi, theta, psi) @ nu[:3], tzyx(phi, theta) @ nu[3:]))
+        return np.concatenate((eta_dot, m_inv @ (tau - d @ nu - g @ eta)))
+
+    return solve_ivp(
+        rhs, (0.0, t_end), np.zeros(12), rtol=RTOL, atol=ATOL, t_eval=t_eval, method="DOP853"
+    )
+
+
+def point_pose_from_mujoco(qpos: np.ndarray, r_point: np.ndarray) -> np.ndarray:
+    """``eta`` of the body point at ``r_point`` (Fossen body frame, from the CG) from MuJoCo
+    ``qpos``: its NED position from its rest position (CG at the origin, upright), and the ZYX
+    Euler angles ``[x, y, z, phi, theta, psi]``."""
+    y = state_from_mujoco(qpos, np.zeros(6))
+    rot = quat_rotation(y[3:7])
+    r = np.asarray(r_point, float)
+    return np.concatenate((y[:3] + rot @ r - r, euler_from_rotation(rot)))

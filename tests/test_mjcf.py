@@ -87,8 +87,9 @@ def test_every_actuator_of_the_description_is_in_the_model(name):
 
 @pytest.mark.parametrize("name", vehicle_names())
 def test_composite_mass_properties(name):
-    """The composite CG is the origin and the inertia diag(I) at every unit angle: the hull's
-    inertia is chosen for that (hydrodynamics and linear model rely on it)."""
+    """The composite CG is the origin and the inertia the hull's I_g (principal moments or a
+    full tensor, MuJoCo frame FLIP I_g FLIP) at every unit angle: the hull's inertia is chosen
+    for that (hydrodynamics and linear model rely on it)."""
     vehicle = get_vehicle(name)
     model = mujoco.MjModel.from_xml_string(build_mjcf(vehicle))
     data = mujoco.MjData(model)
@@ -100,8 +101,11 @@ def test_composite_mass_properties(name):
         m = np.zeros((model.nv, model.nv))
         mujoco.mj_fullM(model, data, m)
         np.testing.assert_allclose(np.diag(m)[:3], hull.mass)
-        np.testing.assert_allclose(np.diag(m)[3:6], hull.inertia, rtol=1e-9)
-        np.testing.assert_allclose(m[:6, :6] - np.diag(np.diag(m[:6, :6])), 0.0, atol=1e-9)
+        flip = np.diag([1.0, -1.0, -1.0])
+        i_mj = flip @ hull.inertia_tensor() @ flip
+        np.testing.assert_allclose(m[3:6, 3:6], i_mj, rtol=1e-9, atol=1e-9 * np.abs(i_mj).max())
+        np.testing.assert_allclose(m[:3, :3] - np.diag(np.diag(m[:3, :3])), 0.0, atol=1e-9)
+        np.testing.assert_allclose(m[:3, 3:6], 0.0, atol=1e-9)
         np.testing.assert_allclose(data.subtree_com[model.body("hull").id], 0.0, atol=1e-12)
     m_h, _, i_h = hull_inertial(vehicle)
     assert m_h + sum(u.mass for u in vehicle.azimuth_units) == pytest.approx(hull.mass)

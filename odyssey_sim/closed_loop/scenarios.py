@@ -45,6 +45,11 @@ Registered scenarios (:data:`SCENARIOS`, look-up with :func:`get_scenario`)
 ``surface-dp-noisy``
     ``surface-dp`` without current and with the ``noisy`` sensor noise (on the paper-state
     entries ``X``, ``Z``, ``theta`` of the measured pose, as every scenario's noise).
+``ship-dp``
+    The start of a full-scale DP vessel (Fossen's ``supply`` and ``semisub``, held in ``X, Y,
+    psi``): pose ``eta0 = [5 m, 3 m, 0, 0, 0, 10 deg]``, at rest, in a steady current
+    ``(0.2, 0.1, 0) m/s`` **[G]** (a moderate tidal current, the scale of Fossen's DP
+    examples), no noise, 300 s (DP loops of a 6000 t ship have periods of a minute or more).
 ``rotating-disturbance``
     At rest on the set-point, a world-frame force at the CG turning in the vehicle's plane of
     action, so the demanded thrust direction must turn with it: magnitude 10 % of the summed
@@ -433,6 +438,8 @@ STATION_KEEPING_POSE: tuple[float, ...] = (
 )
 #: Surface DP start (``surface-dp``): X, Y (m), psi (rad); Z, roll, pitch at equilibrium.
 SURFACE_DP_POSE: tuple[float, ...] = (0.5, 0.3, 0.0, 0.0, 0.0, math.radians(10.0))
+#: Full-scale DP start (``ship-dp``): X, Y (m), psi (rad); Z, roll, pitch at equilibrium.
+SHIP_DP_POSE: tuple[float, ...] = (5.0, 3.0, 0.0, 0.0, 0.0, math.radians(10.0))
 POSE_NAMES: tuple[str, ...] = ("X", "Y", "Z", "phi", "theta", "psi")
 VELOCITY_NAMES: tuple[str, ...] = ("u", "v", "w", "p", "q", "r")
 
@@ -506,6 +513,16 @@ _SCENARIO_LIST = (
         (0.0,) * 6,
         disturbance_fraction=ROTATING_FRACTION,
         disturbance_rate_rad_s=ROTATING_RATE,
+    ),
+    # full-scale DP vessels (supply, semisub): their default start
+    Scenario(
+        "ship-dp",
+        "full-scale DP: X0 = 5 m, Y0 = 3 m, psi0 = 10 deg, at rest, [G] current (0.2, 0.1) "
+        "m/s, 300 s",
+        (SHIP_DP_POSE[0], 0.0, 0.0, 0.0, 0.0, 0.0),
+        current=(0.2, 0.1, 0.0),
+        duration_s=300.0,
+        initial_pose=SHIP_DP_POSE,
     ),
 )
 

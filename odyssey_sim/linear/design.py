@@ -104,7 +104,8 @@ def _validate(
     if q_min < -WEIGHT_TOL * max(1.0, np.abs(Q_).max()):
         raise InputError(f"Q must be positive semidefinite, smallest eigenvalue {q_min:.3g}")
     r_min = np.linalg.eigvalsh(R_).min()
-    if r_min <= WEIGHT_TOL * max(1.0, np.abs(R_).max()):
+    # relative to R's own scale: a 6000 t ship's R ~ 1/(MN)^2 is as definite as Odyssey's
+    if r_min <= WEIGHT_TOL * np.abs(R_).max():
         raise InputError(f"R must be positive definite, smallest eigenvalue {r_min:.3g}")
     N_ = np.zeros((p, m)) if N is None else finite_matrix(N, "N")
     if N_.shape != (p, m):
@@ -142,6 +143,20 @@ def _unpack(args: tuple, discrete: bool) -> tuple[tuple, float | None]:
 _STABILITY_MARGIN = 1e-9
 
 
+def _care_input_scaled(
+    A: FloatArray, B: FloatArray, Q: FloatArray, R: FloatArray, N: FloatArray
+) -> tuple[FloatArray, FloatArray]:
+    """The continuous Riccati solution and gain with the inputs scaled to unit ``R`` diagonal
+    (``u = T u~``, ``T = diag(R)^-1/2``): the same optimum, better conditioned when the inputs
+    differ by orders of magnitude (a ship's forces in MN next to its moments in MN m). Tried
+    only when the unscaled solve fails, so a design that solved before keeps its bits."""
+    t = np.diag(1.0 / np.sqrt(np.diag(R)))
+    b_s, r_s, n_s = B @ t, t @ R @ t, N @ t
+    S = scipy.linalg.solve_continuous_are(A, b_s, Q, r_s, s=n_s)
+    K = t @ np.linalg.solve(r_s, b_s.T @ S + n_s.T)
+    return S, K
+
+
 def lqr(*args: ArrayLike | control.StateSpace, N: ArrayLike | None = None) -> LQRResult:
     """Continuous LQR: ``lqr(A, B, Q, R[, N])`` or ``lqr(sys, Q, R[, N])``.
 
@@ -161,8 +176,11 @@ def lqr(*args: ArrayLike | control.StateSpace, N: ArrayLike | None = None) -> LQ
     # operations, so the same bits.
     try:
         E_ = np.eye(A.shape[0])
-        S = scipy.linalg.solve_continuous_are(A, B, Q, R, s=N_, e=E_)
-        K = np.linalg.solve(R, B.T @ S @ E_ + N_.T)
+        try:
+            S = scipy.linalg.solve_continuous_are(A, B, Q, R, s=N_, e=E_)
+            K = np.linalg.solve(R, B.T @ S @ E_ + N_.T)
+        except (ValueError, np.linalg.LinAlgError):
+            S, K = _care_input_scaled(A, B, Q, R, N_)
         E, _ = scipy.linalg.eig(A - B @ K, E_)
     except Exception as exc:  # scipy raises LinAlgError / ValueError variants
         raise InputError(

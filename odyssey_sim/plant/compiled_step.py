@@ -115,6 +115,14 @@ COEFFICIENTS = np.dtype(
         ("disturbance", _f8, (9,)),
         ("disturbance_on", _i8),
     ],
+        # restoring about a point P (Hull.restoring_point): columns moved to the CG, P
+        ("point_restoring", _f8, (6, 3)),
+        ("restoring_point", _f8, (3,)),
+        ("point_restoring_on", _i8),
+        # linear low-speed model (Hull.coriolis False): composite m and I_g (MuJoCo frame)
+        ("rigid_mass", _f8),
+        ("rigid_inertia", _f8, (3, 3)),
+        ("low_speed_on", _i8),
     align=True,
 )
 #: Addresses of the MuJoCo fields (and drive indices) the loop touches (one per simulator).
@@ -219,7 +227,7 @@ def coefficients(hydro) -> np.ndarray:
     r["current"] = hydro.current_world_mj
     r["buoyancy"] = hydro.buoyancy_force
     r["m_total_inv"] = _address(hydro.m_total_inv)
-    r["added_mass_on"] = sw.added_mass
+    r["added_mass_on"] = sw.added_mass and hydro.coriolis  # C_A: off in the low-speed model
     r["damping_on"] = sw.damping
     r["buoyancy_on"] = sw.buoyancy
     r["restoring_on"] = restoring
@@ -230,6 +238,12 @@ def coefficients(hydro) -> np.ndarray:
         r["disturbance_on"] = 1
     return rec
 
+    if sw.buoyancy and hydro.point_restoring is not None:
+        r["point_restoring"], r["restoring_point"] = hydro.point_restoring
+        r["point_restoring_on"] = 1
+    if not hydro.coriolis:
+        r["rigid_mass"], r["rigid_inertia"] = hydro.rigid_mass, hydro.rigid_inertia_mj
+        r["low_speed_on"] = 1
 
 # ---- loading: machine code from our cache, else compiled once by numba ------------------------
 _KERNEL = None  # the ctypes function, once loaded

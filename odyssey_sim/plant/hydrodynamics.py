@@ -37,6 +37,12 @@ Equations (Fossen 2021, eqs. 6.1, 10.3), body frame at the CG, relative velocity
   force of magnitude ``F`` at the CG, fixed in the *world* frame, turning at ``omega`` in a
   plane spanned by two paper-frame axes ``(e1, e2)``::
 
+* Restoring about a reference point P (``Hull.restoring_point``, a linear model published
+  about a point CO other than the CG): ``-G_P eta_P`` with P's exact heave and the roll and
+  pitch angles, its moment moved to the CG (:meth:`Hydrodynamics._add_point_restoring`).
+* Fossen's linear low-speed (DP) model (``Hull.coriolis`` False): no ``C_A`` terms, and the
+  rigid-body ``C_RB(nu) nu`` MuJoCo computes added back, so the plant integrates
+  ``M nu_dot + D nu_r + G eta = tau`` exactly (:meth:`Hydrodynamics._add_low_speed_terms`).
       f_world(t) = F (cos(omega t + phi) e1 + sin(omega t + phi) e2),   body: R^T f_world
 
   (:meth:`Hydrodynamics._add_rotating_force`; the compiled twin is ``rotating_force`` in
@@ -198,6 +204,7 @@ class Hydrodynamics:
         m_added_full = np.zeros((self.nv, self.nv))
         m_added_full[:6, :6] = m_a
         self.m_added_full = m_added_full
+        self._init_model_form(hull)
         #: ``(M_b + M_A)^-1``, its round-off entries (<= 1e-14 of the largest, standing for
         #: exact zeros) set to zero
         self.m_total_inv = _without_roundoff(np.linalg.inv(m_body + m_added_full))
@@ -253,7 +260,7 @@ class Hydrodynamics:
         sw = self.switches
         nu_r = np.concatenate((v_r, w_body))
         ma = self.m_added
-        if sw.added_mass:
+        if sw.added_mass and self.coriolis:
             mom = _matvec(ma, nu_r)
             p_lin, h_ang = mom[:3], mom[3:]
             # -C_A(nu_r) nu_r and -M_A [ -w x v_r ; 0 ] (rotation of the body frame)
@@ -287,8 +294,59 @@ class Hydrodynamics:
         g[:3] += _rot_t(rot, f)
 
     def solve(
+        if sw.buoyancy and self.point_restoring is not None:
+            self._add_point_restoring(rot, pos, g)
+        if not self.coriolis:
+            self._add_low_speed_terms(rot, v_r, w_body, g)
         self, data: mujoco.MjData, lock_assembly: bool = False
     ) -> tuple[np.ndarray, np.ndarray]:
+    # ---- model form: restoring about a reference point, the linear low-speed model ----------
+    def _init_model_form(self, hull: Hull) -> None:
+        """Coefficients of :meth:`_add_point_restoring` and :meth:`_add_low_speed_terms`."""
+        point = FLIP @ np.array(hull.restoring_point)
+        #: ``(columns Z, phi, theta of FLIP6 G_P with the moments moved to the CG, P)`` of a
+        #: restoring matrix about a point P other than the CG (MuJoCo body frame); else None.
+        self.point_restoring: tuple[np.ndarray, np.ndarray] | None = None
+        if hull.is_surface_vessel and point.any():
+            cols = (FLIP6 @ np.array(hull.restoring))[:, 2:5]
+            moved = cols.copy()
+            moved[3:] += np.cross(point, cols[:3].T).T  # m_CG = m_P + r_P x f
+            self.point_restoring = (moved, point)
+            self.restoring_mj = None
+        #: False: Fossen's linear low-speed model (no C_RB, no C_A; Hull.coriolis)
+        self.coriolis = hull.coriolis
+        self.rigid_mass = float(hull.mass)
+        self.rigid_inertia_mj = FLIP @ hull.inertia_tensor() @ FLIP
+
+    def _add_point_restoring(self, rot: np.ndarray, pos: np.ndarray | None, g: np.ndarray) -> None:
+        """``-G_P eta_P`` at the restoring point P, as a wrench at the CG, added to ``g``.
+
+        ``eta_P`` is P's exact heave from its equilibrium height (``Z_P = Z + (R r_P)_z``,
+        MuJoCo: ``-(z + R_2 . r_P - r_P,z)``) and the roll and pitch angles; the moment of the
+        force about the CG is already in the columns (``_init_model_form``).
+        """
+        cols, p = self.point_restoring  # type: ignore[misc]
+        z = 0.0 if pos is None else float(pos[2])
+        heave = -(z + rot[2, 0] * p[0] + rot[2, 1] * p[1] + (rot[2, 2] - 1.0) * p[2])
+        phi = math.atan2(rot[2, 1], rot[2, 2])
+        theta = math.asin(min(1.0, max(-1.0, rot[2, 0])))
+        g -= cols[:, 0] * heave + cols[:, 1] * phi + cols[:, 2] * theta
+
+    def _add_low_speed_terms(
+        self, rot: np.ndarray, v_r: np.ndarray, w_body: np.ndarray, g: np.ndarray
+    ) -> None:
+        """The linear low-speed model ``M nu_dot + D nu_r + G eta = tau`` (``Hull.coriolis``
+        False), added to ``g``: MuJoCo's coordinates carry the rigid-body terms (its
+        translational acceleration is ``R^T a = nu_dot_1 + w x v``, its bias ``w x I_g w``),
+        so ``C_RB(nu) nu = [m w x v; w x I_g w]`` is added back, and ``M_A [w x v; 0]`` so that
+        the added mass acts on ``nu_dot`` (the body derivative of the absolute ``nu``)."""
+        v = v_r + _rot_t(rot, self.current_world_mj)
+        c = np.cross(w_body, v)
+        ma = self.m_added
+        g += ma[:, 0] * c[0] + ma[:, 1] * c[1] + ma[:, 2] * c[2]
+        g[:3] += self.rigid_mass * c
+        g[3:] += np.cross(w_body, _matvec(self.rigid_inertia_mj, w_body))
+
         """Generalized acceleration with added mass as inertia, and the matching applied force.
 
         The NumPy reference of the step (readable; used to linearize, and by :meth:`apply`):

@@ -362,6 +362,8 @@ def committed_models() -> dict[str, Path]:
         "odyssey4": DEFAULT_MJCF,
         "odyssey4-twin": mjcf_path("odyssey4-twin.xml"),
         "csad": mjcf_path("csad.xml"),
+        "supply": mjcf_path("supply.xml"),
+        "semisub": mjcf_path("semisub.xml"),
     }
 
 

@@ -232,6 +232,60 @@ def hydro_wrench(c, rot, qpos, qvel, ext, nu_r, g):
         for i in range(6):
             g[i] -= rest[i, 0] * ez + rest[i, 1] * ephi + rest[i, 2] * eth
 
+    if c.point_restoring_on:
+        point_restoring(c, rot, qpos, g)
+    if c.low_speed_on:
+        low_speed_terms(c, rot, qvel, ur, vr, wr, g)
+
+
+@numba.njit(**_JIT)
+def point_restoring(c, rot, qpos, g):
+    """:meth:`Hydrodynamics._add_point_restoring`: ``-G_P eta_P`` at the restoring point P
+    (P's exact heave), as a wrench at the CG, added to ``g``."""
+    rest = c.point_restoring
+    p = c.restoring_point
+    ez = -(qpos[2] + rot[6] * p[0] + rot[7] * p[1] + (rot[8] - 1.0) * p[2])
+    ephi = math.atan2(rot[7], rot[8])
+    eth = math.asin(min(1.0, max(-1.0, rot[6])))
+    for i in range(6):
+        g[i] -= rest[i, 0] * ez + rest[i, 1] * ephi + rest[i, 2] * eth
+
+
+@numba.njit(**_JIT)
+def low_speed_terms(c, rot, qvel, ur, vr, wr, g):
+    """:meth:`Hydrodynamics._add_low_speed_terms`: ``M_A [w x v; 0] + C_RB(nu) nu`` of the
+    linear low-speed model, added to ``g`` (``v`` the absolute body velocity)."""
+    wx, wy, wz = qvel[3], qvel[4], qvel[5]
+    cur = c.current
+    u = ur + (rot[0] * cur[0] + rot[3] * cur[1] + rot[6] * cur[2])
+    v = vr + (rot[1] * cur[0] + rot[4] * cur[1] + rot[7] * cur[2])
+    w = wr + (rot[2] * cur[0] + rot[5] * cur[1] + rot[8] * cur[2])
+    c0 = wy * w - wz * v
+    c1 = wz * u - wx * w
+    c2 = wx * v - wy * u
+    ma = c.added_mass
+    for i in range(6):
+        g[i] += ma[i, 0] * c0 + ma[i, 1] * c1 + ma[i, 2] * c2
+    m = c.rigid_mass
+    g[0] += m * c0
+    g[1] += m * c1
+    g[2] += m * c2
+    ig = c.rigid_inertia
+    h0 = 0.0
+    h0 += ig[0, 0] * wx
+    h0 += ig[0, 1] * wy
+    h0 += ig[0, 2] * wz
+    h1 = 0.0
+    h1 += ig[1, 0] * wx
+    h1 += ig[1, 1] * wy
+    h1 += ig[1, 2] * wz
+    h2 = 0.0
+    h2 += ig[2, 0] * wx
+    h2 += ig[2, 1] * wy
+    h2 += ig[2, 2] * wz
+    g[3] += wy * h2 - wz * h1
+    g[4] += wz * h0 - wx * h2
+    g[5] += wx * h1 - wy * h0
 
 @numba.njit(**_JIT)
 def rotating_force(c, rot, t, g):

@@ -20,7 +20,9 @@ from odyssey_sim.errors import InputError
 from odyssey_sim.vehicles.csad import DEFAULT_CSAD_PARAMS, csad
 from odyssey_sim.vehicles.odyssey4 import odyssey4, odyssey4_twin
 from odyssey_sim.vehicles.params import DEFAULT_PARAMS
+from odyssey_sim.vehicles.semisub import DEFAULT_SEMISUB_PARAMS, semisub
 from odyssey_sim.vehicles.spec import VehicleSpec
+from odyssey_sim.vehicles.supply import DEFAULT_SUPPLY_PARAMS, supply
 
 DEFAULT_VEHICLE = "odyssey4"
 
@@ -37,6 +39,9 @@ _REGISTRY: dict[str, Registration] = {
     "odyssey4": Registration(odyssey4, DEFAULT_PARAMS),  # type: ignore[arg-type]
     "odyssey4-twin": Registration(odyssey4_twin, DEFAULT_PARAMS),  # type: ignore[arg-type]
     "csad": Registration(csad, DEFAULT_CSAD_PARAMS),  # type: ignore[arg-type]
+    # Fossen's models (Python Vehicle Simulator data): docs/vehicles.md
+    "supply": Registration(supply, DEFAULT_SUPPLY_PARAMS),  # type: ignore[arg-type]
+    "semisub": Registration(semisub, DEFAULT_SEMISUB_PARAMS),  # type: ignore[arg-type]
 }
 _CACHE: dict[str, VehicleSpec] = {}
 #: Vehicles built by a user's ``module:function``, by that reference and by the spec's name.
