@@ -1,4 +1,4 @@
-"""``odyssey-sim timescale``: allocation vs split-ZOH as the azimuth drive slows (issue 11).
+"""``odyssey-sim timescale``: allocation vs split-ZOH as the azimuth drive slows.
 
 Runs :func:`odyssey_sim.studies.timescale.timescale_study` over the cores, prints its table and
 crossovers, and writes the JSON (``--json``) and the figure (``--figure``) atomically after the
@@ -13,8 +13,8 @@ from typing import Any
 from odyssey_sim.cli import common
 from odyssey_sim.errors import InputError
 
-DEFAULT_VEHICLES = "csad,odyssey4-twin"
-DEFAULT_FACTORS = "0.05,0.1,0.2,0.5,1,2,5"
+DEFAULT_VEHICLES = "odyssey4,odyssey4-twin,csad"
+DEFAULT_FACTORS = "0.05,0.07,0.1,0.2,0.5,1,5"
 
 
 def add_parser(sub: Any) -> None:
@@ -23,9 +23,12 @@ def add_parser(sub: Any) -> None:
         help="the paper's time-scale claim: dp-allocation vs split-zoh as the azimuth rate "
         "limit shrinks",
         description="Rebuild each vehicle with its azimuth rate limits scaled by each factor, "
-        "run dp-allocation and split-zoh in current and in noise, and report settling, "
-        "holding RMS and effort against the ratio rho of thruster-loop to vessel-loop "
-        "bandwidth, with the ratio where each controller stops being acceptable.",
+        "run dp-allocation and split-zoh under a rotating disturbance (several start phases) "
+        "and set-point changes in several directions, judge each run against the "
+        "ideal-actuator reference (effort, holding error, settling with the dwell), and report "
+        "the ratio rho of thruster-loop to vessel-loop rate under several normalisations "
+        "(fastest pole, slowest pole, demand rotation) where each controller stops being "
+        "acceptable, with its spread over the phases.",
     )
     p.add_argument(
         "--vehicles", default=DEFAULT_VEHICLES, help=f"comma-separated (default {DEFAULT_VEHICLES})"
@@ -34,6 +37,18 @@ def add_parser(sub: Any) -> None:
         "--factors",
         default=DEFAULT_FACTORS,
         help=f"rate-limit factors, comma-separated, each in (0, 1000] (default {DEFAULT_FACTORS})",
+    )
+    p.add_argument(
+        "--phases",
+        type=common.integer("--phases", low=1, high=36),
+        default=3,
+        help="rotating-disturbance start phases, the seeds of the spread (default 3)",
+    )
+    p.add_argument(
+        "--directions",
+        type=common.integer("--directions", low=1, high=36),
+        default=4,
+        help="set-point change directions in the vehicle's plane (default 4)",
     )
     p.add_argument(
         "--duration",
@@ -53,7 +68,7 @@ def add_parser(sub: Any) -> None:
 def preflight(args: argparse.Namespace) -> tuple[list[str], tuple[float, ...]]:
     """(vehicles, factors) once every check that needs no simulation has passed."""
     from odyssey_sim.studies.parallel import check_descriptors
-    from odyssey_sim.studies.timescale import VEHICLE_SCENARIOS, check_factors
+    from odyssey_sim.studies.timescale import VEHICLES, check_factors
 
     if args.workers is not None:
         check_descriptors(args.workers, name="--workers")
@@ -63,9 +78,9 @@ def preflight(args: argparse.Namespace) -> tuple[list[str], tuple[float, ...]]:
             f"--vehicles must list distinct names, got {args.vehicles!r}", "--vehicles"
         )
     for v in vehicles:
-        if v not in VEHICLE_SCENARIOS:
+        if v not in VEHICLES:
             raise InputError(
-                f"--vehicles must be from {', '.join(VEHICLE_SCENARIOS)}, got {v!r}", "--vehicles"
+                f"--vehicles must be from {', '.join(VEHICLES)}, got {v!r}", "--vehicles"
             )
     try:
         factors = check_factors([float(f) for f in args.factors.split(",")])
@@ -85,7 +100,13 @@ def handle(args: argparse.Namespace) -> int:
         target = outputs.file(args.json, "--json") if args.json else None
         figure = outputs.file(args.figure, "--figure") if args.figure else None
         study = timescale_study(
-            vehicles, factors, duration=args.duration, workers=args.workers, progress=True
+            vehicles,
+            factors,
+            n_phases=args.phases,
+            n_directions=args.directions,
+            duration=args.duration,
+            workers=args.workers,
+            progress=True,
         )
         if target is not None:
             target.write_json(study)
