@@ -308,7 +308,12 @@ class BuiltRun:
             loop.tell_faults = self.options.fault_aware
         if ctrl is not None and self.options.estimator != "truth":
             loop.estimator = make_estimator(
-                self.options.estimator, ctrl, sim.model, loop.period, seed=seed
+                self.options.estimator,
+                ctrl,
+                sim.model,
+                loop.period,
+                seed=seed,
+                thrust_lag=self.options.thrust_lag,
             )
         (self.start if start is None else start).apply(sim)
         feedback = ctrl.linear_feedback() if ctrl is not None and self.options.compiled else None

@@ -1,32 +1,38 @@
 """What the controller sees: the true state (``truth``) or a Kalman estimate from the sensors.
 
 The runner asks the estimator for the controller's :class:`~odyssey_sim.interfaces.Measurement`
-at every controller call and tells it every command it applied. ``truth`` returns the plant's
-state (plus the scenario's state noise, unchanged from before estimators existed). ``kalman``
-reads the navigation suite (:mod:`odyssey_sim.closed_loop.sensors`) and runs
-:class:`~odyssey_sim.linear.estimator.KalmanFilter` on the controller's own design model:
+at every controller call, lets it observe the plant at every sensor sample epoch between calls
+(:attr:`KalmanEstimator.next_due`, :meth:`KalmanEstimator.observe`) and tells it every command
+it applied. ``truth`` returns the plant's state (plus the scenario's state noise, unchanged from
+before estimators existed). ``kalman`` reads the navigation suite
+(:mod:`odyssey_sim.closed_loop.sensors`) and runs
+:class:`~odyssey_sim.linear.estimator.MultiRateKalmanFilter` on the plant's linear model
+(:func:`plant_model`):
 
-* a cyclic controller with a lifted model (``controller.lifted_model()`` → ``(Φ, Γ, widths)``,
-  split-ZOH) is filtered once per cycle ``Δt`` at the sample instants ``t_k``, with the cycle's
-  ``n`` commanded unit totals as ``u[k]``; between instants the controller gets the last
-  estimate (its sub-interval calls do not use the state);
-* any other controller is filtered at its own call period ``h`` on the ZOH of the hover model
-  with the plant's first-order force lag on its two inputs (``ḟ = (u - f)/τ``, two more
-  states: the controller's design neglects the lag, the filter need not, and without it the
-  filter trusts a model that delivers force 68 ms early), ``u`` the commanded body force
-  ``(u_U, u_V)``: an ideal
-  wrench's ``(X, Z)``, or each unit's total thrust along ``(cos α, sin α)`` at the measured
-  unit angle (a unit's axis point; the moment of a fixed thruster is out of the 3-DOF model).
+* every sample of every channel is used at its own instant (attitude and rate at 100 Hz,
+  depth at 10 Hz, DVL at 5 Hz, the USBL fix 0.3 s after its 1 Hz trigger, through a cloned
+  position); between events the filter predicts exactly (one block exponential per sub-step,
+  :class:`~odyssey_sim.linear.estimator.SubstepMaps`) with the commanded levels held, each
+  unit's thrust along its *measured* angle (drive encoders, taken as exact) turning at the
+  commanded rate, and the thrusters' first-order force lag as a state (the plant's lag: on
+  unless the run turns it off) — whatever the controller's design assumes;
+* the controller gets the estimate at its call: for split-ZOH the estimate at each cycle
+  boundary has used every sample of the cycle.
 
-The unit angles and rates are passed through from the drive encoders (taken as exact). The
-filter's initial estimate is the true state plus one draw of each channel's noise (a starting
-fix), with that covariance. The disturbance the filter assumes is a white body force of
-``disturbance_std`` N per axis held per control sample (:data:`DEFAULT_DISTURBANCE_STD`).
+Model (:func:`plant_model`): the vertical-plane hover model of the controller's vehicle
+(:func:`~odyssey_sim.linear.lifted.held_model`, each unit at its axis point), one input channel
+per azimuth unit (its total thrust), per fixed thruster acting on the plane, or per axis
+``(X, Z)`` of an ideal wrench (at :func:`~odyssey_sim.linear.model.control_point`); a body-force
+disturbance ``(X, Z)`` at the CG of ``disturbance_std`` N per axis, drawn afresh at every
+command and held (:data:`DEFAULT_DISTURBANCE_STD`); a white model-error pitch moment of the
+power of :data:`MODEL_MOMENT_STD` held :data:`MODEL_HOLD_S` (intensity
+``MODEL_MOMENT_STD² · MODEL_HOLD_S`` N² m² s). The filter's initial estimate is the true state
+plus one draw of each channel's noise (a starting fix), with that covariance; the lag states
+start at the plant's zero thrust.
 """
 
 from __future__ import annotations
 
-import math
 from collections.abc import Mapping
 from dataclasses import dataclass, field
 
@@ -35,24 +41,29 @@ import numpy as np
 from odyssey_sim.closed_loop.sensors import NAV_SUITE, NavigationSensors, SensorSuite
 from odyssey_sim.errors import InputError
 from odyssey_sim.interfaces import Controller, Measurement, PlantCommand
-from odyssey_sim.linear.discretize import split_zoh, zoh
-from odyssey_sim.linear.estimator import CHANNEL_ORDER, CHANNEL_ROWS, FilterModel, KalmanFilter
+from odyssey_sim.linear.estimator import (
+    CHANNEL_ORDER,
+    CHANNEL_ROWS,
+    InputChannel,
+    MultiRateKalmanFilter,
+    PlantModel,
+    SubstepMaps,
+)
 from odyssey_sim.linear.model import control_point, hover_linear_model, mass_matrix_3dof
 
 ESTIMATORS: tuple[str, ...] = ("truth", "kalman")
-#: [G] Body-force disturbance (N, 1 sigma per axis, held per control sample) the filter assumes
-#: when none is given: it also stands for the unmodelled lag and drag of the plant.
+#: [G] Body-force disturbance (N, 1 sigma per axis, held per controller command) the filter
+#: assumes when none is given (the noise study's default disturbance).
 DEFAULT_DISTURBANCE_STD = 5.0
-#: [G] Model-error pitch moment (N m, 1 sigma, held per control sample) the filter adds to its
-#: process noise: the quadratic drag, fin lift and (for a design without it) the thrust lag
-#: act on pitch, which a body force at the CG alone never excites; without it the filter's
-#: pitch variance collapses and it stops listening to the IMU. About the moment of 20 N on
-#: the assembly's 0.1 m lever.
+#: [G] Model-error pitch moment (N m, 1 sigma at a :data:`MODEL_HOLD_S` hold): the quadratic
+#: drag, fin lift and damping act on pitch, which a body force at the CG alone never excites.
+#: About the moment of 20 N on the assembly's 0.1 m lever.
 MODEL_MOMENT_STD = 2.0
-#: Hold (s) the model-error levels above refer to: the 0.25 s sub-interval of the default
-#: split-ZOH. A filter holding its noise for ``h`` uses ``std * sqrt(MODEL_HOLD_S / h)``: the
-#: same white-noise power per second (a 2 ms hold of 2 N m would be ~nothing).
+#: Hold (s) the model-error level above refers to; the filter uses white noise of the same
+#: power, intensity ``MODEL_MOMENT_STD² · MODEL_HOLD_S`` (N² m² s).
 MODEL_HOLD_S = 0.25
+#: The DOFs the navigation suite measures (the paper state's).
+VERTICAL_PLANE: tuple[str, ...] = ("X", "Z", "theta")
 #: Innovation columns of the trajectory: the channels' components in CHANNEL_ORDER.
 INNOVATION_NAMES: tuple[str, ...] = tuple(
     f"{n}_{i}" for n in CHANNEL_ORDER for i in range(len(CHANNEL_ROWS[n]))
@@ -70,12 +81,6 @@ def moment_input(vehicle) -> np.ndarray:
     b = np.zeros((6, 1))
     b[3:, 0] = np.linalg.solve(m3, [0.0, 0.0, 1.0])
     return b
-
-
-def _model_noise(Phi_hold, q: int, moment_std: float) -> np.ndarray:
-    """``σ_m² G_m G_mᵀ`` padded to the design state (q)."""
-    Gm = np.vstack([Phi_hold, np.zeros((q - Phi_hold.shape[0], Phi_hold.shape[1]))])
-    return moment_std**2 * Gm @ Gm.T
 
 
 def lifted_model_of(controller: Controller) -> tuple[np.ndarray, np.ndarray, np.ndarray] | None:
@@ -96,66 +101,98 @@ def lifted_model_of(controller: Controller) -> tuple[np.ndarray, np.ndarray, np.
     return np.asarray(Phi), np.asarray(Gamma), np.full(int(n), float(cycle) / int(n))
 
 
-def filter_model(
-    controller: Controller, period: float, moment_std: float = MODEL_MOMENT_STD
-) -> tuple[FilterModel, bool]:
-    """The controller's design model as a :class:`FilterModel` (with the model-error moment
-    noise ``moment_std``, N m), and whether it is lifted."""
-    vehicle = controller.vehicle
-    Bd = disturbance_input(vehicle)
-    lifted = lifted_model_of(controller)
-    if lifted is not None:
-        Phi, Gamma, widths = lifted
-        unit = vehicle.azimuth_units[0]
-        A = hover_linear_model(vehicle, point=unit.axis_point).A
-        _, Gw6 = split_zoh(A, [Bd] * len(widths), widths)
-        Gw = np.vstack([Gw6, np.zeros((Phi.shape[0] - 6, Gw6.shape[1]))])
-        _, Gm = split_zoh(A, [moment_input(vehicle)] * len(widths), widths)
-        Qm = _model_noise(Gm, Phi.shape[0], moment_std)
-        return FilterModel(Phi, Gamma, Gw, float(np.sum(widths)), Qm), True
-    point = control_point(vehicle)
-    m = hover_linear_model(vehicle, point=point)
-    tau = _force_lag(controller)
-    scale = math.sqrt(MODEL_HOLD_S / float(period))
-    # model error of a continuous filter: the moment and a force of DEFAULT_DISTURBANCE_STD,
-    # both at the power of the 0.25 s hold (the held disturbance itself is too weak at 2 ms)
-    moment_std = moment_std * scale
-    force_std = DEFAULT_DISTURBANCE_STD * scale
-    if tau <= 0.0:
-        Phi, Gamma = zoh(m.A, m.B, period)
-        _, Gw = zoh(m.A, Bd, period)
-        _, Gm = zoh(m.A, moment_input(vehicle), period)
-        Qm = _model_noise(Gm, 6, moment_std) + _model_noise(Gw, 6, force_std)
-        return FilterModel(Phi, Gamma, Gw, float(period), Qm), False
-    # the plant's first-order force lag on (u_U, u_V): states f (2), f' = (u - f) / tau
-    A = np.zeros((8, 8))
-    A[:6, :6] = m.A
-    A[:6, 6:] = m.B
-    A[6:, 6:] = -np.eye(2) / tau
-    B = np.zeros((8, 2))
-    B[6:, :] = np.eye(2) / tau
-    Phi, Gamma = zoh(A, B, period)
-    _, Gw = zoh(A, np.vstack([Bd, np.zeros((2, 2))]), period)
-    _, Gm = zoh(A, np.vstack([moment_input(vehicle), np.zeros((2, 1))]), period)
-    Qm = _model_noise(Gm, 8, moment_std) + _model_noise(Gw, 8, force_std)
-    return FilterModel(Phi, Gamma, Gw, float(period), Qm), False
+@dataclass(frozen=True)
+class ChannelKey:
+    """Where input channel ``i`` of :func:`plant_model` reads its level: ``kind`` ``"unit"``
+    (a unit's total thrust, along its measured angle), ``"fixed"`` (a fixed thruster) or
+    ``"ideal"`` (ideal-wrench component ``index``)."""
+
+    kind: str
+    name: str
+    index: int = 0
 
 
-def _force_lag(controller: Controller) -> float:
-    """The force lag (s) of what a continuous controller commands: the ideal wrench's, else
-    the first unit thruster's (0: none)."""
+def plant_model(
+    controller: Controller,
+    *,
+    thrust_lag: bool = True,
+    moment_std: float = MODEL_MOMENT_STD,
+) -> tuple[PlantModel, tuple[ChannelKey, ...]]:
+    """The filter's :class:`PlantModel` of ``controller``'s vehicle and what each input channel
+    reads (module docstring). Raises :class:`InputError` for a controller holding DOFs other
+    than the vertical plane the navigation suite measures."""
+    from odyssey_sim.linear.lifted import held_model
+
     vehicle = controller.vehicle
+    held = tuple(getattr(controller, "held_dofs", vehicle.held_dofs))
+    if held != VERTICAL_PLANE:
+        raise InputError(
+            f"estimator kalman: the navigation suite measures {', '.join(VERTICAL_PLANE)}; "
+            f"controller {controller.name!r} holds {', '.join(held)} on {vehicle.name!r}",
+            "estimator",
+        )
+    hm = held_model(vehicle, VERTICAL_PLANE)
+    channels: list[InputChannel] = []
+    keys: list[ChannelKey] = []
     if controller.uses_ideal_wrench and vehicle.ideal_wrench is not None:
-        return float(vehicle.ideal_wrench.time_constant)
-    for unit in vehicle.azimuth_units:
-        return float(unit.thrusters[0].time_constant)
-    return 0.0
+        B = hover_linear_model(vehicle, point=control_point(vehicle)).B
+        tau = float(vehicle.ideal_wrench.time_constant) if thrust_lag else 0.0
+        for j, index in enumerate((0, 2)):
+            channels.append(InputChannel(B[:, j].copy(), np.zeros(6), tau))
+            keys.append(ChannelKey("ideal", "ideal", index))
+    else:
+        for unit, cols in zip(vehicle.azimuth_units, hm.units, strict=True):
+            if np.abs(cols.B0).max() > 1e-12 * max(1.0, np.abs(cols.Bc).max()):
+                raise InputError(
+                    f"estimator kalman: unit {unit.name!r} pushes along its axis", "estimator"
+                )
+            tau = float(unit.thrusters[0].time_constant) if thrust_lag else 0.0
+            channels.append(InputChannel(cols.Bc.copy(), cols.Bs.copy(), tau))
+            keys.append(ChannelKey("unit", unit.name))
+        by_name = {t.name: t for t in vehicle.fixed_thrusters}
+        for j, name in enumerate(hm.fixed_names):
+            tau = float(by_name[name].time_constant) if thrust_lag else 0.0
+            channels.append(InputChannel(hm.fixed[:, j].copy(), np.zeros(6), tau))
+            keys.append(ChannelKey("fixed", name))
+    Bd = disturbance_input(vehicle)
+    Bn = moment_input(vehicle)
+    Wn = np.array([[float(moment_std) ** 2 * MODEL_HOLD_S]])
+    return PlantModel(hm.A, tuple(channels), Bd, Bn, Wn), tuple(keys)
+
+
+def command_levels(cmd: PlantCommand, keys: tuple[ChannelKey, ...]) -> np.ndarray:
+    """Each channel's commanded level (N) in ``cmd``."""
+    out = np.zeros(len(keys))
+    for i, k in enumerate(keys):
+        if k.kind == "unit":
+            uc = cmd.units.get(k.name)
+            out[i] = 0.0 if uc is None else float(sum(uc.thrust))
+        elif k.kind == "fixed":
+            out[i] = float(cmd.fixed.get(k.name, 0.0))
+        elif cmd.ideal_wrench is not None:
+            out[i] = float(cmd.ideal_wrench[k.index])
+    return out
+
+
+def command_rates(cmd: PlantCommand, keys: tuple[ChannelKey, ...]) -> np.ndarray:
+    """Each channel's commanded turn rate (rad/s): a unit's, else 0."""
+    out = np.zeros(len(keys))
+    for i, k in enumerate(keys):
+        if k.kind == "unit":
+            uc = cmd.units.get(k.name)
+            out[i] = 0.0 if uc is None else float(uc.rate)
+    return out
+
+
+def channel_angles(angles: Mapping[str, float], keys: tuple[ChannelKey, ...]) -> np.ndarray:
+    """Each channel's direction (rad): a unit's measured angle, else 0."""
+    return np.array([float(angles[k.name]) if k.kind == "unit" else 0.0 for k in keys])
 
 
 @dataclass
 class EstimateLog:
-    """Per filter instant: time (s), estimate (paper state), its std, innovations (NaN where a
-    channel delivered nothing), columns :data:`INNOVATION_NAMES`."""
+    """Per filter event with a sensor sample: time (s), estimate (paper state), its std,
+    innovations (NaN where a channel delivered nothing), columns :data:`INNOVATION_NAMES`."""
 
     t: list[float] = field(default_factory=list)
     state: list[np.ndarray] = field(default_factory=list)
@@ -196,7 +233,9 @@ class TruthEstimator:
 
 
 class KalmanEstimator:
-    """The Kalman filter between the sensors and the controller (module docstring)."""
+    """The multi-rate Kalman filter between the sensors and the controller (module
+    docstring). ``period`` (s) is the controller's call period (unused by the filter, which
+    runs at the sensor epochs and the calls)."""
 
     name = "kalman"
 
@@ -209,55 +248,59 @@ class KalmanEstimator:
         seed: int = 0,
         suite: SensorSuite = NAV_SUITE,
         disturbance_std: float = DEFAULT_DISTURBANCE_STD,
+        thrust_lag: bool = True,
     ) -> None:
         self.controller = controller
+        self.period = float(period)
         self.sensors = NavigationSensors(model, suite, seed)
         self.suite = suite
-        self.fmodel, self.lifted = filter_model(controller, period)
+        self.pmodel, self.keys = plant_model(controller, thrust_lag=thrust_lag)
+        self.maps = SubstepMaps(self.pmodel)
         self.disturbance_std = float(disturbance_std)
         self.std = {n: suite.channel(n).std for n in CHANNEL_ORDER}
         self._init_rng = np.random.default_rng([int(seed), 7])
-        unit = controller.vehicle.azimuth_units
-        self._units = tuple(u.name for u in unit)
-        self.filter: KalmanFilter | None = None
-        self._inputs: list[float] = []
-        self._force = np.zeros(2)
-        self._next_t = 0.0
-        self._estimate = np.zeros(6)
+        self.filter: MultiRateKalmanFilter | None = None
+        n = len(self.keys)
+        self._levels = np.zeros(n)
+        self._rates = np.zeros(n)
+        self._alphas = np.zeros(n)
+        self._t = 0.0
         self.log = EstimateLog()
 
     # ---- the runner's interface -----------------------------------------------------------
-    def measure(self, sim) -> Measurement:
-        """The estimate at ``sim``'s time (a filter step when an instant is due)."""
-        t = sim.time
+    @property
+    def next_due(self) -> float:
+        """Time (s) of the next sensor sample or USBL delivery (the runner observes then)."""
+        return self.sensors.next_due()
+
+    def observe(self, sim) -> None:
+        """A filter event at ``sim``'s time: predict to now, update with the samples due."""
         if self.filter is None:
             self._start(sim)
-        elif t + 0.5 * sim.dt >= self._next_t:
-            reading = self.sensors.read_current(sim.model, sim.data)
-            self.filter.predict(self._input())
-            self.filter.update(reading.values, clone=reading.usbl_triggered)
-            self._record(t)
-            self._next_t += self.fmodel.period
+        else:
+            self._event(sim)
+
+    def measure(self, sim) -> Measurement:
+        """The estimate at ``sim``'s time (after the event there)."""
+        if self.filter is None:
+            self._start(sim)
+        elif sim.time > self._t + 1e-9 or sim.time + 1e-9 >= self.sensors.next_due():
+            self._event(sim)
         return Measurement(
-            t=t,
+            t=sim.time,
             state=self.filter.state,
             unit_angles=sim.unit_angles(),
             unit_rates=sim.unit_rates(),
         )
 
     def command(self, cmd: PlantCommand, unit_angles: Mapping[str, float]) -> None:
-        """Record the input the filter predicts with (``unit_angles`` in rad, at the command)."""
-        if self.lifted:
-            self._inputs.append(sum(sum(u.thrust) for u in cmd.units.values()))
-            return
-        if cmd.ideal_wrench is not None:
-            self._force = np.array([cmd.ideal_wrench[0], cmd.ideal_wrench[2]], dtype=float)
-            return
-        force = np.zeros(2)
-        for name, uc in cmd.units.items():
-            a = float(unit_angles[name])
-            force += sum(uc.thrust) * np.array([math.cos(a), math.sin(a)])
-        self._force = force
+        """The levels (N) and rates the prediction holds from now on (``unit_angles`` in rad,
+        at the command); a new held disturbance starts."""
+        self._levels = command_levels(cmd, self.keys)
+        self._rates = command_rates(cmd, self.keys)
+        self._alphas = channel_angles(unit_angles, self.keys)
+        if self.filter is not None:
+            self.filter.reset_disturbance()
 
     def trajectory_fields(self) -> dict[str, np.ndarray]:
         """The :class:`~odyssey_sim.closed_loop.trajectory.Trajectory` estimator fields."""
@@ -270,15 +313,24 @@ class KalmanEstimator:
         }
 
     # ---- internals -------------------------------------------------------------------------
-    def _input(self) -> np.ndarray:
-        if not self.lifted:
-            return self._force
-        n = self.fmodel.Gamma.shape[1]
-        u = np.zeros(n)
-        got = self._inputs[-n:]
-        u[: len(got)] = got
-        self._inputs = []
-        return u
+    def _event(self, sim) -> None:
+        t = float(sim.time)
+        w = round(t - self._t, 9)  # the float sum of physics steps: exact widths share a cache
+        f = self.filter
+        if w > 0.0:
+            F, G = self.maps.transition(w, self._alphas, self._rates)
+            f.predict(F, G, self.maps.noise(w), self._levels)
+        self._t = t
+        self._alphas = channel_angles(sim.unit_angles(), self.keys)
+        if t + 1e-9 < self.sensors.next_due():
+            f.innovation = {}
+            return  # a controller call between sensor epochs: the prediction only
+        reading = self.sensors.read_current(sim.model, sim.data)
+        f.update(reading.values)
+        if reading.usbl_triggered:
+            f.clone()
+        if reading.values or reading.usbl_triggered:
+            self._record(t)
 
     def _start(self, sim) -> None:
         reading = self.sensors.read_current(sim.model, sim.data)
@@ -287,16 +339,20 @@ class KalmanEstimator:
         for n, rows in CHANNEL_ROWS.items():
             for r in rows:
                 std0[r] = max(std0[r], self.std[n])
-        q = self.fmodel.q
-        s0 = np.zeros(q)
+        pm = self.pmodel
+        s0 = np.zeros(pm.q)
         s0[:6] = x + std0 * self._init_rng.standard_normal(6)
-        P0 = np.zeros((q, q))
+        P0 = np.zeros((pm.q, pm.q))
         P0[:6, :6] = np.diag(std0**2)
-        self.filter = KalmanFilter(self.fmodel, self.disturbance_std, self.std, s0, P0)
+        ds = pm.d_slice
+        P0[ds, ds] = self.disturbance_std**2 * np.eye(pm.r)
+        self.filter = MultiRateKalmanFilter(pm, self.std, self.disturbance_std, s0, P0)
+        self._t = float(sim.time)
+        self._alphas = channel_angles(sim.unit_angles(), self.keys)
         # the starting fix stands for this instant's readings; the USBL triggered now is cloned
-        self.filter.update({}, clone=reading.usbl_triggered)
-        self._record(sim.time)
-        self._next_t = sim.time + self.fmodel.period
+        if reading.usbl_triggered:
+            self.filter.clone()
+        self._record(self._t)
 
     def _record(self, t: float) -> None:
         f = self.filter
@@ -323,12 +379,31 @@ def make_estimator(
     noise=None,
     suite: SensorSuite = NAV_SUITE,
     disturbance_std: float = DEFAULT_DISTURBANCE_STD,
+    thrust_lag: bool = True,
 ):
-    """``truth`` (with the scenario's state ``noise``) or ``kalman`` for ``controller``."""
+    """``truth`` (with the scenario's state ``noise``) or ``kalman`` for ``controller``
+    (``thrust_lag``: the plant has the thrusters' force lag, so the filter models it)."""
     if name == "truth":
         return TruthEstimator(noise)
     if name == "kalman":
         return KalmanEstimator(
-            controller, model, period, seed=seed, suite=suite, disturbance_std=disturbance_std
+            controller,
+            model,
+            period,
+            seed=seed,
+            suite=suite,
+            disturbance_std=disturbance_std,
+            thrust_lag=thrust_lag,
         )
     raise InputError(f"estimator must be one of {ESTIMATORS}, got {name!r}", "estimator")
+
+
+__all__ = [
+    "DEFAULT_DISTURBANCE_STD",
+    "ESTIMATORS",
+    "KalmanEstimator",
+    "MODEL_MOMENT_STD",
+    "TruthEstimator",
+    "make_estimator",
+    "plant_model",
+]

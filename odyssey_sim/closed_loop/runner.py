@@ -370,8 +370,27 @@ class ClosedLoop:
             stop = until if ctrl is None else min(self._next, until)
             if self.faults is not None and self.faults.next_step is not None:
                 stop = min(stop, max(self.faults.next_step, self.steps + 1))
+            observe_at = self._observe_estimator()
+            if observe_at is not None:
+                stop = min(stop, observe_at)
             sim.step(stop - self.steps, self.log)
             self.steps = stop
+
+    def _observe_estimator(self) -> int | None:
+        """Let an estimator that reads every sensor sample (one with ``next_due``, s, and
+        ``observe(sim)``) observe the plant at each epoch due now; the physics step of its next
+        epoch (``None``: no such estimator). The schedule stays in physics steps: the plant
+        steps the same, chunked at the epochs."""
+        est = self.estimator
+        observe = getattr(est, "observe", None)
+        if observe is None:
+            return None
+        dt = self.sim.dt
+        while True:
+            ahead = math.ceil((est.next_due - self.sim.time) / dt - 1e-6)
+            if ahead > 0:
+                return self.steps + ahead
+            observe(self.sim)
 
     def _fault_due(self) -> None:
         """Switch on the faults due at this step: tell the controller (when it is told) and

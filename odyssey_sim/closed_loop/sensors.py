@@ -32,7 +32,8 @@ accuracy is ±0.2 % ±0.1-0.2 cm/s). The DVL's body velocity is rotated to the p
 ``docs/findings.md``); one fix a second **[G]**; latency 0.3 s **[G]**: the acoustic round
 trip at 200 m (0.27 s at 1500 m/s) plus processing.
 
-Timing: the suite is read only when asked (at the estimator's instants). A channel delivers a
+Timing: the suite is read only when asked (the Kalman estimator asks at every sample epoch,
+:meth:`NavigationSensors.next_due`, and at every controller call). A channel delivers a
 new sample when one of its sample epochs ``m / rate`` has passed since its previous sample;
 the value is taken at the asking instant (all rates divide the 1 s split-ZOH cycle and the
 500 Hz control rate, so the epochs are those instants). The USBL is *triggered* at such an
@@ -150,6 +151,14 @@ class NavigationSensors:
     def reset(self) -> None:
         self._next = {n: 0.0 for n in CHANNEL_STATES}
         self._pending: list[tuple[float, float, np.ndarray]] = []  # (deliver at, epoch, fix)
+
+    def next_due(self) -> float:
+        """The earliest time (s) at which a channel has a new sample or a USBL fix is
+        delivered (what a filter that reads every sample must ask for next)."""
+        t = min(self._next.values())
+        if self._pending:
+            t = min(t, min(p[0] for p in self._pending))
+        return t
 
     def _raw(self, data: mujoco.MjData, name: str) -> np.ndarray:
         a, d = self._adr[name]
