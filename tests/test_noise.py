@@ -14,27 +14,103 @@ from odyssey_sim.registry import make_controller
 from odyssey_sim.studies import noise
 
 
-def test_truth_prediction_matches_linear_monte_carlo():
-    """The Lyapunov std of the split-ZOH design loop equals that of a long simulation of the
-    same discrete loop (x, delay state, held disturbance, state noise) within 5 %."""
-    c = make_controller("split-zoh")
+@pytest.mark.parametrize("vehicle", ["odyssey4", "odyssey4-twin", "csad"])
+def test_truth_prediction_matches_linear_monte_carlo(vehicle):
+    """The Lyapunov std of every held DOF of the split-ZOH design loop equals that of a long
+    simulation of the same discrete loop (x, delay states, held disturbance, state noise)
+    within 5 %."""
+    c = make_controller("split-zoh", vehicle=vehicle)
     sc = get_scenario("noisy")
     pred, bw, sens, h = noise.predict(c, "truth", sc, 5.0)
+    assert tuple(pred) == c.held_dofs
     Phi, Gamma, Gw, Kz, Kd, q, lifted = noise._design_loop(c, c.update_period)
+    n, nd = c.n, Kd.shape[1]
+    S = noise._noise_map(c.held_dofs, q)
     rng = np.random.default_rng(5)
-    x, d = np.zeros(q), 0.0
+    x, d = np.zeros(q), np.zeros(nd)
     xs = []
     std_n = np.asarray(sc.noise_std)
     for _ in range(40000):
-        u = -(Kz @ (x + std_n * rng.standard_normal(6))) - Kd[:, 0] * d
+        u = -(Kz @ (x + S @ (std_n * rng.standard_normal(6)))) - Kd @ d
         x = Phi @ x + Gamma @ u + Gw @ (5.0 * rng.standard_normal(Gw.shape[1]))
-        d = u[-1]
-        xs.append(x[:3].copy())
+        d = u[[j * n + n - 1 for j in range(nd)]]
+        xs.append(x[: len(c.held_dofs)].copy())
     sim_std = np.std(np.array(xs[200:]), axis=0)
-    np.testing.assert_allclose(sim_std, [pred[k] for k in noise.DOFS], rtol=0.05)
-    assert h == 1.0 and 0.1 < bw < 2.0
-    # a constant forward push moves the vehicle forward (no integral action): positive m/N
-    assert sens["X"] > 0 and sens["Z"] > 0
+    np.testing.assert_allclose(sim_std, [pred[k] for k in c.held_dofs], rtol=0.05)
+    assert h == c.cycle_s and bw > 0
+    # a constant push along a translational DOF moves the vehicle along it: positive m/N
+    assert set(sens) == {d for d in c.held_dofs if d in ("X", "Y", "Z")}
+    assert all(v > 0 for v in sens.values())
+
+
+@pytest.mark.slow
+def test_kalman_prediction_matches_linear_monte_carlo():
+    """The periodic Lyapunov prediction with the multi-rate filter in the loop equals a long
+    simulation of the same linear loop, built independently of it from the runtime pieces
+    (the filter's exact sub-step maps as the plant, the runtime filter on the sensor schedule,
+    the split-ZOH design's own levels at each cycle), within 7 % for X, Z, theta and their
+    estimation errors."""
+    import math
+
+    from odyssey_sim.closed_loop.estimation import plant_model
+    from odyssey_sim.closed_loop.sensors import CHANNEL_STATES, NAV_SUITE
+    from odyssey_sim.linear.estimator import (
+        MultiRateKalmanFilter,
+        SubstepMaps,
+        clone_map,
+        measurement_matrix,
+    )
+
+    c = make_controller("split-zoh")
+    kp = noise.kalman_prediction(c, 5.0)
+    assert kp.event_s == pytest.approx(0.01) and kp.h == 1.0
+    pm, keys = plant_model(c)
+    maps = SubstepMaps(pm)
+    std = {n: NAV_SUITE.channel(n).std for n in CHANNEL_STATES}
+    rng = np.random.default_rng(8)
+    T, ds = clone_map(pm), pm.d_slice
+    kf = MultiRateKalmanFilter(pm, std, 5.0, np.zeros(pm.q), np.eye(pm.q) * 1e-6)
+    s = np.zeros(pm.q)
+    omega = c.steady_unit_rates[keys[0].name]
+    alpha0 = c.steady_unit_angles[keys[0].name]
+    Q = maps.noise(0.01)
+    u, delay, level = np.zeros(c.n), 0.0, 0.0
+    xs, errs = [], []
+    for k in range(3000):
+        for j in range(100):
+            t = k + j * 0.01
+            due = ["attitude", "gyro"] + ["depth"] * (j % 10 == 0) + ["dvl"] * (j % 20 == 0)
+            due += ["usbl"] * (j == 30)
+            chans = tuple(n for n in CHANNEL_STATES if n in due)
+            H, R = measurement_matrix(pm, chans, std)
+            y = H @ s + np.sqrt(np.diag(R)) * rng.standard_normal(H.shape[0])
+            values, i = {}, 0
+            for n in chans:
+                m = len(CHANNEL_STATES[n])
+                values[n] = y[i : i + m]
+                i += m
+            kf.update(values)
+            if j == 0:
+                if k >= 100:
+                    xs.append(s[:3].copy())
+                    errs.append(s[:3] - kf.s[:3])
+                s = T @ s
+                kf.clone()
+            if j % 25 == 0:
+                if j == 0:
+                    u = c.design.levels(kf.state, delay)
+                    delay = float(u[-1])
+                level = float(u[j // 25])
+                s[ds] = 5.0 * rng.standard_normal(pm.r)
+                kf.reset_disturbance()
+            F, G = maps.transition(0.01, [alpha0 + omega * t], [omega])
+            s = F @ s + G @ [level]
+            kf.predict(F, G, Q, [level])
+    xs, errs = np.array(xs), np.array(errs)
+    dofs = ("X", "Z", "theta")
+    np.testing.assert_allclose(np.std(xs, axis=0), [kp.std[d] for d in dofs], rtol=0.07)
+    np.testing.assert_allclose(np.std(errs, axis=0), [kp.error_std[d] for d in dofs], rtol=0.07)
+    assert not math.isnan(kp.filter_std["X"])
 
 
 def test_noise_cli_json_keys(tmp_path):
@@ -51,9 +127,41 @@ def test_noise_cli_json_keys(tmp_path):
         assert set(data[key]) == {"X", "Z", "theta"}
         assert all(v > 0 for v in data[key].values())
     assert data["bandwidth_rad_s"] > 0 and data["disturbance_std_N"] == 5.0
+    assert data["vehicle"] == "odyssey4" and data["dofs"] == ["X", "Z", "theta"]
 
 
-def test_kalman_prediction_refused_for_continuous():
-    c = make_controller("direct-lqr")
-    with pytest.raises(ValueError, match="lifted"):
-        noise.predict(c, "kalman", get_scenario("noisy"), 5.0)
+@pytest.mark.slow
+def test_noise_cli_vehicle_keys_every_held_dof(tmp_path):
+    """``noise --vehicle csad`` predicts and measures X, Y, psi (the vessel's held DOFs)."""
+    out = tmp_path / "noise.json"
+    r = subprocess.run(
+        [
+            sys.executable,
+            "-m",
+            "odyssey_sim.cli",
+            "noise",
+            "--vehicle",
+            "csad",
+            "--duration",
+            "45",
+            "--json",
+            str(out),
+        ],
+        capture_output=True,
+        text=True,
+        timeout=600,
+    )
+    assert r.returncode == 0, r.stderr
+    data = json.loads(out.read_text())
+    for key in ("predicted_std", "measured_std", "ratio_measured_to_predicted"):
+        assert set(data[key]) == {"X", "Y", "psi"}
+        assert all(v > 0 for v in data[key].values())
+    assert data["vehicle"] == "csad" and set(data["sensitivity_m_per_N"]) == {"X", "Y"}
+
+
+def test_kalman_prediction_covers_direct_lqr_and_refuses_nonlinear():
+    sc = get_scenario("noisy")
+    pred, _, _, h = noise.predict(make_controller("direct-lqr"), "kalman", sc, 5.0)
+    assert set(pred) == {"X", "Z", "theta"} and all(v > 0 for v in pred.values())
+    with pytest.raises(ValueError, match="prediction"):
+        noise.predict(make_controller("nonlinear-thruster"), "kalman", sc, 5.0)

@@ -1,10 +1,13 @@
 """``odyssey-sim noise``: predicted (design) vs measured (MuJoCo) noise and disturbance rejection.
 
-Prints the predicted and measured standard deviations of X, Z, θ at the sample instants, their
-ratio, the closed-loop bandwidth and the disturbance-to-position sensitivity
-(:mod:`odyssey_sim.studies.noise`); ``--json`` writes them (keys ``predicted_std``,
-``measured_std`` — each ``{X, Z, theta}`` in m, m, rad — ``bandwidth_rad_s``,
-``disturbance_std_N``, ...) and ``--figure`` the PNG, both atomically after the study.
+Prints the predicted and measured standard deviations of every held DOF at the sample instants
+(``X, Z, θ`` on odyssey4; ``X, Y, ψ`` on csad; ``--vehicle`` takes any registered vehicle or
+``module:function``), their ratio, the closed-loop bandwidth and the disturbance-to-position
+sensitivity (:mod:`odyssey_sim.studies.noise`); with ``--estimator kalman`` also the
+estimation error of ``X, Z, θ`` (measured, the filter's own std, predicted). ``--json`` writes
+them (keys ``predicted_std``, ``measured_std`` — each keyed by held DOF, m or rad —
+``bandwidth_rad_s``, ``disturbance_std_N``, ``vehicle``, ``dofs``, ``estimation_error_std``,
+...) and ``--figure`` the PNG, both atomically after the study.
 """
 
 from __future__ import annotations
@@ -38,15 +41,18 @@ def sample_warning(samples: int, period_s: float, transient_s: float) -> str | N
 
 
 def add_parser(sub: Any) -> None:
+    from odyssey_sim.cli import run as run_cli
+
     p = sub.add_parser(
         "noise",
-        help="predicted vs measured noise and disturbance rejection (std of X, Z, theta)",
-        description="Predict the stationary standard deviation of X, Z and theta at the sample "
+        help="predicted vs measured noise and disturbance rejection (std of every held DOF)",
+        description="Predict the stationary standard deviation of every held DOF at the sample "
         "instants from the design (discrete Lyapunov equation of the closed loop with the "
         "estimator) under the scenario's sensor noise and a white body-force disturbance, then "
         "measure it on a long MuJoCo run with that disturbance. Exit 0.",
     )
     p.add_argument("--controller", default="split-zoh", help="controller name")
+    run_cli.add_vehicle_flag(p)
     p.add_argument(
         "--estimator", default="truth", choices=("truth", "kalman"), help="what the controller sees"
     )
@@ -81,16 +87,14 @@ def add_parser(sub: Any) -> None:
 def handle(args: argparse.Namespace) -> int:
     from odyssey_sim.cli import run as run_cli
     from odyssey_sim.io.outputs import OutputSet
-    from odyssey_sim.studies.noise import DOFS, TRANSIENT_S, noise_study
+    from odyssey_sim.studies.noise import ROTATIONS, TRANSIENT_S, noise_study
 
     common.check_controller(args.controller)
     common.check_scenario(args.scenario)
     run_cli.load_user_code(args)
     options = {"lag_in_design": True} if args.lag_in_design else None
-    controller: Any = args.controller
-    if ":" in controller:  # a user's class: built (and its failures reported) before the run
-        controller = run_cli.build_controller(controller, options or {})
-        options = None
+    # built (and its failures reported in flags) before the run
+    controller: Any = run_cli.build_controller(args.controller, options or {}, args.vehicle)
     with OutputSet() as outputs:
         json_out = outputs.file(args.json, "--json") if args.json else None
         fig_out = outputs.file(args.figure, "--figure") if args.figure else None
@@ -101,7 +105,6 @@ def handle(args: argparse.Namespace) -> int:
             duration=args.duration,
             disturbance_std=args.disturbance,
             seed=args.seed,
-            options=options,
         )
         if json_out is not None:
             json_out.write_json(result.to_json())
@@ -117,21 +120,29 @@ def handle(args: argparse.Namespace) -> int:
     warning = sample_warning(result.samples, result.period_s, TRANSIENT_S)
     if warning is not None:
         warnings.warn(warning, stacklevel=1)
-    units = {"X": "m", "Z": "m", "theta": "rad"}
     print(
-        f"{result.controller} / {result.estimator}: disturbance {result.disturbance_std_N:g} N, "
-        f"{result.samples} samples every {result.period_s:g} s"
+        f"{result.controller} on {result.vehicle} / {result.estimator}: disturbance "
+        f"{result.disturbance_std_N:g} N, {result.samples} samples every {result.period_s:g} s"
     )
-    for d in DOFS:
+    for d in result.dofs:
+        unit = "rad" if d in ROTATIONS else "m"
         print(
-            f"  {d:<5} predicted {result.predicted_std[d]:.4g} {units[d]}  measured "
-            f"{result.measured_std[d]:.4g} {units[d]}  ratio {result.ratio[d]:.3f}"
+            f"  {d:<5} predicted {result.predicted_std[d]:.4g} {unit}  measured "
+            f"{result.measured_std[d]:.4g} {unit}  ratio {result.ratio[d]:.3f}"
         )
+    if result.estimation is not None:
+        e = result.estimation
+        for d in e["measured"]:
+            unit = "rad" if d in ROTATIONS else "m"
+            pred = e.get("predicted", {}).get(d, float("nan"))
+            print(
+                f"  estimation error {d:<5} measured {e['measured'][d]:.4g} {unit}  filter "
+                f"{e['filter'][d]:.4g} {unit}  ratio {e['measured'][d] / e['filter'][d]:.3f}  "
+                f"predicted {pred:.4g} {unit}"
+            )
     sens = result.sensitivity_m_per_N
-    print(
-        f"  bandwidth {result.bandwidth_rad_s:.3g} rad/s; sensitivity X {sens['X']:.3g} m/N, "
-        f"Z {sens['Z']:.3g} m/N"
-    )
+    per_n = ", ".join(f"{d} {v:.3g} m/N" for d, v in sens.items())
+    print(f"  bandwidth {result.bandwidth_rad_s:.3g} rad/s; sensitivity {per_n}")
     for out in (json_out, fig_out):
         if out is not None:
             print(f"written to {out.target}")
