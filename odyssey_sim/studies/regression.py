@@ -109,6 +109,8 @@ from typing import Any
 
 from odyssey_sim.errors import InputError
 from odyssey_sim.resources import baseline_dir
+from odyssey_sim.vehicles.semisub import DEFAULT_SEMISUB_PARAMS
+from odyssey_sim.vehicles.supply import DEFAULT_SUPPLY_PARAMS, dp_controller_options
 
 __all__ = [
     "CASES",
@@ -321,6 +323,25 @@ CASES: tuple[Case, ...] = (
         options={"dofs": "all"},
         scenario="station-keeping",
         duration_s=60.0,
+    ),
+    # ---- Fossen's full-scale DP vessels (docs/vehicles.md) ----
+    _case(
+        "dp-allocation-supply",
+        "dp-allocation",
+        "vessel LQR (Froude-scaled weights) + pseudo-inverse allocation on Fossen's supply "
+        "vessel, ship-dp scenario",
+        options={"vehicle": "supply", **dp_controller_options(DEFAULT_SUPPLY_PARAMS.length)},
+        scenario="ship-dp",
+        duration_s=300.0,
+    ),
+    _case(
+        "dp-allocation-semisub",
+        "dp-allocation",
+        "vessel LQR (Froude-scaled weights) + pseudo-inverse allocation on Fossen's "
+        "semi-submersible, ship-dp scenario",
+        options={"vehicle": "semisub", **dp_controller_options(DEFAULT_SEMISUB_PARAMS.length)},
+        scenario="ship-dp",
+        duration_s=300.0,
     ),
 )
 
