@@ -336,3 +336,102 @@ def test_submerged_hull_about_a_reference_point_puts_the_cb_exactly():
     )
     np.testing.assert_allclose(hull.center_of_buoyancy, r_b - r_g)
     assert hull.buoyancy == pytest.approx(50.0 * 9.81)
+
+
+# ---- every command works with them: linearize, view, recording, env, check --------------------
+def _dp_controller(name: str):
+    from odyssey_sim.registry import make_controller
+    from odyssey_sim.vehicles.supply import dp_controller_options
+
+    return make_controller(
+        "dp-allocation", vehicle=name, **dp_controller_options(get_vehicle(name).hull.length)
+    )
+
+
+@pytest.mark.parametrize("name", ["supply", "semisub"])
+def test_linearize_identified_equals_analytic(name):
+    """The finite-difference linearization of the plant (with the low-speed terms and the
+    restoring at CO) equals the analytic model of the held DOFs (plant damping)."""
+    from odyssey_sim.linear.model import dof_linear_model
+    from odyssey_sim.plant.identification import linearize_mujoco_dofs, max_relative_difference
+
+    analytic = dof_linear_model(name, damping="plant")
+    identified = linearize_mujoco_dofs(name)
+    assert max_relative_difference(identified.A, analytic.A) < 1e-5
+
+
+class _FakeViewer:
+    """The passive-viewer surface :func:`odyssey_sim.viewer.live.view` uses (no display)."""
+
+    def __init__(self, model, data, key_callback=None, show_left_ui=True, show_right_ui=True):
+        self.model, self.data = model, data
+        self.cam = mujoco.MjvCamera()
+        self.user_scn = mujoco.MjvScene(model, 1000)
+        self.running = True
+
+    def lock(self):
+        import contextlib
+
+        return contextlib.nullcontext()
+
+    def sync(self):
+        pass
+
+    def is_running(self):
+        return self.running
+
+    def close(self):
+        self.running = False
+
+
+@pytest.mark.parametrize("name", ["supply", "semisub"])
+def test_view_loop_builds_and_matches_the_headless_run(name):
+    from odyssey_sim.closed_loop.runner import run_closed_loop
+    from odyssey_sim.viewer import live
+
+    res = live.view(
+        _dp_controller(name),
+        speed=live.MAX_SPEED,
+        duration=1.0,
+        launch=lambda m, d, **kw: _FakeViewer(m, d, **kw),
+    )
+    ref = run_closed_loop(_dp_controller(name), "ship-dp", duration=1.0).trajectory
+    np.testing.assert_array_equal(res.qpos[0:3], ref.pos_mj[-1])
+
+
+@pytest.mark.parametrize("name", ["supply", "semisub"])
+def test_recording_scene_has_the_ship_and_every_thruster(name, tmp_path):
+    from rerun.chunk import RrdReader
+
+    from odyssey_sim.closed_loop.runner import run_closed_loop
+    from odyssey_sim.io.recording.writer import save_recording
+
+    result = run_closed_loop(_dp_controller(name), "ship-dp", duration=2.0)
+    path = save_recording(result.trajectory, tmp_path / "run.rrd", model=result.model)
+    entities = {ch.entity_path for ch in RrdReader(path).store().stream().to_chunks()}
+    assert "/world/hull/geom/hull" in entities
+    for t in get_vehicle(name).fixed_thrusters:
+        assert f"/world/hull/thrust/{t.name}" in entities
+
+
+@pytest.mark.parametrize("name", ["supply", "semisub"])
+def test_gymnasium_env_runs_the_ship(name):
+    import gymnasium as gym
+
+    from odyssey_sim import envs
+
+    env = gym.make(envs.env_id(name), duration=2.0, control_period=0.5)
+    obs, _ = env.reset(seed=0)
+    assert env.unwrapped.scenario.name == "ship-dp"
+    obs, reward, terminated, truncated, _ = env.step(np.zeros(env.action_space.shape))
+    assert np.all(np.isfinite(obs)) and np.isfinite(reward) and not terminated
+
+
+def test_check_cases_exist_for_the_ships():
+    from odyssey_sim.resources import baseline_dir
+    from odyssey_sim.studies.regression import CASES
+
+    names = {c.name for c in CASES}
+    for case in ("dp-allocation-supply", "dp-allocation-semisub"):
+        assert case in names
+        assert (baseline_dir() / f"{case}.json").is_file()

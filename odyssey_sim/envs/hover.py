@@ -56,8 +56,9 @@ physics step along every held translational DOF (body x for X, y for Y, z for Z;
   200 N, i.e. the direct-LQR ``DEFAULT_R``; csad: 9 N), else the sum of its thruster limits.
 
 Termination: a :class:`~odyssey_sim.errors.DivergenceError` of the plant (reward
-``-DIVERGENCE_PENALTY``), a held position beyond ``POSITION_BOUND_M``, or a held angle, or roll or
-pitch whatever is held, beyond ``ANGLE_BOUND_RAD``. Truncation: the scenario's duration (or
+``-DIVERGENCE_PENALTY``), a held position beyond ``POSITION_BOUND_M`` (or 10x the scenario's
+start offset when that is larger: a full-scale ship), or a held angle, or roll or pitch
+whatever is held, beyond ``ANGLE_BOUND_RAD``. Truncation: the scenario's duration (or
 ``duration``). ``render_mode="rgb_array"``: MuJoCo's offscreen renderer
 (:mod:`odyssey_sim.io.frames`) at ``width`` x ``height`` pixels.
 
@@ -204,6 +205,9 @@ class OdysseyHoverEnv(gym.Env):
             None, options, ideal_wrench=self.action_kind == "ideal", start_loop=False
         )
         self.vehicle, self.scenario, self.sim = self.run.vehicle, self.run.scenario, self.run.sim
+        #: Held-position termination bound (m): POSITION_BOUND_M, or 10x the scenario's start
+        #: offset when that is larger (a full-scale ship's ``ship-dp`` starts 5 m off).
+        self.position_bound = _position_bound(self.scenario)
         dt = self.sim.dt
         self.control_period = real_number(
             control_period, "control_period", low=dt * (1 - 1e-9), high=1e3
@@ -333,7 +337,7 @@ class OdysseyHoverEnv(gym.Env):
                 raise InputError(
                     f"randomize: {dof!r} is not a DOF; DOFs: {', '.join(DOF_NAMES)}", "randomize"
                 )
-            bound = (ANGLE_BOUND_RAD if dof in ANGLES else POSITION_BOUND_M) / 2
+            bound = (ANGLE_BOUND_RAD if dof in ANGLES else self.position_bound) / 2
             out[dof] = real_number(width, f"randomize[{dof!r}]", low=0.0, high=bound)
         return out
 
@@ -368,7 +372,7 @@ class OdysseyHoverEnv(gym.Env):
             if dof in ANGLES:
                 if (dof in self.dofs or dof != "psi") and abs(pose[i]) > ANGLE_BOUND_RAD:
                     return True
-            elif dof in self.dofs and abs(pose[i]) > POSITION_BOUND_M:
+            elif dof in self.dofs and abs(pose[i]) > self.position_bound:
                 return True
         return False
 
@@ -547,3 +551,13 @@ class OdysseyHoverEnv(gym.Env):
         if self._renderer is not None:
             self._renderer.close()
             self._renderer = None
+
+
+def _position_bound(scenario: Any) -> float:
+    """``max(POSITION_BOUND_M, 10 x the largest start position offset)`` of ``scenario`` (m):
+    the documented "10x the default scenario's offsets" rule, for any vehicle's scenario."""
+    if scenario.initial_pose is not None:
+        start = [abs(float(x)) for x in scenario.initial_pose[:3]]
+    else:  # the paper state [X, Z, theta, ...]
+        start = [abs(float(scenario.initial_state[0])), abs(float(scenario.initial_state[1]))]
+    return max(POSITION_BOUND_M, 10.0 * max(start))
