@@ -106,3 +106,29 @@ def test_strip_without_egl_raises_its_own_error_and_writes_nothing(run, tmp_path
     with pytest.raises(frames.OffscreenUnavailableError, match="no EGL here"):
         frames.render_strip(run, tmp_path / "strip.png")
     assert list(tmp_path.iterdir()) == []
+
+
+def test_figures_without_egl_write_every_plot_and_say_so_once(tmp_path, monkeypatch):
+    # make_figures asks the probe once; without EGL it leaves the strips out of the output set
+    # (so nothing half-written) and warns once with the probe's reason
+    import warnings
+
+    from odyssey_sim.studies import sweep
+
+    seen: dict[str, object] = {}
+
+    def draw(files, workers, bar):  # the real drawing is the figures command's (CI runs it)
+        seen.update(files)
+        for name, target in files.items():
+            target.staged.write_bytes(b"x")
+
+    monkeypatch.setattr(frames, "offscreen_unavailable", lambda: "no EGL on this machine")
+    monkeypatch.setattr(sweep, "_draw_figures", draw)
+    with warnings.catch_warnings(record=True) as caught:
+        warnings.simplefilter("always")
+        written = sweep.make_figures(tmp_path / "figs", workers=1)
+    assert not any(name.endswith("-strip.png") for name in seen)
+    assert {"fig2.png", "fig3.png", "fig4.png", "cycle_sweep.png"} <= set(seen)
+    assert sorted(p.name for p in written) == sorted(seen)
+    messages = [str(w.message) for w in caught]
+    assert len(messages) == 1 and "no EGL on this machine" in messages[0]

@@ -11,6 +11,7 @@
 from __future__ import annotations
 
 import math
+import warnings
 from collections.abc import Mapping, Sequence
 from dataclasses import dataclass
 from pathlib import Path
@@ -161,7 +162,13 @@ def make_figures(
     it are checked first, the files are staged and renamed into place only when all are
     written (:class:`odyssey_sim.io.outputs.OutputSet`). Returns the written paths. ``what``
     names the folder in error messages (the CLI passes its flag, ``--out``).
+
+    The image strips (``*-strip.png``) need offscreen OpenGL (EGL): where
+    :func:`odyssey_sim.io.frames.offscreen_unavailable` says it does not work, every plot and
+    recording is still written, the strips are left out, and one :class:`UserWarning` says why
+    (the CLI prints it as one line).
     """
+    from odyssey_sim.io.frames import offscreen_unavailable
     from odyssey_sim.io.outputs import OutputSet
     from odyssey_sim.studies.parallel import progress_bar
 
@@ -181,6 +188,12 @@ def make_figures(
             "fig4_split_zoh-strip.png",
             "cycle_sweep.png",
         )
+        no_gl = offscreen_unavailable()
+        if no_gl is not None:
+            names = tuple(name for name in names if not name.endswith("-strip.png"))
+            warnings.warn(
+                f"figures: wrote the plots without the image strips; {no_gl}", stacklevel=2
+            )
         files = {name: folder.file(name) for name in names}
         with progress_bar(len(_FIGURE_STEPS), "figures") as bar:
             _draw_figures(files, workers, bar)
@@ -207,7 +220,8 @@ def _draw_figures(files: Mapping[str, Any], workers: int | None, bar: Any) -> No
     save(figures.figure2(r_direct.trajectory, r_nl.trajectory, cycle2), "fig2.png")
     for name, res, ctrl in (("direct", r_direct, direct), ("nonlinear", r_nl, nonlinear)):
         _save_run_recording(res, files[f"fig2_{name}.rrd"].staged, ctrl, "default")
-        render_strip(res, files[f"fig2_{name}-strip.png"])
+        if f"fig2_{name}-strip.png" in files:
+            render_strip(res, files[f"fig2_{name}-strip.png"])
     bar.update(1)
 
     # Fig. 3: the oscillator study.
@@ -230,12 +244,13 @@ def _draw_figures(files: Mapping[str, Any], workers: int | None, bar: Any) -> No
             (t_k, model_states),
             (r_split.trajectory.t, levels),
             f"Fig. 4: split-ZOH discrete LQR, Δt = {split.cycle:g} s, n = {split.n}, "
-            f"a = {split.a:g}, b = {split.b:g} ({split.design_model} design)",
+            f"a = {split.a:g}, b = {split.b:g} ({split.design.design} design)",
         ),
         "fig4.png",
     )
     _save_run_recording(r_split, files["fig4_split_zoh.rrd"].staged, split, "default")
-    render_strip(r_split, files["fig4_split_zoh-strip.png"])
+    if "fig4_split_zoh-strip.png" in files:
+        render_strip(r_split, files["fig4_split_zoh-strip.png"])
     bar.update(1)
 
     # Cycle-time sweep: nonlinear thruster vs split-ZOH.
