@@ -275,6 +275,13 @@ class SplitZOHDesign:
         return len(self.model.units)
 
     @property
+    def blocks(self) -> int:
+        """Blocks of ``n`` levels: the ``k`` units' common levels, then the differential
+        channels (:attr:`~odyssey_sim.linear.lifted.HeldModel.differential`); one delay state
+        each."""
+        return len(self.model.units) + len(self.model.differential)
+
+    @property
     def state_size(self) -> int:
         """``p = 2 d``: the held DOFs' ``[q; q̇]``."""
         return 2 * len(self.model.dofs)
