@@ -119,7 +119,7 @@ def test_figures_without_egl_write_every_plot_and_say_so_once(tmp_path, monkeypa
 
     def draw(files, workers, bar):  # the real drawing is the figures command's (CI runs it)
         seen.update(files)
-        for name, target in files.items():
+        for target in files.values():
             target.staged.write_bytes(b"x")
 
     monkeypatch.setattr(frames, "offscreen_unavailable", lambda: "no EGL on this machine")
