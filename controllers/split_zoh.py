@@ -638,6 +638,9 @@ class SplitZOH(Controller):
 
     # ---- the design, read through (analysis code and tests use these names) ----------------
     cycle = property(lambda self: self.design.cycle, doc="Δt (s).")
+    design_model = property(
+        lambda self: self.design.design, doc="``exact`` or ``quarter`` (the design option)."
+    )
     n = property(lambda self: self.design.n, doc="Sub-intervals per cycle.")
     omega = property(lambda self: self.design.omega, doc="Spin 2π/Δt (rad/s).")
     model = property(lambda self: self.design.model, doc="The held DOFs' model.")
