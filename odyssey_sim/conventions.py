@@ -4,6 +4,12 @@ Paper frame ("Fossen" convention, used by every parameter, linear model and cont
 ------------------------------------------------------------------------------------
 * Body frame ``b``: origin at the vehicle's centre of gravity (CG), ``x`` forward, ``y`` to
   starboard, ``z`` down. Body velocities ``nu = [u, v, w, p, q, r]`` (m/s, rad/s).
+* Vehicle coefficients (:mod:`odyssey_sim.vehicles.spec`): positions from the CG; 6x6
+  matrices in the order ``nu`` (surge, sway, heave, roll, pitch, yaw) with Fossen's signs
+  (``M_A``, ``D`` the positive matrices of ``M_A nu_dot``, ``D nu``). Coefficients published
+  about another reference point CO are moved to the CG exactly with ``H(r)`` (Fossen 2021
+  eq. 3.42; :func:`~odyssey_sim.vehicles.spec.hull_about_reference_point`,
+  ``docs/vehicles.md``).
 * Inertial frame ``n``: ``X`` forward (the hover set-point's heading), ``Y`` to starboard,
   ``Z`` down (depth increases with ``Z``). The hover set-point is the origin.
 * Pitch ``theta`` is positive **nose-up** (rotation about body ``+y``, starboard).
