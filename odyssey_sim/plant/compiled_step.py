@@ -105,6 +105,7 @@ COEFFICIENTS = np.dtype(
         ("center_of_buoyancy", _f8, (3,)),
         ("current", _f8, (3,)),  # world frame
         ("buoyancy", _f8),
+        ("fin_roll_drag", _f8),  # sum of the fin pairs' roll drag k on |p| p
         ("m_total_inv", _i8),  # address of the (nv, nv) inverse of M_b + M_A
         ("n_fins", _i8),
         ("added_mass_on", _i8),
@@ -114,7 +115,6 @@ COEFFICIENTS = np.dtype(
         # rotating disturbance (RotatingForce): magnitude, rate, phase, e1 (3), e2 (3), world
         ("disturbance", _f8, (9,)),
         ("disturbance_on", _i8),
-    ],
         # restoring about a point P (Hull.restoring_point): columns moved to the CG, P
         ("point_restoring", _f8, (6, 3)),
         ("restoring_point", _f8, (3,)),
@@ -123,6 +123,7 @@ COEFFICIENTS = np.dtype(
         ("rigid_mass", _f8),
         ("rigid_inertia", _f8, (3, 3)),
         ("low_speed_on", _i8),
+    ],
     align=True,
 )
 #: Addresses of the MuJoCo fields (and drive indices) the loop touches (one per simulator).
@@ -226,6 +227,7 @@ def coefficients(hydro) -> np.ndarray:
     r["center_of_buoyancy"] = hydro.cb_mj
     r["current"] = hydro.current_world_mj
     r["buoyancy"] = hydro.buoyancy_force
+    r["fin_roll_drag"] = hydro.fin_roll_drag
     r["m_total_inv"] = _address(hydro.m_total_inv)
     r["added_mass_on"] = sw.added_mass and hydro.coriolis  # C_A: off in the low-speed model
     r["damping_on"] = sw.damping
@@ -236,14 +238,14 @@ def coefficients(hydro) -> np.ndarray:
         e1, e2 = dist.axes_mj()
         r["disturbance"] = (dist.magnitude, dist.rate, dist.phase, *e1, *e2)
         r["disturbance_on"] = 1
-    return rec
-
     if sw.buoyancy and hydro.point_restoring is not None:
         r["point_restoring"], r["restoring_point"] = hydro.point_restoring
         r["point_restoring_on"] = 1
     if not hydro.coriolis:
         r["rigid_mass"], r["rigid_inertia"] = hydro.rigid_mass, hydro.rigid_inertia_mj
         r["low_speed_on"] = 1
+    return rec
+
 
 # ---- loading: machine code from our cache, else compiled once by numba ------------------------
 _KERNEL = None  # the ctypes function, once loaded

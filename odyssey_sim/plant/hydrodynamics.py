@@ -21,7 +21,11 @@ Equations (Fossen 2021, eqs. 6.1, 10.3), body frame at the CG, relative velocity
 * Fins: the horizontal fin pair at ``x_f`` sees the local heave velocity ``w_f = w_r - x_f q``
   and makes ``Z_f = -1/2 rho S (C_La |u_r| + C_D |w_f|) w_f``, its moment ``M_f = -x_f Z_f``.
   The lift vanishes at hover (no axial flow) and couples heave and pitch in a current; the
-  plates' cross-flow drag couples them at hover.
+  plates' cross-flow drag couples them at hover. Rolling, the plates meet the cross-flow
+  ``p y`` at their span station ``y``: the roll drag ``K_f = -k_f,p |p| p`` (``FinPair.
+  roll_drag``, the strip integral over the span). The two are superposed: exact for heave and
+  pitch alone and for roll alone; the strip integral's cross terms (``w_f`` and ``p`` together)
+  are left out.
 * Buoyancy ``B`` acts upward at the centre of buoyancy (``BG`` above the CG): with gravity
   (applied by MuJoCo at the CG) it gives the restoring moment ``W BG sin(theta)``.
 * Waterplane restoring of a surface vessel (a hull with a restoring matrix ``G``, Fossen
@@ -33,16 +37,16 @@ Equations (Fossen 2021, eqs. 6.1, 10.3), body frame at the CG, relative velocity
   :mod:`odyssey_sim.plant.state`) enter; ``-FLIP6 G eta`` is the MuJoCo body wrench.
   It is the linear model MCSimPython and Fossen's DP models use: exact for the small heave,
   roll and pitch of station keeping, not for capsizing.
-* A rotating disturbance (:class:`RotatingForce`, the ``rotating-disturbance`` scenario): a
-  force of magnitude ``F`` at the CG, fixed in the *world* frame, turning at ``omega`` in a
-  plane spanned by two paper-frame axes ``(e1, e2)``::
-
 * Restoring about a reference point P (``Hull.restoring_point``, a linear model published
   about a point CO other than the CG): ``-G_P eta_P`` with P's exact heave and the roll and
   pitch angles, its moment moved to the CG (:meth:`Hydrodynamics._add_point_restoring`).
 * Fossen's linear low-speed (DP) model (``Hull.coriolis`` False): no ``C_A`` terms, and the
   rigid-body ``C_RB(nu) nu`` MuJoCo computes added back, so the plant integrates
   ``M nu_dot + D nu_r + G eta = tau`` exactly (:meth:`Hydrodynamics._add_low_speed_terms`).
+* A rotating disturbance (:class:`RotatingForce`, the ``rotating-disturbance`` scenario): a
+  force of magnitude ``F`` at the CG, fixed in the *world* frame, turning at ``omega`` in a
+  plane spanned by two paper-frame axes ``(e1, e2)``::
+
       f_world(t) = F (cos(omega t + phi) e1 + sin(omega t + phi) e2),   body: R^T f_world
 
   (:meth:`Hydrodynamics._add_rotating_force`; the compiled twin is ``rotating_force`` in
@@ -191,6 +195,8 @@ class Hydrodynamics:
             for f in hull.fins
             if f.area > 0 and (switches.fin_lift or switches.damping)
         )
+        #: ``sum k_f,p`` of the fin pairs' roll drag ``K = -k |p| p`` (0 with ``damping`` off)
+        self.fin_roll_drag = sum(f.roll_drag for f in hull.fins) * switches.damping
         self.buoyancy_force = hull.buoyancy
         self.cb_mj = FLIP @ np.array(hull.center_of_buoyancy)
         #: Columns (Z, phi, theta) of ``FLIP6 G``: MuJoCo body wrench per unit of each; None
@@ -198,13 +204,13 @@ class Hydrodynamics:
         self.restoring_mj = (
             (FLIP6 @ hull.restoring_matrix())[:, 2:5] if hull.is_surface_vessel else None
         )
+        self._init_model_form(hull)
 
         m_body = self._body_mass_matrix(model)
         self.m_body = m_body
         m_added_full = np.zeros((self.nv, self.nv))
         m_added_full[:6, :6] = m_a
         self.m_added_full = m_added_full
-        self._init_model_form(hull)
         #: ``(M_b + M_A)^-1``, its round-off entries (<= 1e-14 of the largest, standing for
         #: exact zeros) set to zero
         self.m_total_inv = _without_roundoff(np.linalg.inv(m_body + m_added_full))
@@ -276,6 +282,8 @@ class Hydrodynamics:
             f_z = -(lift_gain * abs(v_r[0]) + drag_gain * abs(w_f)) * w_f
             g[2] += f_z
             g[4] -= fin_x * f_z
+        # the fins' roll drag (roll rate and moment: the same axis in both frames)
+        g[3] -= self.fin_roll_drag * abs(w_body[0]) * w_body[0]
         if sw.buoyancy:
             f_b = self.buoyancy_force * rot[2, :]  # R^T (0, 0, B)
             g[:3] += f_b
@@ -286,20 +294,12 @@ class Hydrodynamics:
             theta = math.asin(min(1.0, max(-1.0, rot[2, 0])))
             r = self.restoring_mj
             g -= r[:, 0] * heave + r[:, 1] * phi + r[:, 2] * theta
-        return g
-
-    def _add_rotating_force(self, rot: np.ndarray, t: float, g: np.ndarray) -> None:
-        """Add the rotating disturbance at time ``t``, in the body frame, to ``g`` (in place)."""
-        f = self.disturbance.world_force_mj(t)  # type: ignore[union-attr]
-        g[:3] += _rot_t(rot, f)
-
-    def solve(
         if sw.buoyancy and self.point_restoring is not None:
             self._add_point_restoring(rot, pos, g)
         if not self.coriolis:
             self._add_low_speed_terms(rot, v_r, w_body, g)
-        self, data: mujoco.MjData, lock_assembly: bool = False
-    ) -> tuple[np.ndarray, np.ndarray]:
+        return g
+
     # ---- model form: restoring about a reference point, the linear low-speed model ----------
     def _init_model_form(self, hull: Hull) -> None:
         """Coefficients of :meth:`_add_point_restoring` and :meth:`_add_low_speed_terms`."""
@@ -347,6 +347,14 @@ class Hydrodynamics:
         g[:3] += self.rigid_mass * c
         g[3:] += np.cross(w_body, _matvec(self.rigid_inertia_mj, w_body))
 
+    def _add_rotating_force(self, rot: np.ndarray, t: float, g: np.ndarray) -> None:
+        """Add the rotating disturbance at time ``t``, in the body frame, to ``g`` (in place)."""
+        f = self.disturbance.world_force_mj(t)  # type: ignore[union-attr]
+        g[:3] += _rot_t(rot, f)
+
+    def solve(
+        self, data: mujoco.MjData, lock_assembly: bool = False
+    ) -> tuple[np.ndarray, np.ndarray]:
         """Generalized acceleration with added mass as inertia, and the matching applied force.
 
         The NumPy reference of the step (readable; used to linearize, and by :meth:`apply`):

@@ -212,6 +212,7 @@ def hydro_wrench(c, rot, qpos, qvel, ext, nu_r, g):
         fz = -(fins[f, 0] * abs(ur) + fins[f, 1] * abs(wf)) * wf
         g[2] += fz
         g[4] -= fin_x * fz
+    g[3] -= c.fin_roll_drag * abs(wx) * wx
     if c.buoyancy_on:
         b = c.buoyancy
         bx, by, bz = c.center_of_buoyancy[0], c.center_of_buoyancy[1], c.center_of_buoyancy[2]
@@ -231,7 +232,6 @@ def hydro_wrench(c, rot, qpos, qvel, ext, nu_r, g):
         eth = math.asin(min(1.0, max(-1.0, rot[6])))
         for i in range(6):
             g[i] -= rest[i, 0] * ez + rest[i, 1] * ephi + rest[i, 2] * eth
-
     if c.point_restoring_on:
         point_restoring(c, rot, qpos, g)
     if c.low_speed_on:
@@ -286,6 +286,7 @@ def low_speed_terms(c, rot, qvel, ur, vr, wr, g):
     g[3] += wy * h2 - wz * h1
     g[4] += wz * h0 - wx * h2
     g[5] += wx * h1 - wy * h0
+
 
 @numba.njit(**_JIT)
 def rotating_force(c, rot, t, g):

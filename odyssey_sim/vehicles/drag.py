@@ -85,3 +85,16 @@ def spheroid_stokes_damping(
     pitch = c_w * math.pi * diameter * half_length**3 / 8.0
     roll = c_t * 2.0 * math.pi * radius**3 * half_length * 3.0 * math.pi / 8.0
     return axial, crossflow, roll, pitch
+
+
+def rotating_plate_drag(
+    rho: float, drag_coefficient: float, chord: float, root: float, tip: float
+) -> float:
+    """Quadratic roll drag ``k`` (N m s^2) of a pair of flat plates rolling about the hull
+    axis, ``K = -k |p| p``: each plate (chord ``c``, from span station ``root`` to ``tip``, m)
+    meets the cross-flow ``p y`` at station ``y``; the strip drag ``1/2 rho C_D c |p y| p y dy``
+    at arm ``y``, summed over both plates, is the closed form
+
+    ``k = 2 * 1/2 rho C_D c int_root^tip y^3 dy = rho C_D c (tip^4 - root^4) / 4``.
+    """
+    return rho * drag_coefficient * chord * (tip**4 - root**4) / 4.0

@@ -44,6 +44,7 @@ def hull_of(params: VehicleParams) -> Hull:
                 lift_slope=params.fin_lift_slope,
                 aspect_ratio=params.fin_aspect_ratio,
                 drag_coefficient=params.fin_drag_coefficient,
+                roll_drag=params.fin_roll_drag,
             ),
         ),
         rho=params.rho,

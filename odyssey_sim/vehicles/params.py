@@ -23,7 +23,7 @@ from dataclasses import dataclass, field
 
 import numpy as np
 
-from odyssey_sim.vehicles.drag import describing_function_damping
+from odyssey_sim.vehicles.drag import describing_function_damping, rotating_plate_drag
 
 RHO_SEAWATER = 1025.0  # kg/m^3 [S] standard seawater
 GRAVITY = 9.81  # m/s^2 [S]
@@ -115,7 +115,9 @@ class VehicleParams:
     # C_La = pi AR / (1 + sqrt(1 + (AR/2)^2)) [F] -> 2.41 /rad for AR = 1.8.
     fin_lift_slope: float = 2.41  # 1/rad [F]
     # Cross-flow drag of the fin plates, 1/2 rho C_D S |w_f| w_f at the fin station [G]: a
-    # flat plate normal to the flow, C_D 1.2 (Hoerner 1965, ch. 3).
+    # flat plate normal to the flow, C_D 1.2 (Hoerner 1965, ch. 3). The same plates rolling
+    # with the hull meet the cross-flow p y at their span station y: the roll drag
+    # ``fin_roll_drag`` [F] (the strip integral over both fins, :func:`rotating_plate_drag`).
     fin_drag_coefficient: float = 1.2  # [G]
 
     # ---- actuators ------------------------------------------------------------------------
@@ -277,6 +279,37 @@ class VehicleParams:
         """Fin-pair cross-flow drag ``d_f = 1/2 rho C_D S`` (N s^2/m^2) on ``|w_f| w_f``."""
         return 0.5 * self.rho * self.fin_drag_coefficient * self.fin_area
 
+    @property
+    def fin_span(self) -> float:
+        """Span of *each* fin (m) [F]: the exposed pair is a wing of aspect ratio ``AR`` and
+        area ``S``, total span ``sqrt(AR S)`` (0.36 m), half of it per side (as the MJCF draws
+        it)."""
+        return 0.5 * math.sqrt(self.fin_aspect_ratio * self.fin_area)
+
+    @property
+    def fin_chord(self) -> float:
+        """Chord of the (rectangular) fins (m) [F]: ``S / (2 span)`` = 0.20 m."""
+        span = self.fin_span
+        return self.fin_area / (2.0 * span) if span > 0 else 0.0
+
+    @property
+    def fin_root(self) -> float:
+        """Span station of the fin roots (m) [F]: the spheroid's radius at ``fin_x``,
+        ``(D/2) sqrt(1 - (2 x_f / L)^2)`` = 0.194 m."""
+        return (
+            0.5 * self.diameter * math.sqrt(max(0.0, 1.0 - (2.0 * self.fin_x / self.length) ** 2))
+        )
+
+    @property
+    def fin_roll_drag(self) -> float:
+        """Quadratic roll drag of the fin pair ``k_f,p`` (N m s^2) on ``|p| p`` [F]: the plates'
+        cross-flow drag at their span-wise arm, :func:`rotating_plate_drag` from the root
+        (:attr:`fin_root`) to the tip (+ :attr:`fin_span`) = 1.12 N m s^2."""
+        root = self.fin_root
+        return rotating_plate_drag(
+            self.rho, self.fin_drag_coefficient, self.fin_chord, root, root + self.fin_span
+        )
+
     def design_damping_matrix(self) -> np.ndarray:
         """Design-model linear damping (6x6): ``D_L`` plus the describing-function equivalent
         ``8/(3 pi) d a`` of every quadratic term at the hover amplitudes.
@@ -285,7 +318,9 @@ class VehicleParams:
         ``hover_rate_amplitude`` (p, q, r). The fins' drag ``d_f |w_f| w_f`` on the local
         cross-flow ``w_f = w - x_f q`` becomes ``k_f w_f`` with ``k_f = 8/(3 pi) d_f a``, i.e.
         ``k_f [[1, -x_f], [-x_f, x_f^2]]`` in the (w, q) rows and columns (force ``-k_f w_f``,
-        its pitch moment ``-x_f`` times that): the heave/pitch coupling of the fin area.
+        its pitch moment ``-x_f`` times that): the heave/pitch coupling of the fin area. The
+        fins' roll drag ``fin_roll_drag |p| p`` adds ``8/(3 pi) k_f,p a`` to the roll diagonal
+        at ``hover_rate_amplitude``.
         """
         amplitudes = np.array([self.hover_speed_amplitude] * 3 + [self.hover_rate_amplitude] * 3)
         d = self.linear_damping_matrix() + np.diag(
@@ -294,6 +329,7 @@ class VehicleParams:
         k_f = describing_function_damping(self.fin_drag, self.hover_speed_amplitude)
         x_f = self.fin_x
         d[np.ix_([2, 4], [2, 4])] += k_f * np.array([[1.0, -x_f], [-x_f, x_f * x_f]])
+        d[3, 3] += describing_function_damping(self.fin_roll_drag, self.hover_rate_amplitude)
         return d
 
     def restoring_stiffness_pitch(self) -> float:
