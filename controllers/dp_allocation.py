@@ -150,7 +150,16 @@ class DPAllocation(Controller):
         self.problem = allocation_problem(
             self.model, self.vehicle, tuple(c.forbidden_sectors), c.sector_margin
         )
-        T_e = self.problem.extended
+        #: Per differential channel (a unit's thrusters pushing apart, HeldModel.differential):
+        #: its ``(d, 2)`` columns ``[t^c, t^s]``; it turns with its unit, so each step it is
+        #: allocated as one more fixed column at the unit's measured angle.
+        self.differential_cols = tuple(
+            np.column_stack(
+                [self.model.generalized(ch.columns.Bc), self.model.generalized(ch.columns.Bs)]
+            )
+            for ch in self.model.differential
+        )
+        T_e = np.hstack([self.problem.extended, *self.differential_cols])
         u_, sv, _ = np.linalg.svd(T_e)
         rank = int(np.sum(sv > 1e-9 * sv.max()))
         # U = I when the actuators span every held DOF: w is then the wrench itself
@@ -245,13 +254,63 @@ class DPAllocation(Controller):
         """The vessel loop's generalized force ``τ = -U K x`` on the held DOFs."""
         return self.basis @ -(self.K @ np.asarray(state, dtype=float))
 
+    # ---- differential thrust within a unit ----
+    def _step_problem(self, angles: np.ndarray) -> AllocationProblem:
+        """The allocation problem of this step: the differential channels as fixed columns at
+        their units' measured angles (their turn within the step neglected, as the trust
+        region bounds it), limited by their unit's total thrust."""
+        if not self.differential_cols:
+            return self.problem
+        diff = self.model.differential
+        cols = [
+            c[:, 0] * math.cos(angles[ch.unit]) + c[:, 1] * math.sin(angles[ch.unit])
+            for ch, c in zip(diff, self.differential_cols, strict=True)
+        ]
+        return dataclasses.replace(
+            self.problem,
+            fixed_cols=np.column_stack([self.problem.fixed_cols, *cols]),
+            fixed_limits=np.concatenate(
+                [self.problem.fixed_limits, [self.problem.unit_limits[ch.unit] for ch in diff]]
+            ),
+        )
+
+    def _with_differential(
+        self, shares: dict[str, tuple[float, ...]], levels: np.ndarray
+    ) -> dict[str, tuple[float, ...]]:
+        """Each unit's thruster commands (N): ``shares`` (its level split) plus its
+        differential levels (after the fixed ones in ``levels``), each shrunk so that every
+        thruster stays within its own limit (0 for a thruster known dead)."""
+        units = self.vehicle.azimuth_units
+        dead = self._dead
+        first = len(self.unit_names) + len(self.model.fixed_names)
+        out = dict(shares)
+        for c, ch in enumerate(self.model.differential):
+            unit = units[ch.unit]
+            level = float(levels[first + c])
+            base = out[unit.name]
+            room = min(
+                max(
+                    0.0,
+                    (0.0 if t.name in dead else t.max_thrust) - s * math.copysign(1.0, v * level),
+                )
+                / abs(v)
+                for s, v, t in zip(base, ch.split, unit.thrusters, strict=True)
+                if v != 0.0
+            )
+            level = math.copysign(min(abs(level), room), level)
+            out[unit.name] = tuple(s + v * level for s, v in zip(base, ch.split, strict=True))
+        return out
+
+    # ---- end of the differential thrust ----
+
     def update(self, measurement: Measurement) -> PlantCommand:
         tau = self.wrench(held_state(measurement, self.held_dofs))
         angles = np.array([measurement.unit_angles[n] for n in self.unit_names])
         k = len(self.unit_names)
+        problem = self._step_problem(angles)
         if self.allocation == "qp":
             levels, dalpha = constrained(
-                self.problem,
+                problem,
                 tau,
                 angles,
                 self._thrusts,
@@ -264,7 +323,7 @@ class DPAllocation(Controller):
             rates = dalpha / self.update_period
             refs = angles
         else:
-            mags, targets = pseudo_inverse(self.problem, tau)
+            mags, targets = pseudo_inverse(problem, tau)
             levels = mags.copy()
             refs = np.empty(k)
             for j in range(k):
@@ -281,7 +340,7 @@ class DPAllocation(Controller):
                     d -= math.copysign(math.pi, d)
                     levels[j] = -levels[j]
                 refs[j] = angles[j] + d
-            limits = np.concatenate([self.problem.unit_limits, self.problem.fixed_limits])
+            limits = np.concatenate([problem.unit_limits, problem.fixed_limits])
             levels = np.clip(levels, -limits, limits)
             rates = np.zeros(k)
         self._thrusts = levels[:k].copy()
@@ -291,7 +350,11 @@ class DPAllocation(Controller):
             )
             for j, u in enumerate(self.vehicle.azimuth_units)
         }
-        fixed = {n: float(f) for n, f in zip(self.model.fixed_names, levels[k:], strict=True)}
+        if self.differential_cols:
+            thrusts = self._with_differential({n: c.thrust for n, c in units.items()}, levels)
+            units = {n: dataclasses.replace(c, thrust=thrusts[n]) for n, c in units.items()}
+        fixed_levels = levels[k : k + len(self.model.fixed_names)]
+        fixed = {n: float(f) for n, f in zip(self.model.fixed_names, fixed_levels, strict=True)}
         return PlantCommand(units=units, fixed=fixed)
 
     def describe(self) -> dict[str, Any]:

@@ -313,11 +313,43 @@ class SplitZOHDesign:
         ``delay`` each unit's last level of the previous cycle (a number for one unit).
         """
         x_aug = np.concatenate((np.asarray(state, dtype=float), np.atleast_1d(delay)))
-        return np.clip(-(self.K @ x_aug), -self.channel_limits, self.channel_limits)
+        u = np.clip(-(self.K @ x_aug), -self.channel_limits, self.channel_limits)
+        if self.model.differential:
+            self._limit_differential(u)
+        return u
+
+    def _limit_differential(self, u: np.ndarray) -> None:
+        """Shrink each differential level (in place) so that every thruster of its unit stays
+        within its own limit on top of the (already clipped) common level."""
+        n, k = self.n, self.units
+        for c, ch in enumerate(self.model.differential):
+            unit = self.vehicle.azimuth_units[ch.unit]
+            limits = [t.max_thrust for t in unit.thrusters]
+            for i in range(n):
+                share = u[ch.unit * n + i] / len(limits)
+                row = (k + c) * n + i
+                room = min(
+                    max(0.0, lim - share * math.copysign(1.0, v * u[row])) / abs(v)
+                    for v, lim in zip(ch.split, limits, strict=True)
+                    if v != 0.0
+                )
+                u[row] = math.copysign(min(abs(u[row]), room), u[row])
+
+    def thrusts(self, u: np.ndarray, j: int, i: int) -> tuple[float, ...]:
+        """Unit ``j``'s thruster commands (N) in sub-interval ``i`` of a cycle's levels ``u``:
+        the equal split of its common level plus its differential levels' patterns."""
+        unit = self.vehicle.azimuth_units[j]
+        shares = equal_split(unit, float(u[j * self.n + i]))
+        k = self.units
+        for c, ch in enumerate(self.model.differential):
+            if ch.unit == j:
+                level = float(u[(k + c) * self.n + i])
+                shares = tuple(s + v * level for s, v in zip(shares, ch.split, strict=True))
+        return shares
 
     def delays(self, u: np.ndarray) -> np.ndarray:
-        """Each unit's last level ``u_{j,n}`` of a cycle's levels ``u``: the next delay state."""
-        return u[self.n - 1 : self.units * self.n : self.n].copy()
+        """Each block's last level ``u_{j,n}`` of a cycle's levels ``u``: the next delay state."""
+        return u[self.n - 1 : self.blocks * self.n : self.n].copy()
 
     def predict(self, x0: ArrayLike, cycles: int, delay0: float | ArrayLike = 0.0) -> np.ndarray:
         """Discrete closed loop of the design model from ``x0``: states at ``t_k`` (cycles+1, p).
@@ -330,7 +362,7 @@ class SplitZOHDesign:
             x = np.append(x, np.zeros(self.lag_states))  # thrust at rest at t_0
         p = self.state_size
         out = [x[:p].copy()]
-        delay = np.broadcast_to(np.asarray(delay0, dtype=float), (self.units,)).copy()
+        delay = np.broadcast_to(np.asarray(delay0, dtype=float), (self.blocks,)).copy()
         for _ in range(int(cycles)):
             u = self.levels(x, delay)
             x = self.Phi @ x + self.Gamma @ u
@@ -381,7 +413,15 @@ def design_split_zoh(config: SplitZOHConfig) -> SplitZOHDesign:
     lags = [omega * u.thrusters[0].time_constant for u in units]
     phase_lags = tuple(lag if c.lag_compensation else 0.0 for lag in lags)
     az = azimuths(cycle, n, phases, phase=c.phase, sweep_amplitude=c.sweep_amplitude)
-    Phi, Gamma = lifted_cycle_model(model.A, model.units, az, n, model.fixed, design=c.design)
+    # the units' common levels, then the differential ones (thrusters of a unit whose lever
+    # arms differ on the held DOFs), each on its unit's trajectory
+    columns, channel_az = model.channels(az)
+    blocks = len(columns)
+    if c.lag_in_design and blocks != k:
+        raise InputError(
+            "lag_in_design: differential thrust within a unit is not supported", "lag_in_design"
+        )
+    Phi, Gamma = lifted_cycle_model(model.A, columns, channel_az, n, model.fixed, design=c.design)
     _check_stabilisable(Phi, Gamma, model, vehicle.name, n, passive, c.dofs is not None)
     lag_a, lag_g = 0.0, np.zeros(0)
     Q_design = Q
@@ -389,10 +429,15 @@ def design_split_zoh(config: SplitZOHConfig) -> SplitZOHDesign:
         Phi, Gamma, lag_a, lag_g = _lagged_model(c, model, units, cycle, n, az, omega)
         Q_design = np.zeros((Phi.shape[0],) * 2)
         Q_design[:p, :p] = Q  # no weight on the force state itself
-    augmented = stacked_thrust_change_penalty(Phi, Gamma, Q_design, a, b, k, n, form=c.penalty_form)
+    augmented = stacked_thrust_change_penalty(
+        Phi, Gamma, Q_design, a, b, blocks, n, form=c.penalty_form
+    )
     lqr = dlqr(augmented.Phi, augmented.Gamma, augmented.Q, augmented.R, augmented.N)
     fixed_limits = [_thruster(vehicle, name).max_thrust for name in model.fixed_names]
-    channel_limits = np.concatenate([np.repeat(unit_limits, n), fixed_limits])
+    diff_limits = [unit_limits[ch.unit] for ch in model.differential]
+    channel_limits = np.concatenate(
+        [np.repeat(unit_limits, n), np.repeat(diff_limits, n), fixed_limits]
+    )
     exact, lagged = _radii_on_exact_models(
         model, az, n, c, Q, a, b, lqr, Phi.shape[0] - p, phase_lags[0], units, cycle, omega
     )
@@ -519,10 +564,13 @@ def _radii_on_exact_models(
     """Spectral radii of the gain on the exact rotating model without and with the lag
     (``nan`` where a model does not apply: k units, the sweep or fixed thrusters for the
     lagged one)."""
-    k = len(units)
+    columns, channel_az = model.channels(az)
+    k = len(columns)
     p = Q.shape[0]
     form = c.penalty_form
-    Phi_e, Gamma_e = lifted_cycle_model(model.A, model.units, az, n, model.fixed, design="exact")
+    Phi_e, Gamma_e = lifted_cycle_model(
+        model.A, columns, channel_az, n, model.fixed, design="exact"
+    )
     K = lqr.K
     if lag_states:  # this gain also reads f; on the lag-free model f stays 0
         K = np.delete(K, range(p, p + lag_states), axis=1)
@@ -680,7 +728,8 @@ class SplitZOH(Controller):
         self._calls = 0
         self._cycle_index = -1
         k = len(self.units)
-        self._delay = np.zeros(k)
+        self._delay = np.zeros(d.blocks)
+        self._levels = np.zeros(d.blocks * d.n + len(d.fixed_names))
         self._u = np.zeros((k, d.n))
         self._u_fixed = np.zeros(len(d.fixed_names))
         self._force = 0.0  # the lag state f (N) of a lag-aware design: thrust starts at 0
@@ -745,7 +794,17 @@ class SplitZOH(Controller):
         new, self._pending = self._pending, None
         old = {u.name: j for j, u in enumerate(self.units)}
         names = [u.name for u in new.vehicle.azimuth_units]
-        self._delay = np.array([self._delay[old[n]] for n in names])
+        delay = [self._delay[old[n]] for n in names]
+        # then each differential channel's, by its unit (one the old design lacked starts at 0)
+        cur = self.design
+        old_diff = {
+            cur.vehicle.azimuth_units[ch.unit].name: cur.units + c
+            for c, ch in enumerate(cur.model.differential)
+        }
+        for ch in new.model.differential:
+            name = new.vehicle.azimuth_units[ch.unit].name
+            delay.append(self._delay[old_diff[name]] if name in old_diff else 0.0)
+        self._delay = np.array(delay)
         self.alpha_locks = tuple(self.alpha_locks[old[n]] for n in names)
         self.units = new.vehicle.azimuth_units
         self.design = new
@@ -772,17 +831,23 @@ class SplitZOH(Controller):
         state = held_state(measurement, self.held_dofs)
         u = self.levels(state, self._delay)
         k = len(self.units)
+        self._levels = u
         self._u = u[: k * d.n].reshape(k, d.n)
-        self._u_fixed = u[k * d.n :]
+        self._u_fixed = u[d.blocks * d.n :]
         self._delay = d.delays(u)
         if d.lag_states:
             self._force = d.lag_a * self._force + float(d.lag_g @ u[: d.n])
         self.history.append((float(measurement.t), np.array(state), u.copy()))
 
     def _command(self, i: int, angles: list[tuple[float, float]]) -> PlantCommand:
+        d = self.design
         units = {
             unit.name: UnitCommand(
-                thrust=equal_split(unit, float(self._u[j, i])), rate=rate, angle=angle
+                thrust=d.thrusts(self._levels, j, i)
+                if d.model.differential
+                else equal_split(unit, float(self._u[j, i])),
+                rate=rate,
+                angle=angle,
             )
             for j, (unit, (angle, rate)) in enumerate(zip(self.units, angles, strict=True))
         }

@@ -32,6 +32,7 @@ thruster it builds exactly :func:`~odyssey_sim.linear.design.thrust_change_penal
 
 from __future__ import annotations
 
+import dataclasses
 import math
 from collections.abc import Callable, Sequence
 from dataclasses import dataclass
@@ -272,13 +273,16 @@ def stacked_thrust_change_penalty(
 
 @dataclass(frozen=True)
 class HeldModel:
-    """The linear model of a vehicle's held DOFs with every actuator's input columns.
+    r"""The linear model of a vehicle's held DOFs with every actuator's input columns.
 
     ``A`` (2d × 2d) on ``[q; q̇]`` of the ``dofs``; ``units[j]`` the columns of unit ``j``'s
     total thrust; ``fixed`` (2d × m_f) the columns of ``fixed_names`` (the fixed thrusters that
     act on the held DOFs at all); ``force_input`` (2d × d) maps a generalized force of the held
     DOFs into the state derivative, ``[0; M⁻¹]`` (for the vessel-level designs); ``mass``
-    (d × d) the rigid-body plus added mass ``M`` of the held DOFs.
+    (d × d) the rigid-body plus added mass ``M`` of the held DOFs; ``differential`` the
+    :class:`DifferentialChannel`\ s of units whose thrusters' lever arms differ on the held
+    DOFs (none where the equal split is all a unit can do, e.g. Odyssey IV's pair on
+    ``X, Z, theta``).
     """
 
     dofs: tuple[str, ...]
@@ -288,11 +292,82 @@ class HeldModel:
     fixed_names: tuple[str, ...]
     force_input: FloatArray
     mass: FloatArray
+    differential: tuple[DifferentialChannel, ...] = ()
+
+    def channels(
+        self, azimuths: Sequence[Azimuth]
+    ) -> tuple[tuple[UnitColumns, ...], tuple[Azimuth, ...]]:
+        """Every turning channel's columns and azimuth, for :func:`lifted_cycle_model`: the
+        units' common levels, then each differential channel on its unit's trajectory."""
+        az = tuple(azimuths)
+        return (
+            self.units + tuple(ch.columns for ch in self.differential),
+            az + tuple(az[ch.unit] for ch in self.differential),
+        )
 
     def generalized(self, column: FloatArray) -> FloatArray:
         """The generalized force (d,) behind a state-derivative input column (2d,): ``M b[d:]``."""
         d = len(self.dofs)
         return self.mass @ np.asarray(column)[d:]
+
+
+@dataclass(frozen=True)
+class DifferentialChannel:
+    """A thrust pattern of one unit's thrusters with zero total: ``split[i]`` (N per N of the
+    level) is thruster ``i``'s share, ``sum split = 0``. For a pair ``split = (-1/2, +1/2)``:
+    the level ``δ`` makes the thrusts ``u/2 - δ/2`` and ``u/2 + δ/2`` (common level ``u``), so
+    ``|u| + |δ|`` within the pair's total limit keeps each thruster within its own. Its columns
+    turn with the unit like the common level's: ``columns`` on ``[q; q̇]``."""
+
+    unit: int
+    split: tuple[float, ...]
+    columns: UnitColumns
+
+
+def _differential_channels(
+    spec: VehicleSpec, dofs: tuple[str, ...], force_input: FloatArray, scale: float
+) -> tuple[DifferentialChannel, ...]:
+    """The differential channels of every unit with two or more thrusters whose thrust
+    patterns of zero total act on ``dofs`` (a generalized force above :data:`REACH_TOL` of
+    ``scale``, the largest common column entry), found by an SVD of those patterns' columns."""
+    out = []
+    col = 0
+    for j, unit in enumerate(spec.azimuth_units):
+        m = len(unit.thrusters)
+        first, col = col, col + m
+        if m < 2:
+            continue
+
+        def column_at(alpha: float, j: int = j, first: int = first, m: int = m) -> FloatArray:
+            angles = [0.0] * len(spec.azimuth_units)
+            angles[j] = alpha
+            return force_input @ thruster_input_matrix(spec, dofs, angles)[:, first : first + m]
+
+        per = [unit_columns(lambda a, i=i: column_at(a)[:, i]) for i in range(m)]
+        stacked = np.column_stack([np.concatenate((c.B0, c.Bc, c.Bs)) for c in per])
+        # zero-total patterns, each with the norm of the equal split's (1/m per thruster)
+        basis = np.linalg.svd(np.eye(m) - 1.0 / m)[0][:, : m - 1] / math.sqrt(m)
+        if m == 2:
+            basis = np.array([[-0.5], [0.5]])  # port (first) down, starboard up
+        _, sv, wt = np.linalg.svd(stacked @ basis, full_matrices=False)
+        for r in range(len(sv)):
+            if not sv[r] > REACH_TOL * max(scale, 1e-300):
+                continue
+            w = wt[r] * np.sign(wt[r][np.argmax(np.abs(wt[r]))])
+            split = basis @ w
+            cols = [
+                sum(s * getattr(c, f) for s, c in zip(split, per, strict=True))
+                for f in "B0 Bc Bs".split()
+            ]  # noqa: E501
+            out.append(DifferentialChannel(j, tuple(float(s) for s in split), UnitColumns(*cols)))
+    return tuple(out)
+
+
+def _with_differential(spec: VehicleSpec, model: HeldModel) -> HeldModel:
+    units_scale = [np.abs(c).max() for u in model.units for c in (u.B0, u.Bc, u.Bs)]
+    scale = float(max(units_scale)) if units_scale else 0.0
+    diff = _differential_channels(spec, model.dofs, model.force_input, scale)
+    return dataclasses.replace(model, differential=diff) if diff else model
 
 
 #: Relative size (of the largest actuator entry) below which an actuator's generalized force on
@@ -452,7 +527,8 @@ def held_model(vehicle: VehicleSpec | str, dofs: Sequence[str] | None = None) ->
         cols.append(force_input @ tau)
         names.append(thr.name)
     fixed = np.column_stack(cols) if cols else np.zeros((6, 0))
-    return HeldModel(dofs, A, tuple(units), fixed, tuple(names), force_input, mass)
+    model = HeldModel(dofs, A, tuple(units), fixed, tuple(names), force_input, mass)
+    return _with_differential(spec, model)
 
 
 def _general_held_model(spec: VehicleSpec, dofs: tuple[str, ...]) -> HeldModel:
@@ -481,7 +557,8 @@ def _general_held_model(spec: VehicleSpec, dofs: tuple[str, ...]) -> HeldModel:
             fixed_cols.append(force_input @ tau)
     fixed = np.column_stack(fixed_cols) if fixed_cols else np.zeros((2 * d, 0))
     mass = np.linalg.inv(force_input[d:, :])
-    return HeldModel(dofs, model.A, tuple(units), fixed, tuple(names), force_input, mass)
+    held = HeldModel(dofs, model.A, tuple(units), fixed, tuple(names), force_input, mass)
+    return _with_differential(spec, held)
 
 
 def _is_vertical_unit(unit: object) -> bool:
