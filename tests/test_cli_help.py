@@ -25,6 +25,7 @@ COMMANDS = [
     "vehicles",
     "view",
     "timescale",
+    "failures",
 ]
 HEAVY = ("mujoco", "rerun", "matplotlib", "control")
 
