@@ -80,3 +80,30 @@ def test_suite_scaled_and_missing_sensor():
     bare = mujoco.MjModel.from_xml_string("<mujoco><worldbody/></mujoco>")
     with pytest.raises(ValueError, match="navigation sensor"):
         NavigationSensors(bare)
+
+
+def test_next_due_is_the_next_sample_or_fix(sim):
+    """next_due names the earliest new sample (100 Hz IMU) or pending USBL delivery (0.3 s)."""
+    sim.reset(np.zeros(6))
+    nav = NavigationSensors(sim.model, seed=0)
+    assert nav.next_due() == 0.0  # every channel is due at the start
+    sim.data.time = 0.0
+    nav.read(sim.data)
+    assert nav.next_due() == pytest.approx(0.01)
+    nav2 = NavigationSensors(sim.model, suite=SensorSuite(attitude=_slow(), gyro=_slow()))
+    nav2.read(sim.data)
+    # with the IMU at 1 Hz the 10 Hz depth is next; with depth and DVL slowed too, the USBL
+    # fix triggered at t = 0 (delivered at 0.3 s)
+    assert nav2.next_due() == pytest.approx(0.1)
+    nav3 = NavigationSensors(
+        sim.model,
+        suite=SensorSuite(attitude=_slow(), gyro=_slow(), depth=_slow(), dvl=_slow()),
+    )
+    nav3.read(sim.data)
+    assert nav3.next_due() == pytest.approx(0.3)
+
+
+def _slow():
+    from odyssey_sim.closed_loop.sensors import Channel
+
+    return Channel(1.0, 0.001)
