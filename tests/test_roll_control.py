@@ -111,8 +111,10 @@ def test_split_zoh_levels_keep_each_thruster_within_its_limit():
 
 
 @pytest.mark.slow
-@pytest.mark.parametrize("name", ["split-zoh"])
-def test_station_keeping_settles_every_dof(name):
+@pytest.mark.parametrize("name", ["split-zoh", "dp-allocation"])
+def test_station_keeping_holds_roll(name):
+    """The late roll RMS below the settling band (2 % of the 5 deg start) with the pair's
+    differential thrust; with the equal split it is 1.5 (split-zoh) and 1.6 deg (dp)."""
     from odyssey_sim.closed_loop import runner
     from odyssey_sim.registry import make_controller
 
@@ -120,4 +122,4 @@ def test_station_keeping_settles_every_dof(name):
     tr = result.trajectory if hasattr(result, "trajectory") else result[0]
     late = tr.t >= 30.0
     rms_roll = math.degrees(float(np.sqrt(np.mean(tr.pose[late, 3] ** 2))))
-    assert rms_roll < 0.1  # with the equal split: 1.5 deg
+    assert rms_roll < 0.1
