@@ -310,14 +310,17 @@ class Scenario:
         ``vehicle`` (a :class:`~odyssey_sim.vehicles.spec.VehicleSpec`), ``None`` without one.
 
         The magnitude is ``disturbance_N + disturbance_fraction * sum`` of the vehicle's azimuth
-        units' thrust limits; the plane is ``disturbance_plane``, else ``"XY"`` for a vehicle
-        that holds ``Y`` and not ``Z`` and ``"XZ"`` otherwise.
+        units' thrust limits (of all its thrusters when it has no azimuth unit); the plane is
+        ``disturbance_plane``, else ``"XY"`` for a vehicle that holds ``Y`` and not ``Z`` and
+        ``"XZ"`` otherwise.
         """
         if not self.has_disturbance:
             return None
         from odyssey_sim.plant.hydrodynamics import RotatingForce
 
-        capacity = sum(t.max_thrust for u in vehicle.azimuth_units for t in u.thrusters)
+        capacity = sum(t.max_thrust for u in vehicle.azimuth_units for t in u.thrusters) or sum(
+            t.max_thrust for t in vehicle.all_thrusters
+        )  # a vehicle without azimuth units: every thruster
         plane = self.disturbance_plane or vehicle_plane(vehicle)
         return RotatingForce(
             self.disturbance_N + self.disturbance_fraction * capacity,
