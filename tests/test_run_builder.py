@@ -26,7 +26,10 @@ PAIRS = [(v, s) for v in vehicle_names() for s in list_scenarios()]
 @functools.cache
 def _controller(vehicle: str):
     # split-zoh: a cyclic design with steady unit rates and phases on every vehicle, so the
-    # start's unit angles and rates are not trivially zero
+    # start's unit angles and rates are not trivially zero (a ship with fixed thrusters only
+    # has no unit to cycle: dp-allocation)
+    if not get_vehicle(vehicle).azimuth_units:
+        return make_controller("dp-allocation", vehicle=vehicle, allocation="pinv")
     return make_controller("split-zoh", vehicle=vehicle)
 
 
@@ -92,7 +95,7 @@ def test_every_consumer_starts_where_run_starts(vehicle, scenario):
     rates = sim.unit_rates()
     for unit in get_vehicle(vehicle).azimuth_units:
         assert rates[unit.name] == ctrl.steady_unit_rates.get(unit.name, 0.0)
-    if sc.initial_assembly_angle is not None:
+    if sc.initial_assembly_angle is not None and sim.units:
         assert set(sim.unit_angles().values()) == {sc.initial_assembly_angle}
 
 

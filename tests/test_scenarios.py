@@ -44,6 +44,7 @@ def test_registry_names_exact() -> None:
         "surface-dp",
         "surface-dp-noisy",
         "rotating-disturbance",
+        "ship-dp",
     ]
     assert list(SCENARIOS) == list_scenarios()
     for name, sc in SCENARIOS.items():

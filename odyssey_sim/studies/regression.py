@@ -191,7 +191,8 @@ class Case:
         out: dict[str, Any] = {
             "name": self.name,
             "controller": self.controller,
-            "options": dict(self.options),
+            # JSON's own form (a tuple option such as a weight vector reads back as a list)
+            "options": json.loads(json.dumps(dict(self.options))),
             "scenario": self.scenario,
             "seed": self.seed,
             "duration_s": self.duration_s,
