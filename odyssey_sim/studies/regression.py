@@ -320,7 +320,7 @@ CASES: tuple[Case, ...] = (
         "split-zoh-odyssey4-6dof",
         "split-zoh",
         "split-ZOH LQR holding all six DOFs of odyssey4 (cross-body thrusters for sway and "
-        "yaw; roll passive), station-keeping scenario",
+        "yaw; the vectored pair's differential thrust for roll), station-keeping scenario",
         options={"dofs": "all"},
         scenario="station-keeping",
         duration_s=60.0,
