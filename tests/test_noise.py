@@ -48,8 +48,10 @@ def test_kalman_prediction_matches_linear_monte_carlo():
     """The periodic Lyapunov prediction with the multi-rate filter in the loop equals a long
     simulation of the same linear loop, built independently of it from the runtime pieces
     (the filter's exact sub-step maps as the plant, the runtime filter on the sensor schedule,
-    the split-ZOH design's own levels at each cycle), within 7 % for X, Z, theta and their
-    estimation errors."""
+    the split-ZOH design's own levels at each cycle), within 10 % for X, Z, theta and their
+    estimation errors (X's estimation error is correlated over ~8 cycles, so the 2900
+    cycles are ~360 independent samples: a 1-sigma sampling error of ~4 % on its std; the
+    bound is 2.5 sigma)."""
     import math
 
     from odyssey_sim.closed_loop.estimation import plant_model
@@ -108,8 +110,8 @@ def test_kalman_prediction_matches_linear_monte_carlo():
             kf.predict(F, G, Q, [level])
     xs, errs = np.array(xs), np.array(errs)
     dofs = ("X", "Z", "theta")
-    np.testing.assert_allclose(np.std(xs, axis=0), [kp.std[d] for d in dofs], rtol=0.07)
-    np.testing.assert_allclose(np.std(errs, axis=0), [kp.error_std[d] for d in dofs], rtol=0.07)
+    np.testing.assert_allclose(np.std(xs, axis=0), [kp.std[d] for d in dofs], rtol=0.1)
+    np.testing.assert_allclose(np.std(errs, axis=0), [kp.error_std[d] for d in dofs], rtol=0.1)
     assert not math.isnan(kp.filter_std["X"])
 
 
