@@ -142,6 +142,22 @@ def test_a_dead_thruster_delivers_nothing_and_a_stuck_unit_holds_its_angle():
     assert abs(tr.unit_angle[-1, j] - frozen) < 1e-3
 
 
+def test_a_told_split_zoh_drives_the_live_thruster_of_a_half_dead_unit():
+    # Odyssey IV's one unit carries two thrusters: told that one is dead, the redesign commands
+    # the unit's live thruster only, and the plant delivers it there (the dead one stays at 0)
+    ctrl = make_controller("split-zoh")
+    r = run_closed_loop(
+        ctrl, "default", duration=4.0, faults=["thruster_port:dead@1"], fault_aware=True
+    )
+    tr = r.trajectory
+    after = tr.t > 2.5
+    port = tr.thruster_names.index("thruster_port")
+    starboard = tr.thruster_names.index("thruster_starboard")
+    assert np.all(tr.thrust_cmd[tr.t > 1.0 + 1e-9, port] == 0.0)
+    assert np.max(np.abs(tr.thrust_actual[after, starboard])) > 1.0
+    assert not r.diverged
+
+
 @pytest.mark.skipif(not compiled_step.AVAILABLE, reason="needs numba")
 @pytest.mark.slow
 def test_both_step_paths_see_the_same_faults():

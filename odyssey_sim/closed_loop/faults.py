@@ -211,7 +211,12 @@ class FaultSchedule:
             thrust = (0.0,) * len(names) if uc is None else tuple(uc.thrust)
             dead = [n in self.dead for n in names]
             if any(dead):
-                thrust = tuple(0.0 if d else f for d, f in zip(dead, thrust, strict=True))
+                live = iter(thrust)
+                if len(thrust) == dead.count(False) < len(names):
+                    # a controller told of the fault commands only the unit's live thrusters
+                    thrust = tuple(0.0 if d else next(live) for d in dead)
+                else:
+                    thrust = tuple(0.0 if d else f for d, f in zip(dead, thrust, strict=True))
             if unit.name in self.stuck:
                 units[unit.name] = UnitCommand(thrust=thrust, rate=0.0, angle=self.stuck[unit.name])
             elif any(dead) and uc is not None:
