@@ -11,9 +11,15 @@ Markers (``pyproject.toml`` declares them; ``--strict-markers`` refuses any othe
 
 from __future__ import annotations
 
+import os
 import socket
 
 import pytest
+
+# An internal error (a bug) prints one line for users; under test it raises with its
+# traceback, in this process and in every command the tests start, so that a test that checks
+# "no traceback" still catches bugs.
+os.environ["ODYSSEY_SIM_DEBUG"] = "1"
 
 
 def pytest_runtest_setup(item: pytest.Item) -> None:

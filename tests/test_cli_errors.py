@@ -90,3 +90,25 @@ def test_a_design_unstable_on_the_exact_model_warns_in_one_line(tmp_path, capsys
     assert "unstable on the exact rotating model" in lines[0]
     radius = float(lines[0].rsplit("spectral radius ", 1)[1].rstrip(")"))
     assert radius > 1.0  # measured 1.021 on the design model
+
+
+def test_an_internal_error_is_one_line_for_users_and_a_traceback_under_test(monkeypatch, capsys):
+    # a bug (an exception no check anticipated) must not print a traceback at a user: one
+    # line naming it and how to see the traceback, exit 1; the suite sets ODYSSEY_SIM_DEBUG
+    # so that every "no traceback" test still catches bugs
+    import odyssey_sim.cli.vehicles as vehicles_cli
+    from odyssey_sim.cli import app
+
+    def broken(args):
+        raise ValueError("something no check anticipated")
+
+    monkeypatch.setattr(vehicles_cli, "handle", broken)
+    with pytest.raises(ValueError, match="no check anticipated"):
+        app.main(["vehicles"])
+    capsys.readouterr()
+    monkeypatch.delenv(app.DEBUG_ENV)
+    assert app.main(["vehicles"]) == app.EXIT_FAILURE
+    err = capsys.readouterr().err.strip().splitlines()
+    assert len(err) == 1
+    assert "internal error" in err[0] and "no check anticipated" in err[0]
+    assert f"{app.DEBUG_ENV}=1" in err[0]

@@ -57,6 +57,8 @@ EXIT_BAD_INPUT = 2
 EXIT_USER_CODE = 3
 EXIT_SIGINT = 130
 EXIT_SIGTERM = 143
+#: Set (to anything) to let an internal error raise with its traceback instead of one line.
+DEBUG_ENV = "ODYSSEY_SIM_DEBUG"
 #: Seconds after the first signal by which the process has exited, cleanup or not.
 WATCHDOG_S = 1.5
 
@@ -373,7 +375,13 @@ def _handle(args: argparse.Namespace) -> int:
             _error(f"out of memory{_address_space_note()} ({type(exc).__name__}: {exc})"[:300])
             return EXIT_FAILURE
         if not isinstance(exc, OSError):
-            raise  # a bug: its traceback is what to report
+            if os.environ.get(DEBUG_ENV):
+                raise  # a bug: its traceback is what to report (the test suite sets this)
+            _error(
+                f"internal error, a bug in odyssey-sim: {type(exc).__name__}: {exc}"[:400]
+                + f" ({DEBUG_ENV}=1 shows the traceback)"
+            )
+            return EXIT_FAILURE
         # the machine's (files, descriptors, processes), not the input's
         name = f" {exc.filename}" if exc.filename else ""
         res = outputs.resource_error(exc, f"cannot continue{name}")
