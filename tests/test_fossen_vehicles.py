@@ -197,7 +197,6 @@ def test_restoring_at_co_and_the_low_speed_model_have_teeth_on_the_semisub():
     assert err[:, [1, 3]].max() > 0.2
 
 
-@pytest.mark.slow
 @pytest.mark.parametrize("name", ["supply", "semisub"])
 def test_compiled_loop_is_bitwise_the_numpy_reference(name):
     """The two new terms (restoring at a point, the low-speed model) in both step
@@ -435,3 +434,38 @@ def test_check_cases_exist_for_the_ships():
     for case in ("dp-allocation-supply", "dp-allocation-semisub"):
         assert case in names
         assert (baseline_dir() / f"{case}.json").is_file()
+
+
+# ---- world-fixed point loads (a payload's weight) ---------------------------------------------
+def _csad_with_payload(weight: float, position) -> VehicleSpec:
+    from odyssey_sim.vehicles.spec import PointLoad
+
+    return _vehicle_with("csad", loads=(PointLoad(position, (0.0, 0.0, weight)),))
+
+
+def test_payload_weight_settles_at_g_inverse_of_its_wrench():
+    """A 10 N weight at (0.3, 0.05, -0.1) m: the static offset solves ``G [Z, phi, theta] =
+    [W, y W, -x W]`` (the load's heave force and its moments about the CG, Fossen eq. 4.35);
+    the load stays vertical as the hull tilts (second order here)."""
+    from fossen_reference import euler_from_rotation, quat_rotation, state_from_mujoco
+
+    w, r = 10.0, np.array([0.3, 0.05, -0.1])
+    sim = Simulator(_csad_with_payload(w, tuple(r)), thrust_lag=False)
+    sim.step(25_000)  # 50 s: heave, roll and pitch damped
+    g = sim.vehicle.hull.restoring_matrix()[np.ix_([2, 3, 4], [2, 3, 4])]
+    moment = np.cross(r, [0.0, 0.0, w])
+    want = np.linalg.solve(g, [w, moment[0], moment[1]])
+    y = state_from_mujoco(sim.data.qpos, sim.data.qvel)
+    phi, theta, _ = euler_from_rotation(quat_rotation(y[3:7]))
+    np.testing.assert_allclose([y[2], phi, theta], want, rtol=2e-2)
+
+
+def test_point_load_is_bitwise_in_both_step_paths():
+    v = _csad_with_payload(10.0, (0.3, 0.05, -0.1))
+    sims = [Simulator(v, current=(0.02, 0.01, 0.0), compiled=c) for c in (True, False)]
+    assert sims[0].compiled and not sims[1].compiled
+    for sim in sims:
+        sim.reset(pose=(0.1, 0.0, 0.01, 0.05, -0.03, 0.4), velocity=(0.05, 0.02, 0, 0.1, 0, 0))
+        sim.step(800)
+    np.testing.assert_array_equal(sims[0].data.qpos, sims[1].data.qpos)
+    np.testing.assert_array_equal(sims[0].data.qvel, sims[1].data.qvel)

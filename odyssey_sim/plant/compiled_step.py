@@ -92,6 +92,8 @@ _BAD_WARNINGS = (
 )
 #: Most fin pairs a hull may have in the compiled loop's coefficient record.
 MAX_FINS = 8
+#: Most world-fixed point loads a hull may have in the record.
+MAX_LOADS = 4
 
 _f8, _i8 = np.float64, np.int64
 #: The vehicle's hydrodynamic coefficients, MuJoCo body frame (one record per simulator).
@@ -123,6 +125,9 @@ COEFFICIENTS = np.dtype(
         ("rigid_mass", _f8),
         ("rigid_inertia", _f8, (3, 3)),
         ("low_speed_on", _i8),
+        # world-fixed point loads (Hull.loads): body position (3), world force (3) per row
+        ("loads", _f8, (MAX_LOADS, 6)),
+        ("n_loads", _i8),
     ],
     align=True,
 )
@@ -244,6 +249,11 @@ def coefficients(hydro) -> np.ndarray:
     if not hydro.coriolis:
         r["rigid_mass"], r["rigid_inertia"] = hydro.rigid_mass, hydro.rigid_inertia_mj
         r["low_speed_on"] = 1
+    if len(hydro.loads) > MAX_LOADS:
+        raise KernelUnavailable(f"the compiled loop takes at most {MAX_LOADS} point loads")
+    for k, (pos, force) in enumerate(hydro.loads):
+        r["loads"][k] = (*pos, *force)
+    r["n_loads"] = len(hydro.loads)
     return rec
 
 

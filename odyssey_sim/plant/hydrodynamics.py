@@ -40,6 +40,8 @@ Equations (Fossen 2021, eqs. 6.1, 10.3), body frame at the CG, relative velocity
 * Restoring about a reference point P (``Hull.restoring_point``, a linear model published
   about a point CO other than the CG): ``-G_P eta_P`` with P's exact heave and the roll and
   pitch angles, its moment moved to the CG (:meth:`Hydrodynamics._add_point_restoring`).
+* World-fixed point loads (``Hull.loads``, e.g. a payload's weight): ``R^T f`` at the body
+  point ``r``, its moment ``r x R^T f`` (:meth:`Hydrodynamics._add_point_loads`).
 * Fossen's linear low-speed (DP) model (``Hull.coriolis`` False): no ``C_A`` terms, and the
   rigid-body ``C_RB(nu) nu`` MuJoCo computes added back, so the plant integrates
   ``M nu_dot + D nu_r + G eta = tau`` exactly (:meth:`Hydrodynamics._add_low_speed_terms`).
@@ -298,7 +300,17 @@ class Hydrodynamics:
             self._add_point_restoring(rot, pos, g)
         if not self.coriolis:
             self._add_low_speed_terms(rot, v_r, w_body, g)
+        if self.loads:
+            self._add_point_loads(rot, g)
         return g
+
+    def _add_point_loads(self, rot: np.ndarray, g: np.ndarray) -> None:
+        """The hull's world-fixed point loads (``Hull.loads``): ``R^T f`` at ``r``, added to
+        ``g`` with its moment ``r x R^T f`` about the CG (MuJoCo frames)."""
+        for r, f_world in self.loads:
+            f = _rot_t(rot, f_world)
+            g[:3] += f
+            g[3:] += np.cross(r, f)
 
     # ---- model form: restoring about a reference point, the linear low-speed model ----------
     def _init_model_form(self, hull: Hull) -> None:
@@ -317,6 +329,10 @@ class Hydrodynamics:
         self.coriolis = hull.coriolis
         self.rigid_mass = float(hull.mass)
         self.rigid_inertia_mj = FLIP @ hull.inertia_tensor() @ FLIP
+        #: ``(r, f)`` of each world-fixed point load: body position and world force (MuJoCo)
+        self.loads = tuple(
+            (FLIP @ np.array(x.position), FLIP @ np.array(x.force)) for x in hull.loads
+        )
 
     def _add_point_restoring(self, rot: np.ndarray, pos: np.ndarray | None, g: np.ndarray) -> None:
         """``-G_P eta_P`` at the restoring point P, as a wrench at the CG, added to ``g``.

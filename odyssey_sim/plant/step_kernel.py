@@ -236,6 +236,27 @@ def hydro_wrench(c, rot, qpos, qvel, ext, nu_r, g):
         point_restoring(c, rot, qpos, g)
     if c.low_speed_on:
         low_speed_terms(c, rot, qvel, ur, vr, wr, g)
+    if c.n_loads:
+        point_loads(c, rot, g)
+
+
+@numba.njit(**_JIT)
+def point_loads(c, rot, g):
+    """:meth:`Hydrodynamics._add_point_loads`: world-fixed forces at body points, added to
+    ``g`` (rows of ``c.loads``: body position, world force)."""
+    loads = c.loads
+    for k in range(c.n_loads):
+        rx, ry, rz = loads[k, 0], loads[k, 1], loads[k, 2]
+        f0w, f1w, f2w = loads[k, 3], loads[k, 4], loads[k, 5]
+        fx = rot[0] * f0w + rot[3] * f1w + rot[6] * f2w
+        fy = rot[1] * f0w + rot[4] * f1w + rot[7] * f2w
+        fz = rot[2] * f0w + rot[5] * f1w + rot[8] * f2w
+        g[0] += fx
+        g[1] += fy
+        g[2] += fz
+        g[3] += ry * fz - rz * fy
+        g[4] += rz * fx - rx * fz
+        g[5] += rx * fy - ry * fx
 
 
 @numba.njit(**_JIT)

@@ -284,6 +284,24 @@ class IdealWrench:
 
 
 @dataclass(frozen=True)
+class PointLoad:
+    """A constant force fixed in the inertial frame acting at a body point: e.g. a payload's
+    weight ``(0, 0, m_p g)`` at its location (Fossen's Otter, ``g_0``).
+
+    ``position`` (m) body frame from the CG (it turns with the hull); ``force`` (N) in the
+    inertial frame (``X`` forward, ``Y`` starboard, ``Z`` down: a weight is ``+Z``). The plant
+    applies ``R^T force`` at ``position``, exactly at every attitude.
+    """
+
+    position: Vector3
+    force: Vector3
+
+    def __post_init__(self) -> None:
+        object.__setattr__(self, "position", finite_vector(self.position, "load.position", 3))
+        object.__setattr__(self, "force", finite_vector(self.force, "load.force", 3))
+
+
+@dataclass(frozen=True)
 class FinPair:
     """A horizontal fin pair at ``x`` (m) of planform ``area`` S (m^2, both fins).
 
@@ -336,6 +354,8 @@ class Hull:
     * ``restoring_point`` (m, from the CG): the point whose heave ``G`` measures and about
       which ``G eta`` acts (a linear model given about a reference point CO other than the
       CG). ``restoring_matrix()`` is its exact linearization about the CG, ``H^T G H``.
+    * ``loads``: world-fixed forces at body points (:class:`PointLoad`), e.g. a payload's
+      weight that the published model adds on top of its restoring matrix.
 
     Damping: the plant applies ``D_L nu_r + diag(d)|nu_r|nu_r`` (and the fins' drag), so
     ``D_L`` is the physical linear part only (skin friction, radiation) — the derivative at
@@ -382,9 +402,13 @@ class Hull:
     draft: float | None = None
     coriolis: bool = True
     restoring_point: Vector3 = (0.0, 0.0, 0.0)
+    loads: tuple[PointLoad, ...] = ()
 
     def __post_init__(self) -> None:
         positive_number(self.mass, "hull.mass")
+        object.__setattr__(self, "loads", tuple(self.loads))
+        if not all(isinstance(x, PointLoad) for x in self.loads):
+            raise InputError("hull.loads must be PointLoad entries", "hull.loads")
         object.__setattr__(self, "inertia", _inertia(self.inertia))
         if not isinstance(self.coriolis, bool):
             raise InputError(f"hull.coriolis must be True or False, got {self.coriolis!r}")
