@@ -87,14 +87,14 @@ def test_study_scenarios_turn_in_the_vehicle_plane() -> None:
 
 
 def test_rotating_rule_uses_effort_and_error_ratios() -> None:
-    ref = {"thrust_effort_Ns": 100.0, "holding_rms": {"X": 0.01, "Z": 0.01}, "diverged": False}
-    ok = {"thrust_effort_Ns": 150.0, "holding_rms": {"X": 0.015, "Z": 0.01}, "diverged": False}
+    ref = {"thrust_effort_Ns": 100.0, "iae": {"X": 0.01, "Z": 0.01}, "diverged": False}
+    ok = {"thrust_effort_Ns": 150.0, "iae": {"X": 0.015, "Z": 0.01}, "diverged": False}
     out = judge_rotating(ok, ref)
     assert out["acceptable"] and out["effort_ratio"] == pytest.approx(1.5)
     assert out["error_ratio"] == pytest.approx(1.25)
     costly = dict(ok, thrust_effort_Ns=201.0)
     assert not judge_rotating(costly, ref)["acceptable"]
-    sloppy = dict(ok, holding_rms={"X": 0.04, "Z": 0.01})
+    sloppy = dict(ok, iae={"X": 0.04, "Z": 0.01})
     assert not judge_rotating(sloppy, ref)["acceptable"]
     assert not judge_rotating(dict(ok, diverged=True), ref)["acceptable"]
     assert not judge_rotating(ok, None)["acceptable"]  # nothing to judge against

@@ -43,8 +43,9 @@ vertical-plane direct LQR) is judged against ``dp-allocation`` at the sweep's la
 dwell, effort ``<= k`` x the reference's, ``k = EFFORT_FACTOR = 2``). A rotating-disturbance run
 never settles (the disturbance never stops, not even for the reference), so it is acceptable
 when it does not diverge, its effort is ``<= k`` x the reference's and its holding error
-``e = Σ_i rms_i / floor_i`` (RMS over the last half of each held DOF, over the settling band's
-floor: 1 cm, 0.1°) is ``<= k`` x the reference's — the same ``k``, fixed before any run.
+``e = Σ_i IAE_i / floor_i`` (the integral of ``|x_i|`` over the run of each held DOF, over the
+settling band's floor: 1 cm, 0.1°) is ``<= k`` x the reference's — the same ``k``, fixed before
+any run. The holding RMS over the last half is reported beside it.
 
 A point ``(f, seed)`` is acceptable when every set-point run and the rotating run of that
 seed's phase are. The crossover of a controller (per normalisation, per seed) is the smallest
@@ -214,8 +215,8 @@ def check_count(value: object, name: str, high: int) -> int:
 
 
 def holding_error(metrics: dict[str, Any]) -> float | None:
-    """``Σ_i holding_rms_i / floor_i`` over the held DOFs (None when any is missing)."""
-    rms = metrics.get("holding_rms") or {}
+    """``Σ_i iae_i / floor_i`` over the held DOFs (None when any is missing)."""
+    rms = metrics.get("iae") or {}
     if not rms or any(v is None for v in rms.values()):
         return None
     return float(sum(float(v) / _BAND.floor(k) for k, v in rms.items()))
@@ -333,6 +334,7 @@ def timescale_study(
                     judged = judge_rotating(m, ref)
                     judged["thrust_effort_Ns"] = m["thrust_effort_Ns"]
                     judged["holding_rms"] = m["holding_rms"]
+                    judged["iae"] = m["iae"]
                     rot_out.append(judged)
                     effort_total += m["thrust_effort_Ns"]
                     diverged |= bool(m["diverged"])
