@@ -9,11 +9,12 @@ are kept too):
   Peak thrust ratio 1.57 (200 vs 128 N): the paper's "up to four times" does NOT reproduce
   because our 200 N limit caps the nonlinear controller; the effort ratio (3.8x at 1.0 s,
   13x at 1.1 s) carries the claim instead.
-* Δt = 1.1 s: theta never settles (unacceptable); Δt = 1.0 s: settles, barely (every DOF after
-  26 s). Initial assembly angle 0 vs pi/2: theta settling 29.3 vs 7.7 s.
-* Sweep 0.6-1.6 s: split-ZOH acceptable from 0.7 s on (at 0.6 s theta misses its band within
-  the run); the nonlinear thruster's effort jumps 3.0x from 1.1 s on, and where it still
-  counts as acceptable past 1.0 s it enters its bands only after 27 s.
+* Δt = 1.1 s: theta never settles (unacceptable); Δt = 1.0 s: enters its bands, barely (every
+  DOF after 26 s), too late to stay there for the settling dwell (the last 3 s): not
+  acceptable either. Initial assembly angle 0 vs pi/2: theta enters its band at 29.3 vs 7.7 s.
+* Sweep 0.6-1.6 s: split-ZOH acceptable from 0.8 s on (at 0.6 s theta misses its band within
+  the run, at 0.7 s it enters it at 28.5 s, inside the dwell); the nonlinear thruster is
+  acceptable at no cycle time, and its effort jumps 3.0x from 1.1 s on.
 * Fig. 4: split-ZOH settles (X, Z, theta: 13.5, 10.7, 24.5 s); mean |u_i - u_{i-1}| 16.2 N
   with b = 1e-2. "b = 0 damps better" reproduces with the thrust lag off (X/Z/theta
   6.0/9.0/10.6 s vs 7.6/11.1/14.7 s); with the 68 ms lag on b = 0 settles X and Z earlier
@@ -32,12 +33,23 @@ from __future__ import annotations
 import numpy as np
 import pytest
 
-from odyssey_sim.closed_loop.metrics import acceptable
+from odyssey_sim.closed_loop.metrics import acceptable, compute_metrics
 from odyssey_sim.closed_loop.runner import run_closed_loop, sweep_cycle_times
 from odyssey_sim.registry import make_controller
 
 pytestmark = pytest.mark.slow
 CYCLES = [round(0.6 + 0.1 * i, 1) for i in range(11)]
+
+
+def entered_band_at(run):
+    """Settling times without the dwell (the instant of the last entry into each band), to
+    compare timings of runs that enter their bands too late to count as settled."""
+    traj = run.trajectory
+    m = run.metrics
+    held = traj.meta["held_dofs"]
+    return compute_metrics(
+        traj, m["controller"], m["cycle_s"], diverged=run.diverged, held=held, settle_dwell=0.0
+    )["settling_time_s"]
 
 
 def zero_crossings(x, deadband=0.003):
@@ -70,18 +82,21 @@ def test_fig2_nonlinear_mapping_degrades_surge_and_uses_more_thrust(fig2):
     # lower). More thrust, but not 4x.
     peak = nl.metrics["peak_thrust_N"] / lqr.metrics["peak_thrust_N"]
     assert 1.3 < peak < 4.0, peak
-    assert nl.metrics["settling_time_s"]["theta"] > 2 * lqr.metrics["settling_time_s"]["theta"]
+    assert entered_band_at(nl)["theta"] > 2 * lqr.metrics["settling_time_s"]["theta"]
 
 
 def test_fig2_cycle_1p1_unacceptable_1p0_settles(fig2):
-    assert acceptable(fig2["nl"].metrics) and acceptable(fig2["lqr"].metrics)
+    # at 1.0 s every DOF enters its band (after 26 s) but theta only 0.7 s before the end,
+    # less than the dwell: "settled" in the last samples no longer counts
+    assert all(t is not None for t in entered_band_at(fig2["nl"]).values())
+    assert not acceptable(fig2["nl"].metrics) and acceptable(fig2["lqr"].metrics)
     assert not acceptable(fig2["nl11"].metrics)
     assert fig2["nl11"].metrics["thrust_effort_Ns"] > 3 * fig2["nl"].metrics["thrust_effort_Ns"]
 
 
 def test_fig2_depends_on_initial_assembly_angle(fig2):
-    a, b = fig2["nl"].metrics, fig2["nl90"].metrics
-    assert abs(a["settling_time_s"]["theta"] - b["settling_time_s"]["theta"]) > 2.0
+    a, b = entered_band_at(fig2["nl"]), entered_band_at(fig2["nl90"])
+    assert abs(a["theta"] - b["theta"]) > 2.0
     # the direct LQR does not use the assembly (symmetric inertia): the same run up to rounding
     other = run_closed_loop(make_controller("direct-lqr"), "assembly-90").metrics
     for key in ("thrust_effort_Ns", "peak_thrust_N"):
@@ -116,7 +131,7 @@ def test_fig4_b0_damps_better_without_lag_not_in_theta_with_lag(fig4):
     9.2/9.4/28.2 vs 13.5/10.7/24.5 s: b = 0 still settles X and Z earlier but pitch *later*.
     (Before the plant stopped counting its damping twice: without lag Z equal within 5 %, with
     lag theta equal within 5 %.)"""
-    ts = {k: v[1].metrics["settling_time_s"] for k, v in fig4.items()}
+    ts = {k: entered_band_at(v[1]) for k, v in fig4.items()}
     for s in ("X", "Z", "theta"):
         assert ts[(False, 0.0)][s] < ts[(False, 1e-2)][s], s
     for s in ("X", "Z"):
@@ -159,15 +174,13 @@ def test_cycle_time_sweep():
     sz = sweep_cycle_times("split-zoh", CYCLES)
     ok_nl = {c: acceptable(m) for c, m in zip(CYCLES, nl, strict=True)}
     ok_sz = {c: acceptable(m) for c, m in zip(CYCLES, sz, strict=True)}
-    # split-ZOH settles at every cycle time from 0.7 s; at 0.6 s pitch does not settle into
-    # its 0.1 deg band within the 30 s run (X/Z 20.0/17.4 s)
-    assert all(ok_sz[c] for c in CYCLES if c >= 0.7) and not ok_sz[0.6], ok_sz
-    # nonlinear thruster: acceptable at 1.0 s, not at 1.1 s (Fig. 2); past that it settles
-    # at best in the last seconds of the run (1.2 and 1.5 s: every DOF after 27 s), so the
-    # paper's "degrades for slower cycles" is carried by the effort, 3.0x from 1.1 s on
-    assert ok_nl[1.0] and not ok_nl[1.1], ok_nl
-    for c, m in zip(CYCLES, nl, strict=True):
-        if c >= 1.1 and ok_nl[c]:
-            assert min(m["settling_time_s"].values()) > 27.0, (c, m["settling_time_s"])
+    # split-ZOH settles at every cycle time from 0.8 s; at 0.6 s pitch does not settle into
+    # its 0.1 deg band within the 30 s run (X/Z 20.0/17.4 s), at 0.7 s it enters it at 28.5 s,
+    # inside the 3 s dwell
+    assert all(ok_sz[c] for c in CYCLES if c >= 0.8) and not ok_sz[0.6], ok_sz
+    # nonlinear thruster: with the dwell acceptable at no cycle time (where it used to count
+    # as acceptable it entered its bands after 27 s), so the paper's "degrades for slower
+    # cycles" is carried by the effort, 3.0x from 1.1 s on
+    assert not any(ok_nl.values()), ok_nl
     eff = {c: m["thrust_effort_Ns"] for c, m in zip(CYCLES, nl, strict=True)}
     assert 2.5 * max(eff[c] for c in CYCLES if c <= 1.0) < min(eff[c] for c in CYCLES if c >= 1.1)
