@@ -29,9 +29,9 @@ Settling dwell ``settle_dwell_s`` (s)
     damped mode the band must see: Odyssey IV's pitch pendulum, ``omega = 1.53`` rad/s, makes a
     residual pitch oscillation cross the band every half period ``pi / omega = 2.05`` s, and
     the dwell (3 s of a 30 s run) is longer, so an oscillation larger than the band is seen
-    leaving it; it is also ``~3`` time constants of the reference direct LQR's slowest pole
-    (``|p| = 0.93`` rad/s, ``1 / |p| = 1.08`` s), within which a first-order tail that is
-    still decaying would leave ``e^-3 = 5 %`` of its size. Not tuned to any result.
+    leaving it; it is also about 3 time constants ``1 / |p|`` of the direct LQR's slowest
+    closed-loop pole (``|p|`` about 1 rad/s, docs/findings.md §3), within which a first-order
+    tail still decaying would shrink to ``e^-3 = 5 %``. Chosen so, not tuned to any result.
 Settling time ``settling_time_s[i]`` (s)
     ``T_i = t_k - t_0`` for the smallest ``k`` such that ``|x_i(t_j)| <= b_i`` for every
     ``j >= k``: the earliest sample after which the state stays in its band to the end of the
