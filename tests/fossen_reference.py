@@ -109,6 +109,8 @@ class Numbers:
     fin_drag: float = 0.0
     fin_x: float = 0.0
     restoring: np.ndarray | None = None
+    #: the fin pair's roll drag K = -k |p| p (N m s^2)
+    fin_roll: float = 0.0
 
 
 def numbers_of(params: VehicleParams | CSADParams) -> Numbers:
@@ -183,7 +185,18 @@ def numbers_of(params: VehicleParams | CSADParams) -> Numbers:
         fin_gain=0.5 * p.rho * p.fin_area * p.fin_lift_slope,
         fin_drag=0.5 * p.rho * p.fin_area * p.fin_drag_coefficient,
         fin_x=p.fin_x,
+        fin_roll=_fin_roll_strips(p),
     )
+
+
+def _fin_roll_strips(p: VehicleParams, strips: int = 4000) -> float:
+    """The two fin plates' roll drag coefficient by a strip sum (not the closed form): a strip
+    at span station r of chord c meets the cross-flow p r, drag 1/2 rho C_D c (p r)|p r| dr,
+    moment r times that, so k = 2 * sum 1/2 rho C_D c r^3 dr from root to tip."""
+    edges = np.linspace(p.fin_root, p.fin_root + p.fin_span, strips + 1)
+    mid = 0.5 * (edges[1:] + edges[:-1])
+    per_fin = np.sum(0.5 * p.rho * p.fin_drag_coefficient * p.fin_chord * mid**3 * np.diff(edges))
+    return float(2.0 * per_fin)
 
 
 @dataclass
@@ -292,6 +305,8 @@ class FossenReference:
             z_f = -(self.fin_gain * abs(nu_r[0]) + self.fin_drag * abs(w_f)) * w_f
             rhs[2] += z_f
             rhs[4] += -self.n.fin_x * z_f
+        if self.damping and self.n.fin_roll:
+            rhs[3] -= self.n.fin_roll * abs(nu_r[3]) * nu_r[3]
         if self.coriolis != "none" and self.coriolis != "naive":
             rhs -= self.c_a(nu_r) @ nu_r
         omega = nu[3:]
