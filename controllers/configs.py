@@ -81,7 +81,7 @@ class SplitZOHConfig(ControllerConfig):
         None,
         "held DOFs, comma-separated from X,Y,Z,phi,theta,psi, or 'all' (default the vehicle's)",
     )
-    # ---- end issue 11 ----
+    # ---- end of the vehicle-derived defaults ----
     design: str = option("exact", "design model", choices=DESIGNS)
     phase: str = option("centered", "azimuth phase at the sample instants", choices=PHASES)
     sweep_amplitude: float | None = option(
@@ -127,7 +127,7 @@ class DPAllocationConfig(ControllerConfig):
     Q: tuple[float, ...] | None = option(
         None, "vessel state weight diagonal (default Bryson)", cli=False
     )
-    dofs: str | None = option(  # issue 11
+    dofs: str | None = option(
         None,
         "held DOFs, comma-separated from X,Y,Z,phi,theta,psi, or 'all' (default the vehicle's)",
     )

@@ -274,7 +274,7 @@ class Controller(ABC):
         self.vehicle = config.spec()
         self.steady_unit_rates: Mapping[str, float] = {}
         #: Each unit's angle at the run's first sample instant in the controller's steady
-        #: cycle (rad; issue 12): the runner starts the units there unless the scenario
+        #: cycle (rad): the runner starts the units there unless the scenario
         #: forces an angle. Empty: no preference (the units start at 0).
         self.steady_unit_angles: Mapping[str, float] = {}
         #: The DOFs this design holds (the runner scores these): the vehicle's by default; a

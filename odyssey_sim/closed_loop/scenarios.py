@@ -490,7 +490,7 @@ _SCENARIO_LIST = (
         duration_s=60.0,
         initial_pose=STATION_KEEPING_POSE,
     ),
-    # issue 11: the surface DP vessel's horizontal start (module docstring)
+    # the surface DP vessel's horizontal start (module docstring)
     Scenario(
         "surface-dp",
         "surface DP: X0 = 0.5 m, Y0 = 0.3 m, psi0 = 10 deg, at rest, [G] current "

@@ -69,7 +69,7 @@ class Trajectory:
     azimuth: np.ndarray
     subinterval: np.ndarray
     meta: dict[str, object] = field(default_factory=dict)
-    # ---- estimator output (issue 12; empty for the truth estimator) ----
+    # ---- estimator output (empty for the truth estimator) ----
     #: Filter instants (K,) s; estimate (K, 6) paper state; its std (K, 6) from the covariance
     #: diagonal; innovation (K, 7) per channel component (names
     #: :data:`odyssey_sim.closed_loop.estimation.INNOVATION_NAMES`, NaN where none delivered).

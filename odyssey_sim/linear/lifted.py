@@ -461,7 +461,7 @@ def unstabilisable_dof(
     return lam, model.dofs[int(np.argmax(weight))]
 
 
-# ---- issue 11: a design's held DOFs from an option ------------------------------------------
+# ---- a design's held DOFs from an option ------------------------------------------
 #: Every DOF a design may hold, in the 6-DOF pose order ``eta = [X, Y, Z, phi, theta, psi]``.
 ALL_DOFS: tuple[str, ...] = ("X", "Y", "Z", "phi", "theta", "psi")
 
@@ -486,7 +486,7 @@ def held_dofs_option(value: str | Sequence[str] | None, default: Sequence[str]) 
     return tuple(d for d in ALL_DOFS if d in names)
 
 
-# ---- end issue 11 ---------------------------------------------------------------------------
+# ---- end of the held DOFs from an option ----------------------------------------------------
 
 
 def held_model(vehicle: VehicleSpec | str, dofs: Sequence[str] | None = None) -> HeldModel:

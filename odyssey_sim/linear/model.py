@@ -166,7 +166,7 @@ def transmission_zeros(model: LinearModel) -> np.ndarray:
     return np.sort_complex(eig[np.isfinite(eig)])
 
 
-# ---- any held DOFs, any actuator layout (issue 11: several units, surface vessels) ----------
+# ---- any held DOFs, any actuator layout (several units, surface vessels) ----------
 #: Generalized force names of the DOFs (:data:`~odyssey_sim.vehicles.spec.DOF_NAMES` order).
 FORCE_NAMES: dict[str, str] = {"X": "X", "Y": "Y", "Z": "Z", "phi": "K", "theta": "M", "psi": "N"}
 

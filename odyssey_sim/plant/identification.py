@@ -81,7 +81,7 @@ def max_relative_difference(reference: np.ndarray, other: np.ndarray, floor: flo
     return float(np.max(np.abs(other - reference) / denom))
 
 
-# ---- any held DOFs, thrusters as inputs (issue 11) ------------------------------------------
+# ---- any held DOFs, thrusters as inputs ------------------------------------------
 def dof_derivative(
     sim: Simulator,
     dofs: Sequence[str],

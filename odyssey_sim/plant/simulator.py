@@ -284,7 +284,7 @@ class Simulator:
         ``eta = [X, Y, Z, phi, theta, psi]`` (m, rad; ZYX Euler angles, Fossen eq. 2.18) and
         body velocity ``nu = [u, v, w, p, q, r]`` (m/s, rad/s); either may be left out (zero).
         """
-        # ---- 6-DOF pose/velocity (issue 11) ----
+        # ---- 6-DOF pose/velocity ----
         six_dof = pose is not None or velocity is not None
         if six_dof:
             if state is not None:

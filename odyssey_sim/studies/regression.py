@@ -150,7 +150,7 @@ FLOORS: dict[str, float] = {
     "final_error.X": 1e-4,
     "final_error.Z": 1e-4,
     "final_error.theta": math.radians(0.1) / 100.0,
-    # issue 11: RMS holding error over the last half, as final_error
+    # RMS holding error over the last half, as final_error
     "holding_rms": 1e-4,
     "holding_rms.theta": math.radians(0.1) / 100.0,
     # the settling dwell is a fraction of the duration: as duration_s
@@ -182,12 +182,12 @@ class Case:
     seed: int = 0
     duration_s: float = 30.0
     description: str = ""
-    #: What the controller sees (issue 12): ``"truth"`` or ``"kalman"``.
+    #: What the controller sees: ``"truth"`` or ``"kalman"``.
     estimator: str = "truth"
 
     def spec(self) -> dict[str, Any]:
         """The JSON ``case`` object (``estimator`` only when it is not the truth, so the
-        files of the cases before issue 12 are unchanged)."""
+        files of the cases without an estimator keep their earlier form)."""
         out: dict[str, Any] = {
             "name": self.name,
             "controller": self.controller,
@@ -208,7 +208,7 @@ def _case(name: str, controller: str, description: str, **kw: Any) -> Case:
     return Case(name, controller, options, description=description, **kw)
 
 
-#: The case matrix (issue 6): the three controllers at Δt = 1.0 s on the default scenario,
+#: The case matrix: the three controllers at Δt = 1.0 s on the default scenario,
 #: the two thruster controllers at 1.1 s, split-ZOH without the thrust-change penalty, in a
 #: current, and with sensor noise.
 CASES: tuple[Case, ...] = (
@@ -258,7 +258,7 @@ CASES: tuple[Case, ...] = (
         scenario="noisy",
         seed=0,
     ),
-    # ---- issue 11: k azimuth units and the DP separation (each vehicle's default case) ----
+    # ---- k azimuth units and the DP separation (each vehicle's default case) ----
     _case(
         "split-zoh-twin",
         "split-zoh",
@@ -277,7 +277,7 @@ CASES: tuple[Case, ...] = (
         "vessel LQR + constrained QP allocation on odyssey4 (one assembly)",
         options={"vehicle": "odyssey4"},
     ),
-    # ---- issue 12: the thrust lag in the design, and the Kalman filter in the loop ----
+    # ---- the thrust lag in the design, and the Kalman filter in the loop ----
     _case(
         "split-zoh-dt1.0-lag-in-design",
         "split-zoh",
@@ -299,7 +299,7 @@ CASES: tuple[Case, ...] = (
         scenario="noisy",
         estimator="kalman",
     ),
-    # ---- issue 11: the surface DP vessel and Odyssey IV held in six DOFs ----
+    # ---- the surface DP vessel and Odyssey IV held in six DOFs ----
     _case(
         "split-zoh-csad",
         "split-zoh",
