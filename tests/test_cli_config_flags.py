@@ -1,5 +1,5 @@
 """The command line's controller flags come from the controllers' config dataclasses: one
-place per option (issue 9, "controllers as configs")."""
+place per option ("controllers as configs")."""
 
 from __future__ import annotations
 

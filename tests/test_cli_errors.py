@@ -79,7 +79,7 @@ def test_message_names_the_flag_and_range(argv, message, no_work, capsys, tmp_pa
 
 def test_a_design_unstable_on_the_exact_model_warns_in_one_line(tmp_path, capsys):
     """``--design quarter --phase start`` is unstable on the exact rotating model (spectral
-    radius 1.021): the run goes on, with one warning line naming it (issue 12, fix d)."""
+    radius 1.021): the run goes on, with one warning line naming it."""
     from odyssey_sim.cli import app as cli
 
     argv = ["run", "--design", "quarter", "--phase", "start", "--duration", "1", "--no-rrd"]

@@ -1,4 +1,4 @@
-"""CSAD closed loops on the surface-DP scenario (issue 11): both designs hold X, Y, psi."""
+"""CSAD closed loops on the surface-DP scenario: both designs hold X, Y, psi."""
 
 from __future__ import annotations
 

@@ -248,7 +248,7 @@ BAD_INPUT = [
     # was: cli.py _cmd_run: `args.rrd or DEFAULT_RRD` turns --rrd '' into the default path: exit
     # 0 and odyssey-run.rrd written instead of exit 2
     ("rrd-empty-writes-default", ["run", "--rrd", "", "--duration", "0.2"], ()),
-    # ---- issue 10: found by trying the CLI as a new user (each was a bug before) ------------
+    # ---- found by trying the CLI as a new user (each was a bug before) ------------
     # outputs: devices, FIFOs and links to devices are refused, never replaced (were replaced
     # by a regular file when run as root)
     ("metrics-dev-null", ["run", "--metrics", "/dev/null", "--no-rrd"], ()),

@@ -40,7 +40,7 @@ DESIGN_KEYS = {
     "thrust_reversals",
     "final_error",
     "diverged",
-    # added by issue 11 (keys may be added, never removed)
+    # added with the held DOFs (keys may be added, never removed)
     "holding_rms",
     # the settling dwell and the integral errors
     "settle_dwell_s",

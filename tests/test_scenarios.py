@@ -55,7 +55,7 @@ def test_registry_names_exact() -> None:
 def test_default_offset_numbers() -> None:
     sc = get_scenario("default")
     np.testing.assert_array_equal(sc.x0, [0.3, 0.3, 5 * DEG, 0.0, 0.0, 0.0])
-    # no forced angle: each unit starts on its controller's steady phase (issue 12), else 0
+    # no forced angle: each unit starts on its controller's steady phase, else 0
     assert sc.initial_assembly_angle is None
     assert sc.unit_angles({"assembly": -0.785}) == {"assembly": -0.785}
     assert sc.unit_angles() == {}

@@ -1,4 +1,4 @@
-"""Odyssey IV held in six DOFs on station-keeping (issue 11): the held-DOF option and the run."""
+"""Odyssey IV held in six DOFs on station-keeping: the held-DOF option and the run."""
 
 from __future__ import annotations
 
