@@ -534,3 +534,78 @@ def point_pose_from_mujoco(qpos: np.ndarray, r_point: np.ndarray) -> np.ndarray:
     rot = quat_rotation(y[3:7])
     r = np.asarray(r_point, float)
     return np.concatenate((y[:3] + rot @ r - r, euler_from_rotation(rot)))
+
+
+def otter_reference(params, thrust, t_end, t_eval=None):
+    """Fossen's Otter USV at CO (``vehicles/otter.py``, ``Otter.dynamics``), 6-DOF::
+
+        M nu_dot + C(nu) nu + D nu + d_N |r| r e_6 + G eta = tau + tau_cf(nu) + g_0(eta)
+
+    ``M = M_RB + M_A`` about CO, ``C = H(r_g)^T [[m S(w), 0], [0, -S(I_g w)]] H(r_g) +
+    C_A(nu)`` (Fossen's ``m2c`` of the symmetric ``M_A``), ``tau_cf`` the strip sum of
+    ``crossFlowDrag`` written out here (Hoerner's coefficient by ``np.interp``), ``g_0 = [R^T
+    f_p; r_p x R^T f_p]`` the payload's weight, ``tau = [T_1 + T_2, 0, 0, 0, 0, -l_1 T_1 -
+    l_2 T_2]`` for the held thrusts ``thrust = (T_1, T_2)`` (N, port, starboard), no current;
+    ``eta_dot = J(eta) nu``. Returns ``solve_ivp``'s solution of ``[eta_CO, nu_CO]`` (12,)."""
+    p = params
+    r_g = p.r_g()
+    m_a = p.added_mass()
+    m = p.rigid_body_mass() + m_a
+    m_inv = np.linalg.inv(m)
+    d = p.damping()
+    d_n = p.yaw_quadratic_factor * d[5, 5]
+    g = p.restoring()
+    i_g = p.inertia_cg()
+    h = np.eye(6)
+    h[:3, 3:] = skew(r_g).T
+    l1, l2 = -p.pontoon_y, p.pontoon_y
+    t1, t2 = thrust
+    tau = np.array([t1 + t2, 0.0, 0.0, 0.0, 0.0, -l1 * t1 - l2 * t2])
+    draft = p.mass / p.rho / (2 * p.pontoon_cb * p.pontoon_beam * p.length)
+    b_2t = [
+        0.0109, 0.1766, 0.3530, 0.4519, 0.4728, 0.4929, 0.4933, 0.5585, 0.6464, 0.8336,
+        0.9880, 1.3081, 1.6392, 1.8600, 2.3129, 2.6000, 3.0088, 3.4508, 3.7379, 4.0031,
+    ]  # fmt: skip
+    c_d = [
+        1.9661, 1.9657, 1.8976, 1.7872, 1.5837, 1.2786, 1.2108, 1.0836, 0.9986, 0.8796,
+        0.8284, 0.7599, 0.6914, 0.6571, 0.6307, 0.5962, 0.5868, 0.5859, 0.5599, 0.5593,
+    ]  # fmt: skip
+    cd_2d = np.interp(p.pontoon_beam / (2 * draft), b_2t, c_d)
+    dx = p.length / 20
+    strips_x = [-p.length / 2 + i * dx for i in range(21)]
+    f_p = np.array([0.0, 0.0, p.payload_mass * p.gravity])
+    r_p = np.array(p.payload_position)
+    a = 0.5 * (m_a + m_a.T)
+
+    def cross_flow(nu):
+        y_h = n_h = 0.0
+        for x in strips_x:
+            u_cf = abs(nu[1] + x * nu[5]) * (nu[1] + x * nu[5])
+            y_h -= 0.5 * 1026.0 * draft * cd_2d * u_cf * dx
+            n_h -= 0.5 * 1026.0 * draft * cd_2d * x * u_cf * dx
+        return np.array([0.0, y_h, 0.0, 0.0, 0.0, n_h])
+
+    def rhs(_t, s):
+        eta, nu = s[:6], s[6:]
+        phi, theta, psi = eta[3:]
+        rot = rzyx(phi, theta, psi)
+        c_cg = np.zeros((6, 6))
+        c_cg[:3, :3] = p.mass * skew(nu[3:])
+        c_cg[3:, 3:] = -skew(i_g @ nu[3:])
+        p1 = a[:3, :3] @ nu[:3] + a[:3, 3:] @ nu[3:]
+        p2 = a[3:, :3] @ nu[:3] + a[3:, 3:] @ nu[3:]
+        c_a = np.zeros((6, 6))
+        c_a[:3, 3:] = -skew(p1)
+        c_a[3:, :3] = -skew(p1)
+        c_a[3:, 3:] = -skew(p2)
+        f_b = rot.T @ f_p
+        g_0 = np.concatenate((f_b, np.cross(r_p, f_b)))
+        damp = d @ nu
+        damp[5] += d_n * abs(nu[5]) * nu[5]
+        force = tau - (h.T @ c_cg @ h + c_a) @ nu - damp + cross_flow(nu) - g @ eta + g_0
+        eta_dot = np.concatenate((rot @ nu[:3], tzyx(phi, theta) @ nu[3:]))
+        return np.concatenate((eta_dot, m_inv @ force))
+
+    return solve_ivp(
+        rhs, (0.0, t_end), np.zeros(12), rtol=RTOL, atol=ATOL, t_eval=t_eval, method="DOP853"
+    )

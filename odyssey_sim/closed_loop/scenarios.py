@@ -50,6 +50,11 @@ Registered scenarios (:data:`SCENARIOS`, look-up with :func:`get_scenario`)
     psi``): pose ``eta0 = [5 m, 3 m, 0, 0, 0, 10 deg]``, at rest, in a steady current
     ``(0.2, 0.1, 0) m/s`` **[G]** (a moderate tidal current, the scale of Fossen's DP
     examples), no noise, 300 s (DP loops of a 6000 t ship have periods of a minute or more).
+``otter-hold``
+    The Otter USV's start (held in ``X`` and ``psi``: two fixed stern propellers give no
+    sway force): pose ``eta0 = [1 m, 0.5 m, 0, 0, 0, 10 deg]``, at rest, in a steady current
+    ``(0.1, 0, 0) m/s`` **[G]** along ``X`` (a current with a sway part would carry it away
+    sideways, which nothing can resist), no noise, 60 s.
 ``rotating-disturbance``
     At rest on the set-point, a world-frame force at the CG turning in the vehicle's plane of
     action, so the demanded thrust direction must turn with it: magnitude 10 % of the summed
@@ -443,6 +448,9 @@ STATION_KEEPING_POSE: tuple[float, ...] = (
 SURFACE_DP_POSE: tuple[float, ...] = (0.5, 0.3, 0.0, 0.0, 0.0, math.radians(10.0))
 #: Full-scale DP start (``ship-dp``): X, Y (m), psi (rad); Z, roll, pitch at equilibrium.
 SHIP_DP_POSE: tuple[float, ...] = (5.0, 3.0, 0.0, 0.0, 0.0, math.radians(10.0))
+#: The Otter's start (``otter-hold``): X, Y (m), psi (rad); Z, roll, pitch at rest (the
+#: payload then trims it: it settles in the first seconds).
+OTTER_HOLD_POSE: tuple[float, ...] = (1.0, 0.5, 0.0, 0.0, 0.0, math.radians(10.0))
 POSE_NAMES: tuple[str, ...] = ("X", "Y", "Z", "phi", "theta", "psi")
 VELOCITY_NAMES: tuple[str, ...] = ("u", "v", "w", "p", "q", "r")
 
@@ -526,6 +534,16 @@ _SCENARIO_LIST = (
         current=(0.2, 0.1, 0.0),
         duration_s=300.0,
         initial_pose=SHIP_DP_POSE,
+    ),
+    # the Otter USV (two fixed propellers: held in X and psi, free in sway)
+    Scenario(
+        "otter-hold",
+        "Otter: X0 = 1 m, Y0 = 0.5 m (not held), psi0 = 10 deg, at rest, [G] current "
+        "(0.1, 0) m/s along X, 60 s",
+        (OTTER_HOLD_POSE[0], 0.0, 0.0, 0.0, 0.0, 0.0),
+        current=(0.1, 0.0, 0.0),
+        duration_s=60.0,
+        initial_pose=OTTER_HOLD_POSE,
     ),
 )
 

@@ -94,6 +94,8 @@ _BAD_WARNINGS = (
 MAX_FINS = 8
 #: Most world-fixed point loads a hull may have in the record.
 MAX_LOADS = 4
+#: Most cross-flow strips (Hull.cross_flow) a hull may have in the record.
+MAX_STRIPS = 64
 
 _f8, _i8 = np.float64, np.int64
 #: The vehicle's hydrodynamic coefficients, MuJoCo body frame (one record per simulator).
@@ -128,6 +130,10 @@ COEFFICIENTS = np.dtype(
         # world-fixed point loads (Hull.loads): body position (3), world force (3) per row
         ("loads", _f8, (MAX_LOADS, 6)),
         ("n_loads", _i8),
+        # strip-theory cross-flow drag (Hull.cross_flow): (x_i, k_i) per strip, line height
+        ("cross_flow", _f8, (MAX_STRIPS, 2)),
+        ("cross_flow_height", _f8),
+        ("n_strips", _i8),
     ],
     align=True,
 )
@@ -254,6 +260,12 @@ def coefficients(hydro) -> np.ndarray:
     for k, (pos, force) in enumerate(hydro.loads):
         r["loads"][k] = (*pos, *force)
     r["n_loads"] = len(hydro.loads)
+    if len(hydro.cross_flow) > MAX_STRIPS:
+        raise KernelUnavailable(f"the compiled loop takes at most {MAX_STRIPS} cross-flow strips")
+    for k, strip in enumerate(hydro.cross_flow):
+        r["cross_flow"][k] = strip
+    r["cross_flow_height"] = hydro.cross_flow_height
+    r["n_strips"] = len(hydro.cross_flow)
     return rec
 
 

@@ -26,6 +26,10 @@ Equations (Fossen 2021, eqs. 6.1, 10.3), body frame at the CG, relative velocity
   roll_drag``, the strip integral over the span). The two are superposed: exact for heave and
   pitch alone and for roll alone; the strip integral's cross terms (``w_f`` and ``p`` together)
   are left out.
+* Strip-theory cross-flow drag (``Hull.cross_flow``, Fossen's ``crossFlowDrag``): strip ``i``
+  at ``(x_i, 0, z)`` sees ``v_i = v_r + x_i r - z p`` and makes ``Y_i = -k_i |v_i| v_i``;
+  the sum acts in sway, roll (``-z Y``) and yaw (``sum x_i Y_i``)
+  (:meth:`Hydrodynamics._add_cross_flow`).
 * Buoyancy ``B`` acts upward at the centre of buoyancy (``BG`` above the CG): with gravity
   (applied by MuJoCo at the CG) it gives the restoring moment ``W BG sin(theta)``.
 * Waterplane restoring of a surface vessel (a hull with a restoring matrix ``G``, Fossen
@@ -199,6 +203,15 @@ class Hydrodynamics:
         )
         #: ``sum k_f,p`` of the fin pairs' roll drag ``K = -k |p| p`` (0 with ``damping`` off)
         self.fin_roll_drag = sum(f.roll_drag for f in hull.fins) * switches.damping
+        #: ``(x_i, k_i)`` of the cross-flow strips (MuJoCo frame; none with ``damping`` off)
+        #: and the strip line's height ``h`` (MuJoCo z up: minus the description's ``z``)
+        strips = hull.cross_flow
+        self.cross_flow: tuple[tuple[float, float], ...] = (
+            tuple(zip(strips.stations, strips.coefficients, strict=True))
+            if strips is not None and switches.damping
+            else ()
+        )
+        self.cross_flow_height = 0.0 if strips is None else -strips.z
         self.buoyancy_force = hull.buoyancy
         self.cb_mj = FLIP @ np.array(hull.center_of_buoyancy)
         #: Columns (Z, phi, theta) of ``FLIP6 G``: MuJoCo body wrench per unit of each; None
@@ -286,6 +299,8 @@ class Hydrodynamics:
             g[4] -= fin_x * f_z
         # the fins' roll drag (roll rate and moment: the same axis in both frames)
         g[3] -= self.fin_roll_drag * abs(w_body[0]) * w_body[0]
+        if self.cross_flow:
+            self._add_cross_flow(v_r, w_body, g)
         if sw.buoyancy:
             f_b = self.buoyancy_force * rot[2, :]  # R^T (0, 0, B)
             g[:3] += f_b
@@ -303,6 +318,25 @@ class Hydrodynamics:
         if self.loads:
             self._add_point_loads(rot, g)
         return g
+
+    def _add_cross_flow(self, v_r: np.ndarray, w_body: np.ndarray, g: np.ndarray) -> None:
+        """The strip-theory cross-flow drag (``Hull.cross_flow``), added to ``g``. MuJoCo body
+        frame: strip ``i`` at ``r_i = (x_i, 0, h)`` meets ``v_i = v_y + w_z x_i - w_x h`` and
+        makes ``F_y = -k_i |v_i| v_i``; the sums' moments are ``K = -h Y``, ``N = sum x_i F_y``
+        (strips summed in order, as the compiled ``cross_flow_drag``)."""
+        h = self.cross_flow_height
+        base = v_r[1] - w_body[0] * h
+        wz = w_body[2]
+        y_sum = 0.0
+        n_sum = 0.0
+        for x, k in self.cross_flow:
+            v_i = base + wz * x
+            f = -k * abs(v_i) * v_i
+            y_sum += f
+            n_sum += x * f
+        g[1] += y_sum
+        g[3] -= h * y_sum
+        g[5] += n_sum
 
     def _add_point_loads(self, rot: np.ndarray, g: np.ndarray) -> None:
         """The hull's world-fixed point loads (``Hull.loads``): ``R^T f`` at ``r``, added to

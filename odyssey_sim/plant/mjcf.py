@@ -364,6 +364,7 @@ def committed_models() -> dict[str, Path]:
         "csad": mjcf_path("csad.xml"),
         "supply": mjcf_path("supply.xml"),
         "semisub": mjcf_path("semisub.xml"),
+        "otter": mjcf_path("otter.xml"),
     }
 
 

@@ -213,6 +213,8 @@ def hydro_wrench(c, rot, qpos, qvel, ext, nu_r, g):
         g[2] += fz
         g[4] -= fin_x * fz
     g[3] -= c.fin_roll_drag * abs(wx) * wx
+    if c.n_strips:
+        cross_flow_drag(c, vr, wx, wz, g)
     if c.buoyancy_on:
         b = c.buoyancy
         bx, by, bz = c.center_of_buoyancy[0], c.center_of_buoyancy[1], c.center_of_buoyancy[2]
@@ -238,6 +240,27 @@ def hydro_wrench(c, rot, qpos, qvel, ext, nu_r, g):
         low_speed_terms(c, rot, qvel, ur, vr, wr, g)
     if c.n_loads:
         point_loads(c, rot, g)
+
+
+@numba.njit(**_JIT)
+def cross_flow_drag(c, vr, wx, wz, g):
+    """:meth:`Hydrodynamics._add_cross_flow`: the strip-theory cross-flow drag, added to ``g``
+    (rows of ``c.cross_flow``: station, coefficient; strips summed in order)."""
+    strips = c.cross_flow
+    h = c.cross_flow_height
+    base = vr - wx * h
+    y_sum = 0.0
+    n_sum = 0.0
+    for i in range(c.n_strips):
+        x = strips[i, 0]
+        k = strips[i, 1]
+        vi = base + wz * x
+        f = -k * abs(vi) * vi
+        y_sum += f
+        n_sum += x * f
+    g[1] += y_sum
+    g[3] -= h * y_sum
+    g[5] += n_sum
 
 
 @numba.njit(**_JIT)

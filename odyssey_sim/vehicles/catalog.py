@@ -19,6 +19,7 @@ from dataclasses import dataclass
 from odyssey_sim.errors import InputError
 from odyssey_sim.vehicles.csad import DEFAULT_CSAD_PARAMS, csad
 from odyssey_sim.vehicles.odyssey4 import odyssey4, odyssey4_twin
+from odyssey_sim.vehicles.otter import DEFAULT_OTTER_PARAMS, otter
 from odyssey_sim.vehicles.params import DEFAULT_PARAMS
 from odyssey_sim.vehicles.semisub import DEFAULT_SEMISUB_PARAMS, semisub
 from odyssey_sim.vehicles.spec import VehicleSpec
@@ -42,6 +43,7 @@ _REGISTRY: dict[str, Registration] = {
     # Fossen's models (Python Vehicle Simulator data): docs/vehicles.md
     "supply": Registration(supply, DEFAULT_SUPPLY_PARAMS),  # type: ignore[arg-type]
     "semisub": Registration(semisub, DEFAULT_SEMISUB_PARAMS),  # type: ignore[arg-type]
+    "otter": Registration(otter, DEFAULT_OTTER_PARAMS),  # type: ignore[arg-type]
 }
 _CACHE: dict[str, VehicleSpec] = {}
 #: Vehicles built by a user's ``module:function``, by that reference and by the spec's name.

@@ -302,6 +302,42 @@ class PointLoad:
 
 
 @dataclass(frozen=True)
+class CrossFlowStrips:
+    """Strip-theory cross-flow drag on the hull (Fossen's ``crossFlowDrag``): a sum over
+    strips at body stations ``x_i`` (m, from the CG) on a line at height ``z`` (m, from the
+    CG, body frame, ``z`` down) with coefficients ``k_i`` (N s^2/m^2, e.g. ``1/2 rho T C_D
+    dx``).
+
+    Each strip meets the local sway velocity ``v_i = v_r + x_i r - z p`` (``(nu_r + w x r_i)_y``
+    at ``r_i = (x_i, 0, z)``) and makes the sway force ``Y_i = -k_i |v_i| v_i`` at ``r_i``: its
+    moments about the CG are ``K_i = -z Y_i`` and ``N_i = x_i Y_i``. The strips are the
+    quadrature of the integral over the hull length: the points and weights are the
+    description's (Fossen's are ``n + 1`` equal strips of ``L/n`` from ``-L/2`` to ``L/2``).
+    """
+
+    stations: tuple[float, ...]
+    coefficients: tuple[float, ...]
+    z: float = 0.0
+
+    def __post_init__(self) -> None:
+        stations = tuple(float(c) for c in self.stations)
+        coefficients = tuple(float(c) for c in self.coefficients)
+        if not stations or len(stations) != len(coefficients):
+            raise InputError(
+                f"cross_flow needs one coefficient per station, got {len(stations)} stations "
+                f"and {len(coefficients)} coefficients",
+                "hull.cross_flow",
+            )
+        finite_vector(stations, "cross_flow.stations", len(stations))
+        for k in coefficients:
+            positive_number(k, "cross_flow.coefficients", allow_zero=True)
+        real_number(self.z, "cross_flow.z")
+        object.__setattr__(self, "stations", stations)
+        object.__setattr__(self, "coefficients", coefficients)
+        object.__setattr__(self, "z", float(self.z))
+
+
+@dataclass(frozen=True)
 class FinPair:
     """A horizontal fin pair at ``x`` (m) of planform ``area`` S (m^2, both fins).
 
@@ -356,6 +392,8 @@ class Hull:
       CG). ``restoring_matrix()`` is its exact linearization about the CG, ``H^T G H``.
     * ``loads``: world-fixed forces at body points (:class:`PointLoad`), e.g. a payload's
       weight that the published model adds on top of its restoring matrix.
+    * ``cross_flow``: strip-theory cross-flow drag in sway and yaw (:class:`CrossFlowStrips`,
+      Fossen's ``crossFlowDrag``), on top of ``D_L`` and ``d`` (off with the damping).
 
     Damping: the plant applies ``D_L nu_r + diag(d)|nu_r|nu_r`` (and the fins' drag), so
     ``D_L`` is the physical linear part only (skin friction, radiation) — the derivative at
@@ -403,9 +441,12 @@ class Hull:
     coriolis: bool = True
     restoring_point: Vector3 = (0.0, 0.0, 0.0)
     loads: tuple[PointLoad, ...] = ()
+    cross_flow: CrossFlowStrips | None = None
 
     def __post_init__(self) -> None:
         positive_number(self.mass, "hull.mass")
+        if self.cross_flow is not None and not isinstance(self.cross_flow, CrossFlowStrips):
+            raise InputError("hull.cross_flow must be a CrossFlowStrips", "hull.cross_flow")
         object.__setattr__(self, "loads", tuple(self.loads))
         if not all(isinstance(x, PointLoad) for x in self.loads):
             raise InputError("hull.loads must be PointLoad entries", "hull.loads")
