@@ -344,6 +344,16 @@ CASES: tuple[Case, ...] = (
         scenario="ship-dp",
         duration_s=300.0,
     ),
+    # ---- Fossen's Otter USV: two fixed propellers, held in X and psi (docs/vehicles.md) ----
+    _case(
+        "dp-allocation-otter",
+        "dp-allocation",
+        "vessel LQR + constrained QP allocation on Fossen's Otter USV (differential thrust; "
+        "X and psi, free in sway), otter-hold scenario",
+        options={"vehicle": "otter"},
+        scenario="otter-hold",
+        duration_s=60.0,
+    ),
 )
 
 _CASES_BY_NAME = {c.name: c for c in CASES}
