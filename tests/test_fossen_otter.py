@@ -160,3 +160,78 @@ def test_the_otter_terms_have_teeth(changes):
     """Without the cross-flow drag, the payload or G at CO the plant leaves the published
     response by far more than the 1 % tolerance."""
     assert otter_open_loop_errors(_otter_with(**changes)).max() > 0.05
+
+
+# ---- every command works with it: linearize, view, recording, env, check ----------------------
+def test_linearize_identified_equals_analytic():
+    """The finite-difference linearization of the plant (the cross-flow and yaw drag are
+    quadratic: no slope at rest) equals the analytic model of the held DOFs."""
+    from odyssey_sim.linear.model import dof_linear_model
+    from odyssey_sim.plant.identification import linearize_mujoco_dofs, max_relative_difference
+
+    analytic = dof_linear_model("otter", damping="plant")
+    identified = linearize_mujoco_dofs("otter")
+    assert max_relative_difference(identified.A, analytic.A) < 1e-5
+
+
+@pytest.mark.slow
+def test_default_controller_holds_x_and_psi_in_the_default_scenario():
+    """dp-allocation with the two fixed propellers: X and psi settle (sway is free)."""
+    from odyssey_sim.closed_loop.runner import run_closed_loop
+    from odyssey_sim.registry import make_controller
+
+    v = get_vehicle("otter")
+    assert v.held_dofs == ("X", "psi") and v.default_scenario == "otter-hold"
+    m = run_closed_loop(make_controller("dp-allocation", vehicle="otter"), "otter-hold").metrics
+    assert not m["diverged"]
+    assert abs(m["final_error"]["X"]) < 0.05 and abs(m["final_error"]["psi"]) < 0.01
+    assert m["peak_thrust_N"] <= 2 * OP.max_thrust() + 1e-9
+
+
+@pytest.mark.slow
+def test_view_loop_and_recording_scene(tmp_path):
+    from rerun.chunk import RrdReader
+    from test_fossen_vehicles import _FakeViewer
+
+    from odyssey_sim.closed_loop.runner import run_closed_loop
+    from odyssey_sim.io.recording.writer import save_recording
+    from odyssey_sim.registry import make_controller
+    from odyssey_sim.viewer import live
+
+    def ctrl():
+        return make_controller("dp-allocation", vehicle="otter")
+
+    res = live.view(
+        ctrl(),
+        speed=live.MAX_SPEED,
+        duration=1.0,
+        launch=lambda m, d, **kw: _FakeViewer(m, d, **kw),
+    )
+    result = run_closed_loop(ctrl(), "otter-hold", duration=2.0)
+    ref = run_closed_loop(ctrl(), "otter-hold", duration=1.0)
+    np.testing.assert_array_equal(res.qpos[0:3], ref.trajectory.pos_mj[-1])
+    path = save_recording(result.trajectory, tmp_path / "run.rrd", model=result.model)
+    entities = {ch.entity_path for ch in RrdReader(path).store().stream().to_chunks()}
+    assert "/world/hull/geom/hull" in entities
+    for name in ("left", "right"):
+        assert f"/world/hull/thrust/{name}" in entities
+
+
+def test_gymnasium_env_runs_the_otter():
+    import gymnasium as gym
+
+    from odyssey_sim import envs
+
+    env = gym.make(envs.env_id("otter"), duration=2.0, control_period=0.5)
+    env.reset(seed=0)
+    assert env.unwrapped.scenario.name == "otter-hold"
+    obs, reward, terminated, _, _ = env.step(np.zeros(env.action_space.shape))
+    assert np.all(np.isfinite(obs)) and np.isfinite(reward) and not terminated
+
+
+def test_check_case_exists():
+    from odyssey_sim.resources import baseline_dir
+    from odyssey_sim.studies.regression import CASES
+
+    assert "dp-allocation-otter" in {c.name for c in CASES}
+    assert (baseline_dir() / "dp-allocation-otter.json").is_file()
