@@ -30,9 +30,12 @@ MAX_RECORD_HZ = 1e6
 PROGRESS_MIN_STEPS = 500_000
 
 METRICS_HELP = (
-    "Metrics table columns: Ts_X, Ts_Z, Ts_theta = settling time (s) of each held DOF into "
-    "its band (null/never if it does not settle), overshoot, peak thrust (N), thrust effort "
-    "(N s), azimuth travel (rad), thrust reversals, final error, diverged."
+    "Metrics table columns: Ts_<dof> = settling time (s) of each held DOF into its band (2 % "
+    "of the initial offset, at least 1 cm or 0.1 deg), counted only if it then stays inside "
+    "for the dwell, the last 10 % of the run (never/null otherwise); OS_<dof> overshoot; "
+    "IAE_<dof> integral of |error| (m s or rad s); peak thrust (N), thrust effort (N s), "
+    "azimuth travel (rad), thrust reversals, diverged, ok. The --metrics JSON adds "
+    "settle_dwell_s, ise, final_error and holding_rms."
 )
 
 
