@@ -45,6 +45,7 @@ def test_registry_names_exact() -> None:
         "surface-dp-noisy",
         "rotating-disturbance",
         "ship-dp",
+        "otter-hold",
     ]
     assert list(SCENARIOS) == list_scenarios()
     for name, sc in SCENARIOS.items():

@@ -50,6 +50,7 @@ import numpy as np
 from odyssey_sim.vehicles.spec import (
     CrossFlowStrips,
     Hull,
+    IdealWrench,
     PointLoad,
     Thruster,
     VehicleSpec,
@@ -279,10 +280,18 @@ def otter(params: OtterParams = DEFAULT_OTTER_PARAMS) -> VehicleSpec:
         )
         for name, y in (("left", -params.pontoon_y), ("right", params.pontoon_y))
     )
+    limit = params.max_thrust()
+    ideal = IdealWrench(
+        point=from_reference_point((0.0, 0.0, 0.0), r_g),  # at CO, where the source's tau acts
+        force_limit=2 * limit,  # [F] both propellers ahead
+        moment_limit=2 * limit * params.pontoon_y,  # [F] the propellers as a couple
+        time_constant=params.thrust_time_constant,
+    )
     return VehicleSpec(
         name="otter",
         hull=otter_hull(params),
         fixed_thrusters=propellers,
+        ideal_wrench=ideal,
         held_dofs=("X", "psi"),
         default_scenario="otter-hold",
         description="Maritime Robotics' Otter USV, L = 2 m, 80 kg with payload: Fossen's 6-DOF "
