@@ -536,7 +536,7 @@ def point_pose_from_mujoco(qpos: np.ndarray, r_point: np.ndarray) -> np.ndarray:
     return np.concatenate((y[:3] + rot @ r - r, euler_from_rotation(rot)))
 
 
-def otter_reference(params, thrust, t_end, t_eval=None):
+def otter_reference(params, thrust, t_end, current=(0.0, 0.0), t_eval=None):
     """Fossen's Otter USV at CO (``vehicles/otter.py``, ``Otter.dynamics``), 6-DOF::
 
         M nu_dot + C(nu) nu + D nu + d_N |r| r e_6 + G eta = tau + tau_cf(nu) + g_0(eta)
@@ -545,8 +545,11 @@ def otter_reference(params, thrust, t_end, t_eval=None):
     C_A(nu)`` (Fossen's ``m2c`` of the symmetric ``M_A``), ``tau_cf`` the strip sum of
     ``crossFlowDrag`` written out here (Hoerner's coefficient by ``np.interp``), ``g_0 = [R^T
     f_p; r_p x R^T f_p]`` the payload's weight, ``tau = [T_1 + T_2, 0, 0, 0, 0, -l_1 T_1 -
-    l_2 T_2]`` for the held thrusts ``thrust = (T_1, T_2)`` (N, port, starboard), no current;
-    ``eta_dot = J(eta) nu``. Returns ``solve_ivp``'s solution of ``[eta_CO, nu_CO]`` (12,)."""
+    l_2 T_2]`` for the held thrusts ``thrust = (T_1, T_2)`` (N, port, starboard);
+    ``eta_dot = J(eta) nu``. In a constant current ``current`` (NED X, Y, m/s) the source's
+    form: every term of ``nu_r = nu - [R^T v_c; 0]`` (``C_RB`` depends on ``w`` only) and
+    ``nu_dot = nu_r_dot + [-w x R^T v_c; 0]`` (the source's ``Dnu_c``, here with the full
+    rotation). Returns ``solve_ivp``'s solution of ``[eta_CO, nu_CO]`` (12,)."""
     p = params
     r_g = p.r_g()
     m_a = p.added_mass()
@@ -576,6 +579,7 @@ def otter_reference(params, thrust, t_end, t_eval=None):
     f_p = np.array([0.0, 0.0, p.payload_mass * p.gravity])
     r_p = np.array(p.payload_position)
     a = 0.5 * (m_a + m_a.T)
+    v_c = np.array([current[0], current[1], 0.0])
 
     def cross_flow(nu):
         y_h = n_h = 0.0
@@ -586,9 +590,11 @@ def otter_reference(params, thrust, t_end, t_eval=None):
         return np.array([0.0, y_h, 0.0, 0.0, 0.0, n_h])
 
     def rhs(_t, s):
-        eta, nu = s[:6], s[6:]
+        eta, nu_abs = s[:6], s[6:]
         phi, theta, psi = eta[3:]
         rot = rzyx(phi, theta, psi)
+        v_cb = rot.T @ v_c
+        nu = nu_abs - np.concatenate((v_cb, np.zeros(3)))  # relative
         c_cg = np.zeros((6, 6))
         c_cg[:3, :3] = p.mass * skew(nu[3:])
         c_cg[3:, 3:] = -skew(i_g @ nu[3:])
@@ -603,8 +609,9 @@ def otter_reference(params, thrust, t_end, t_eval=None):
         damp = d @ nu
         damp[5] += d_n * abs(nu[5]) * nu[5]
         force = tau - (h.T @ c_cg @ h + c_a) @ nu - damp + cross_flow(nu) - g @ eta + g_0
-        eta_dot = np.concatenate((rot @ nu[:3], tzyx(phi, theta) @ nu[3:]))
-        return np.concatenate((eta_dot, m_inv @ force))
+        eta_dot = np.concatenate((rot @ nu_abs[:3], tzyx(phi, theta) @ nu_abs[3:]))
+        dnu_c = np.concatenate((-np.cross(nu_abs[3:], v_cb), np.zeros(3)))
+        return np.concatenate((eta_dot, m_inv @ force + dnu_c))
 
     return solve_ivp(
         rhs, (0.0, t_end), np.zeros(12), rtol=RTOL, atol=ATOL, t_eval=t_eval, method="DOP853"

@@ -126,11 +126,11 @@ def test_coefficient_record_of_a_hull_without_strips_has_none():
 
 
 # ---- open loop against the published equations ------------------------------------------------
-def otter_open_loop_errors(vehicle="otter"):
+def otter_open_loop_errors(vehicle="otter", current=(0.0, 0.0)):
     """Per second and DOF of CO's pose: |plant - reference| over the DOF's largest |reference|
     in 60 s (yaw unwrapped)."""
-    ref = otter_reference(OP, THRUST, 60.0, t_eval=TIMES).y[:6].T
-    sim = Simulator(vehicle, thrust_lag=False)
+    ref = otter_reference(OP, THRUST, 60.0, current=current, t_eval=TIMES).y[:6].T
+    sim = Simulator(vehicle, thrust_lag=False, current=(*current, 0.0))
     fixed = dict(zip(("left", "right"), THRUST, strict=True))
     sim.apply_command(PlantCommand(units={}, fixed=fixed))
     out, t = [], 0.0
@@ -144,10 +144,11 @@ def otter_open_loop_errors(vehicle="otter"):
 
 
 @pytest.mark.slow
-def test_otter_open_loop_reproduces_the_published_model():
-    """A held 80/40 N thrust (a starboard turn, two circles in 60 s): all six DOFs of CO
-    within 1 % of their 60 s range at every second (Euler at 2 ms gives ~1e-3)."""
-    err = otter_open_loop_errors()
+@pytest.mark.parametrize("current", [(0.0, 0.0), (0.3, -0.2)])
+def test_otter_open_loop_reproduces_the_published_model(current):
+    """A held 80/40 N thrust (a starboard turn, two circles in 60 s), also in a current: all
+    six DOFs of CO within 1 % of their 60 s range at every second (Euler at 2 ms: ~1e-3)."""
+    err = otter_open_loop_errors(current=current)
     assert err.max() < 1e-2, err.max(axis=0)
     assert err[9].max() < 1e-3, err[9]
 
