@@ -51,7 +51,14 @@ def test_the_catalog_vehicles_reach_the_dofs_the_table_assumes():
     assert reachable_dofs("odyssey4") == DOF_NAMES
     assert reachable_dofs("odyssey4-twin") == DOF_NAMES
     assert reachable_dofs("csad") == ("X", "Y", "phi", "theta", "psi")  # no heave thrust
-    assert len(SUBSETS) == 63 + 63 + 31
+    assert len(SUBSETS) == sum(2 ** len(reachable_dofs(v)) - 1 for v in vehicle_names())
+    assert sum(1 for v, _ in SUBSETS if v in ("odyssey4", "odyssey4-twin", "csad")) == 63 + 63 + 31
+
+
+def _unitless(vehicle: str) -> bool:
+    """A vehicle with fixed thrusters only (Fossen's supply vessel, semi-submersible, Otter):
+    split-ZOH's levels ride on a turning unit, so it refuses such a vehicle in one line."""
+    return not get_vehicle(vehicle).azimuth_units
 
 
 def _split_zoh_radius(c: SplitZOH) -> float:
@@ -61,6 +68,11 @@ def _split_zoh_radius(c: SplitZOH) -> float:
 
 @pytest.mark.parametrize("vehicle, dofs", SUBSETS)
 def test_split_zoh_designs_or_refuses_every_held_set(vehicle, dofs):
+    if _unitless(vehicle):
+        with pytest.raises(InputError, match="needs an azimuth unit") as info:
+            make_controller("split-zoh", vehicle=vehicle, dofs=dofs)
+        assert "\n" not in str(info.value)
+        return
     if (vehicle, dofs) in REFUSED:
         with pytest.raises(InputError, match=f"^dofs {dofs}: no actuator") as info:
             make_controller("split-zoh", vehicle=vehicle, dofs=dofs)
