@@ -39,15 +39,15 @@
       <site name="cg" pos="0 0 0" size="0.02"/>
       <site name="cb" pos="0 0 0" size="0.02" rgba="0 0.4 1 1"/>
       <site name="imu" pos="0 0 0" size="0.02"/>
-      <site name="left" pos="-1.153125 0.395 -0.246875" size="0.03"/>
-      <site name="right" pos="-1.153125 -0.395 -0.246875" size="0.03"/>
+      <site name="propeller_port" pos="-1.153125 0.395 -0.246875" size="0.03"/>
+      <site name="propeller_starboard" pos="-1.153125 -0.395 -0.246875" size="0.03"/>
     </body>
   </worldbody>
 
   <actuator>
-    <general name="left" class="thruster" site="left" gear="1 0 0 0 0 0"
+    <general name="propeller_port" class="thruster" site="propeller_port" gear="1 0 0 0 0 0"
              ctrlrange="-119.682 119.682" dyntype="filterexact" dynprm="0.1585038502" actearly="true"/>
-    <general name="right" class="thruster" site="right" gear="1 0 0 0 0 0"
+    <general name="propeller_starboard" class="thruster" site="propeller_starboard" gear="1 0 0 0 0 0"
              ctrlrange="-119.682 119.682" dyntype="filterexact" dynprm="0.1585038502" actearly="true"/>
   </actuator>
 
@@ -56,8 +56,8 @@
     <framequat name="hull_quat" objtype="site" objname="cg"/>
     <velocimeter name="hull_vel" site="imu"/>
     <gyro name="hull_gyro" site="imu"/>
-    <actuatorfrc name="left_force" actuator="left"/>
-    <actuatorfrc name="right_force" actuator="right"/>
+    <actuatorfrc name="propeller_port_force" actuator="propeller_port"/>
+    <actuatorfrc name="propeller_starboard_force" actuator="propeller_starboard"/>
     <!-- navigation suite: depth, IMU (attitude, rate), DVL, USBL; all at the CG -->
     <framepos name="nav_depth" objtype="site" objname="cg"/>
     <framequat name="nav_attitude" objtype="site" objname="cg"/>

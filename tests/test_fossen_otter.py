@@ -109,7 +109,9 @@ def test_compiled_loop_is_bitwise_the_numpy_reference_with_cross_flow():
     assert sims[0].compiled and not sims[1].compiled
     for sim in sims:
         sim.reset(pose=(1.0, -2.0, 0.05, 0.05, -0.02, 0.4), velocity=(1.0, 0.4, 0, 0.1, 0, 0.3))
-        sim.apply_command(PlantCommand(units={}, fixed={"left": 90.0, "right": -30.0}))
+        sim.apply_command(
+            PlantCommand(units={}, fixed={"propeller_port": 90.0, "propeller_starboard": -30.0})
+        )
         sim.step(1500)
     np.testing.assert_array_equal(sims[0].data.qpos, sims[1].data.qpos)
     np.testing.assert_array_equal(sims[0].data.qvel, sims[1].data.qvel)
@@ -131,7 +133,7 @@ def otter_open_loop_errors(vehicle="otter", current=(0.0, 0.0)):
     in 60 s (yaw unwrapped)."""
     ref = otter_reference(OP, THRUST, 60.0, current=current, t_eval=TIMES).y[:6].T
     sim = Simulator(vehicle, thrust_lag=False, current=(*current, 0.0))
-    fixed = dict(zip(("left", "right"), THRUST, strict=True))
+    fixed = dict(zip(("propeller_port", "propeller_starboard"), THRUST, strict=True))
     sim.apply_command(PlantCommand(units={}, fixed=fixed))
     out, t = [], 0.0
     for t_end in TIMES:
@@ -214,7 +216,7 @@ def test_view_loop_and_recording_scene(tmp_path):
     path = save_recording(result.trajectory, tmp_path / "run.rrd", model=result.model)
     entities = {ch.entity_path for ch in RrdReader(path).store().stream().to_chunks()}
     assert "/world/hull/geom/hull" in entities
-    for name in ("left", "right"):
+    for name in ("propeller_port", "propeller_starboard"):
         assert f"/world/hull/thrust/{name}" in entities
 
 

@@ -267,7 +267,7 @@ def otter_hull(params: OtterParams = DEFAULT_OTTER_PARAMS) -> Hull:
 
 
 def otter(params: OtterParams = DEFAULT_OTTER_PARAMS) -> VehicleSpec:
-    """The Otter USV: two fixed propellers (port ``left``, starboard ``right``) at CO's
+    """The Otter USV: two fixed propellers (``propeller_port``, ``propeller_starboard``) at CO's
     height, thrust along ``x``; held in ``X`` and ``psi`` (underactuated in sway)."""
     r_g = params.r_g()
     propellers = tuple(
@@ -278,7 +278,10 @@ def otter(params: OtterParams = DEFAULT_OTTER_PARAMS) -> VehicleSpec:
             max_thrust=params.max_thrust(),
             time_constant=params.thrust_time_constant,
         )
-        for name, y in (("left", -params.pontoon_y), ("right", params.pontoon_y))
+        for name, y in (
+            ("propeller_port", -params.pontoon_y),
+            ("propeller_starboard", params.pontoon_y),
+        )
     )
     limit = params.max_thrust()
     ideal = IdealWrench(
