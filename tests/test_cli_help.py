@@ -108,7 +108,8 @@ def test_run_help_lists_names_and_defaults(capsys):
         "(default: 0.002)",
         "(default: 1)",
         "default odyssey-run.rrd",
-        "Ts_X",
+        "Ts_<dof>",
+        "the last 10 % of the run",  # the settling dwell
     ):
         assert default in text, default
 
