@@ -40,8 +40,8 @@ from typing import Any
 import numpy as np
 
 from odyssey_sim.controllers.configs import DPAllocationConfig
-from odyssey_sim.controllers.held_state import held_state
 from odyssey_sim.errors import InputError
+from odyssey_sim.held_state import held_state
 from odyssey_sim.interfaces import (
     Controller,
     Measurement,

@@ -91,8 +91,8 @@ from numpy.typing import ArrayLike
 
 from odyssey_sim.controllers.configs import DESIGNS, FIG4_Q, PHASES, SplitZOHConfig
 from odyssey_sim.controllers.dp_allocation import bryson_q
-from odyssey_sim.controllers.held_state import held_state
 from odyssey_sim.errors import InputError
+from odyssey_sim.held_state import held_state
 from odyssey_sim.interfaces import (
     Controller,
     Measurement,
