@@ -1,4 +1,4 @@
-"""The held DOFs' state ``[q; q̇]`` a controller reads from a :class:`Measurement`.
+"""The held DOFs' state ``[q; q̇]`` a controller (or a study) reads from a :class:`Measurement`.
 
 For the paper's vertical plane ``(X, Z, theta)`` it is ``Measurement.state`` itself (with the
 scenario's sensor noise). Other DOFs (a DP vessel's ``(X, Y, psi)``) need the 6-DOF pose
