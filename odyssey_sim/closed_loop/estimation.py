@@ -38,7 +38,7 @@ from dataclasses import dataclass, field
 
 import numpy as np
 
-from odyssey_sim.closed_loop.sensors import NAV_SUITE, NavigationSensors, SensorSuite
+from odyssey_sim.closed_loop.sensors import NAV_SUITE, TIME_TOL, NavigationSensors, SensorSuite
 from odyssey_sim.errors import InputError
 from odyssey_sim.interfaces import Controller, Measurement, PlantCommand
 from odyssey_sim.linear.estimator import (
@@ -284,7 +284,7 @@ class KalmanEstimator:
         """The estimate at ``sim``'s time (after the event there)."""
         if self.filter is None:
             self._start(sim)
-        elif sim.time > self._t + 1e-9 or sim.time + 1e-9 >= self.sensors.next_due():
+        elif sim.time > self._t + TIME_TOL or sim.time + TIME_TOL >= self.sensors.next_due():
             self._event(sim)
         return Measurement(
             t=sim.time,
@@ -322,7 +322,7 @@ class KalmanEstimator:
             f.predict(F, G, self.maps.noise(w), self._levels)
         self._t = t
         self._alphas = channel_angles(sim.unit_angles(), self.keys)
-        if t + 1e-9 < self.sensors.next_due():
+        if t + TIME_TOL < self.sensors.next_due():
             f.innovation = {}
             return  # a controller call between sensor epochs: the prediction only
         reading = self.sensors.read_current(sim.model, sim.data)

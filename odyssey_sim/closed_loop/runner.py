@@ -387,10 +387,13 @@ class ClosedLoop:
             return None
         dt = self.sim.dt
         while True:
-            ahead = math.ceil((est.next_due - self.sim.time) / dt - 1e-6)
+            due = est.next_due
+            ahead = math.ceil((due - self.sim.time) / dt - 1e-3)
             if ahead > 0:
                 return self.steps + ahead
             observe(self.sim)
+            if est.next_due <= due:  # not due after all (the clock's rounding): a step later
+                return self.steps + 1
 
     def _fault_due(self) -> None:
         """Switch on the faults due at this step: tell the controller (when it is told) and
