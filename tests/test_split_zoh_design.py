@@ -41,6 +41,25 @@ SUBSETS = [
     for r in range(1, len(reachable_dofs(vehicle)) + 1)
     for sub in itertools.combinations(reachable_dofs(vehicle), r)
 ]
+#: The held sets the fast loop (``pytest -m "not slow"``) designs: one or two per vehicle, the
+#: refusals and the vehicles' own held sets among them; every other set is marked slow.
+FAST_SETS = {
+    ("odyssey4", "X,Z,theta"),
+    ("odyssey4", "phi"),
+    ("odyssey4", "X,Y,Z,phi,theta,psi"),
+    ("odyssey4-twin", "X,Z,theta"),
+    ("csad", "X,Y,psi"),
+    ("supply", "X,Y,psi"),
+}
+
+
+def _cases() -> list:
+    return [
+        pytest.param(v, d, marks=() if (v, d) in FAST_SETS else pytest.mark.slow)
+        for v, d in SUBSETS
+    ]
+
+
 #: The sets refused, measured: Odyssey IV's roll alone (neither the vectored pair, whose equal
 #: split cancels its roll moments, nor the centreline cross-body pair can roll the hull; the
 #: twin's two units sit port and starboard, so their levels do roll it).
@@ -66,7 +85,7 @@ def _split_zoh_radius(c: SplitZOH) -> float:
     return float(np.max(np.abs(np.linalg.eigvals(aug.Phi - aug.Gamma @ c.design.K))))
 
 
-@pytest.mark.parametrize("vehicle, dofs", SUBSETS)
+@pytest.mark.parametrize("vehicle, dofs", _cases())
 def test_split_zoh_designs_or_refuses_every_held_set(vehicle, dofs):
     if _unitless(vehicle):
         with pytest.raises(InputError, match="needs an azimuth unit") as info:
@@ -88,7 +107,7 @@ def test_split_zoh_designs_or_refuses_every_held_set(vehicle, dofs):
     assert c.exact_model_radius < 1.0
 
 
-@pytest.mark.parametrize("vehicle, dofs", SUBSETS)
+@pytest.mark.parametrize("vehicle, dofs", _cases())
 def test_dp_allocation_designs_or_refuses_every_held_set(vehicle, dofs):
     if (vehicle, dofs) in REFUSED:
         with pytest.raises(InputError, match=f"^dofs {dofs}: no actuator") as info:
