@@ -74,8 +74,8 @@ from odyssey_sim.closed_loop.estimation import (
 )
 from odyssey_sim.closed_loop.scenarios import Scenario, get_scenario
 from odyssey_sim.closed_loop.sensors import CHANNEL_STATES, NAV_SUITE, SensorSuite
-from odyssey_sim.controllers.held_state import held_state
 from odyssey_sim.errors import InputError
+from odyssey_sim.held_state import held_state
 from odyssey_sim.interfaces import Controller
 from odyssey_sim.linear.discretize import split_zoh, zoh
 from odyssey_sim.linear.estimator import MultiRateKalmanFilter, SubstepMaps, clone_map
