@@ -3,6 +3,7 @@ and the PNG shows the vehicle in every frame."""
 
 from __future__ import annotations
 
+import ast
 import io
 import os
 import subprocess
@@ -96,9 +97,9 @@ def test_probe_reports_a_machine_without_egl_in_one_line():
     # libglvnd finds no EGL vendor library: what a machine without Mesa's EGL looks like
     env = {**os.environ, "__EGL_VENDOR_LIBRARY_FILENAMES": "/nonexistent/vendor.json"}
     env.pop("DISPLAY", None)
-    reason = _probe_in_child(env)
-    assert reason.startswith("'offscreen rendering needs EGL (apt-get install libegl1")
-    assert "\\n" not in reason  # one line
+    reason = ast.literal_eval(_probe_in_child(env))
+    assert reason.startswith("offscreen rendering needs EGL (apt-get install libegl1")
+    assert "\n" not in reason  # one line
 
 
 def test_strip_without_egl_raises_its_own_error_and_writes_nothing(run, tmp_path, monkeypatch):
