@@ -4,6 +4,8 @@ from __future__ import annotations
 
 import json
 
+import pytest
+
 from odyssey_sim.closed_loop.runner import run_closed_loop
 from odyssey_sim.registry import make_controller
 from odyssey_sim.studies import montecarlo as mc
@@ -23,6 +25,7 @@ def _jobs(names, n, duration=2.0, seed=4):
     ]
 
 
+@pytest.mark.slow
 def test_batch_equals_one_at_a_time() -> None:
     """One design shared across a batch, compiled plant: each run is the plain single run
     (a fresh design, the Python step loop) of its own plant, controller and seed."""
@@ -48,6 +51,7 @@ def test_batches_keep_order_and_cover_all() -> None:
     assert max(len(b) for b in parts) <= mc.MAX_BATCH
 
 
+@pytest.mark.slow
 def test_parallel_batched_study_equals_serial() -> None:
     kwargs = {"duration": 2.0, "progress": False}
     serial = mc.run_monte_carlo(["split-zoh"], 5, 2, workers=1, **kwargs)

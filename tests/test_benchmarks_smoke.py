@@ -57,6 +57,7 @@ def smoke(tmp_path_factory):
     return proc.stdout, json.loads(out.read_text()), out
 
 
+@pytest.mark.slow
 def test_json_has_every_part_with_positive_numbers(smoke):
     _, results, _ = smoke
     # the peer simulator is timed only where its source is present (../shared/peer here)
@@ -70,6 +71,7 @@ def test_json_has_every_part_with_positive_numbers(smoke):
     assert results["meta"]["smoke"] is True
 
 
+@pytest.mark.slow
 def test_closed_loop_per_controller(smoke):
     _, results, _ = smoke
     speeds = results["closed_loop"]["realtime_factor"]
@@ -80,6 +82,7 @@ def test_closed_loop_per_controller(smoke):
     assert all(_positive(r["wall_s"]) and _positive(r["realtime_factor"]) for r in rows)
 
 
+@pytest.mark.slow
 def test_sweep_serial_and_parallel_agree(smoke):
     _, results, _ = smoke
     sweep = results["sweep"]
@@ -88,6 +91,7 @@ def test_sweep_serial_and_parallel_agree(smoke):
     assert sweep["speedup"] == pytest.approx(sweep["serial_wall_s"] / sweep["parallel_wall_s"])
 
 
+@pytest.mark.slow
 def test_table_names_every_part_and_json_is_strict(smoke):
     stdout, _, out = smoke
     for part in ("plant", "closed_loop", "design", "recording", "sweep"):

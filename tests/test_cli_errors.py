@@ -67,6 +67,7 @@ def no_work(monkeypatch):
         (["check", "--case", "nope"], "--case must be one of direct-lqr, "),
     ],
 )
+@pytest.mark.slow
 def test_message_names_the_flag_and_range(argv, message, no_work, capsys, tmp_path, monkeypatch):
     monkeypatch.chdir(tmp_path)
     assert cli.main([*argv, "--no-rrd"] if argv[0] == "run" else argv) == 2

@@ -40,6 +40,7 @@ def _python(code: str, **env: str) -> subprocess.CompletedProcess:
     )
 
 
+@pytest.mark.slow
 def test_help_of_every_command_imports_nothing_heavy():
     code = (
         "import sys, contextlib, io\n"
@@ -136,6 +137,7 @@ def test_every_option_with_a_default_shows_it(command):
     ],
     ids=["mujoco-gl", "mplbackend", "ascii", "c-locale"],
 )
+@pytest.mark.slow
 def test_help_and_a_command_survive_the_environment(env, tmp_path):
     for argv in (["run", "--help"], ["run", "--duration", "0.05", "--no-rrd"]):
         res = subprocess.run(
@@ -150,6 +152,7 @@ def test_help_and_a_command_survive_the_environment(env, tmp_path):
         assert b"Ts_X" in res.stdout or b"usage" in res.stdout
 
 
+@pytest.mark.slow
 def test_figures_with_a_bad_backend_refuses_cleanly(tmp_path):
     """MPLBACKEND is forced to Agg: a bad value reaches only the usual input checks."""
     res = subprocess.run(

@@ -112,6 +112,7 @@ def _prepare(folder: Path) -> set[str]:
     suppress_health_check=[HealthCheck.too_slow, HealthCheck.function_scoped_fixture],
 )
 @given(argv=_argv())
+@pytest.mark.slow
 def test_any_argument_list(patched, argv):
     old = os.getcwd()
     with tempfile.TemporaryDirectory() as tmp:

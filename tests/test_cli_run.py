@@ -25,6 +25,7 @@ from odyssey_sim.closed_loop.metrics import METRIC_KEYS
         ["--metrics", "."],
     ],
 )
+@pytest.mark.slow
 def test_bad_input_exit_2_nothing_written(argv, tmp_path, monkeypatch, capsys):
     monkeypatch.chdir(tmp_path)
     if "--rrd" not in argv:

@@ -54,6 +54,7 @@ def _drive(sim: Simulator, step, every: int) -> StepLog:
         ((0.1, 0.05, 0.0), HydroSwitches(added_mass=False, fin_lift=False), 7),
     ],
 )
+@pytest.mark.slow
 def test_same_trajectory_bitwise(current, hydro, every) -> None:
     ref = Simulator(current=current, hydro=hydro, compiled=False)
     assert not ref.compiled
@@ -73,6 +74,7 @@ def test_same_trajectory_bitwise(current, hydro, every) -> None:
     assert sim.data.time == ref.data.time
 
 
+@pytest.mark.slow
 def test_two_units_bitwise() -> None:
     """odyssey4-twin: two drives in the compiled loop, one on a rate, one on an angle ramp."""
 
@@ -97,6 +99,7 @@ def test_two_units_bitwise() -> None:
 
 @pytest.mark.parametrize("name", ["split-zoh", "direct-lqr", "nonlinear-thruster"])
 @pytest.mark.parametrize("scenario", ["default", "current"])
+@pytest.mark.slow
 def test_closed_loop_identical(name, scenario) -> None:
     """The whole closed loop on the compiled plant (direct-lqr: its law evaluated inside the
     compiled loop, no Python call per step) gives the same metrics and trajectory, to the bit."""
@@ -113,6 +116,7 @@ def _same_trajectory(a, b) -> None:
             np.testing.assert_array_equal(va, vb, err_msg=f.name)
 
 
+@pytest.mark.slow
 def test_fast_path_is_taken_and_saturates() -> None:
     """A 3 m offset saturates direct LQR's force at its limit: the compiled fast path (which
     records the commands itself) holds |u| = F_max exactly where the Python law does."""

@@ -215,6 +215,7 @@ def test_split_zoh_sequencing_delay_state_and_phase_lock():
     assert len(c.history) == 2
 
 
+@pytest.mark.slow
 def test_split_zoh_sweep_option():
     c = SplitZOH(sweep_amplitude=1.0)
     assert c.update_period == pytest.approx(0.002) and c.continuous_time  # streamed at 500 Hz

@@ -20,6 +20,7 @@ def test_default_cycle_fits_the_rate_limit() -> None:
 
 
 @pytest.mark.parametrize("name", ["split-zoh", "dp-allocation"])
+@pytest.mark.slow
 def test_csad_holds_station(name: str) -> None:
     result = run_closed_loop(make_controller(name, vehicle="csad"), "surface-dp")
     m = result.metrics

@@ -82,6 +82,7 @@ def scheduler():
 
 
 # jobs must be importable on the workers: package functions, not this test module's
+@pytest.mark.slow
 def test_map_in_order(scheduler) -> None:
     texts = [f"{k / 10:g}" for k in range(1, 21)]
     assert parallel_map(parse_cycle_range, texts, scheduler=scheduler, progress=False) == [
@@ -89,11 +90,13 @@ def test_map_in_order(scheduler) -> None:
     ]
 
 
+@pytest.mark.slow
 def test_job_error_is_the_same_error(scheduler) -> None:
     with pytest.raises(InputError, match="cycle must be"):
         parallel_map(parse_cycle_range, ["0.5", "oops"], scheduler=scheduler, progress=False)
 
 
+@pytest.mark.slow
 def test_sweep_equals_serial(scheduler) -> None:
     cycles = [0.8, 1.0, 1.2]
     serial = parallel_sweep("split-zoh", cycles, duration=2.0, workers=1, progress=False)
@@ -101,6 +104,7 @@ def test_sweep_equals_serial(scheduler) -> None:
     assert remote == serial
 
 
+@pytest.mark.slow
 def test_monte_carlo_equals_serial(scheduler) -> None:
     kwargs = {"duration": 2.0, "progress": False}
     serial = run_monte_carlo(["split-zoh", "direct-lqr"], 3, 5, workers=1, **kwargs)
@@ -108,6 +112,7 @@ def test_monte_carlo_equals_serial(scheduler) -> None:
     assert remote.to_json() == serial.to_json()
 
 
+@pytest.mark.slow
 def test_unreachable_scheduler_is_an_input_error() -> None:
     port = _free_port()  # nothing listens there
     with pytest.raises(InputError, match="scheduler"):

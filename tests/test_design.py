@@ -181,6 +181,7 @@ def random_plant(n, seed=5):
         ("split", 6, 0.7),
     ],
 )
+@pytest.mark.slow
 def test_literal_and_printed_give_same_gain_and_cost_identity(plant, n, b):
     # (a frozen-direction split with n <= 2 is not controllable in both axes: hence "random")
     Phi, G = split_plant(n) if plant == "split" else random_plant(n)

@@ -21,6 +21,7 @@ def _run(name: str, seed: int, **opts):
     ("name", "opts"),
     [("split-zoh", {}), ("nonlinear-thruster", {"cycle": 1.0}), ("direct-lqr", {})],
 )
+@pytest.mark.slow
 def test_same_seed_bitwise_identical(name, opts):
     a, b = _run(name, 7, **opts), _run(name, 7, **opts)
     for f in FIELDS:

@@ -110,6 +110,7 @@ def test_split_zoh_n1_equals_zoh(seed):
         (14, False, [1.1, 0.9]),
     ],
 )
+@pytest.mark.slow
 def test_split_zoh_matches_ode_and_printed_eq5_does_not(seed, stable, widths):
     rng = np.random.default_rng(seed)
     p = 4
@@ -153,6 +154,7 @@ def rotating_input(bc, bs, widths, alpha):
 
 
 @pytest.mark.parametrize(("seed", "stable"), [(30, True), (31, False)])
+@pytest.mark.slow
 def test_rotating_constant_rate_matches_ode_and_quadrature(seed, stable):
     rng = np.random.default_rng(seed)
     p = 4
@@ -171,6 +173,7 @@ def test_rotating_constant_rate_matches_ode_and_quadrature(seed, stable):
     assert rel_err(Gam_q, Gam) < 1e-10 and rel_err(Phi_q, Phi) < 1e-12
 
 
+@pytest.mark.slow
 def test_rotating_sweep_matches_ode():
     rng = np.random.default_rng(40)
     A = random_system(40, 3, stable=False)
@@ -205,6 +208,7 @@ def quarter_axis_gap(dt: float, n: int, at: float):
     return rel_err(G_apx, G_exact), rel_err(G_apx @ u, G_exact @ u) if n > 1 else 0.0
 
 
+@pytest.mark.slow
 def test_quarter_axis_gap_is_quantified():
     """The paper's "slight discrepancies" (§4). Per quarter the exact forcing is
     ``w sinc(π/4) e^{iπ/4}`` (in the complex (x, z) plane) against the frozen start direction

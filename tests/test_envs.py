@@ -41,6 +41,7 @@ def test_gymnasium_env_checker(env_id, action):
         check_env(env.unwrapped, skip_render_check=True)
 
 
+@pytest.mark.slow
 def test_rgb_array_render_shows_the_hull():
     env = gym.make("OdysseyHover-v0", duration=0.5, render_mode="rgb_array")
     env.reset(seed=0)
@@ -152,6 +153,7 @@ def test_paper_controllers_through_the_env_match_run(baseline, name, options):
 
 
 # ---- the task run runs: the vehicle's scenario, its full start, every held DOF -----------------
+@pytest.mark.slow
 def test_each_vehicle_id_runs_its_own_scenario_from_its_full_start():
     env = gym.make("OdysseyHover-csad-v0", control_period=0.5)
     u = env.unwrapped

@@ -85,6 +85,7 @@ def test_substep_maps_are_the_exact_solution(split_model):
     np.testing.assert_array_equal(got[pm.q - 2 :], s0[pm.q - 2 :])  # the clone is held
 
 
+@pytest.mark.slow
 def test_substep_noise_is_the_integral(split_model):
     """Q of a sub-step equals ∫ e^{As} B_n W_n B_nᵀ e^{Aᵀs} ds (quadrature) on the x block."""
     from scipy.linalg import expm
@@ -98,6 +99,7 @@ def test_substep_noise_is_the_integral(split_model):
     assert np.all(Q[6:] == 0.0) and np.all(Q[:, 6:] == 0.0)
 
 
+@pytest.mark.slow
 def test_filter_is_consistent_on_its_own_model(split_model):
     """Simulating the filter's own model at the sensor epochs (100 Hz IMU, 10 Hz depth, 5 Hz
     DVL, the USBL fix 0.3 s after its 1 Hz trigger; the disturbance redrawn every 0.25 s), the
@@ -155,6 +157,7 @@ def test_filter_is_consistent_on_its_own_model(split_model):
 
 
 @pytest.mark.parametrize("name", ["split-zoh", "direct-lqr"])
+@pytest.mark.slow
 def test_kalman_estimate_tracks_the_plant(name):
     """On the MuJoCo plant (5 s from the default offset) the estimate stays within 4 sigma of the
     truth in X, Z, theta after the first second, updated at every 100 Hz IMU sample."""
@@ -169,6 +172,7 @@ def test_kalman_estimate_tracks_the_plant(name):
     np.testing.assert_allclose(np.diff(tr.estimate_t), 0.01, atol=1e-9)
 
 
+@pytest.mark.slow
 def test_runner_records_the_estimate_and_truth_is_untouched():
     from odyssey_sim.closed_loop.runner import run_closed_loop
 

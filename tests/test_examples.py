@@ -14,6 +14,7 @@ EXAMPLES = sorted((REPO / "examples").glob("*.py"))
 
 
 @pytest.mark.parametrize("script", EXAMPLES, ids=lambda p: p.name)
+@pytest.mark.slow
 def test_example_runs_and_writes_its_recording(script, tmp_path):
     env = {**os.environ, "PYTHONPATH": str(REPO)}
     proc = subprocess.run(
@@ -25,6 +26,7 @@ def test_example_runs_and_writes_its_recording(script, tmp_path):
     assert len(written) == 1 and written[0].stat().st_size > 0
 
 
+@pytest.mark.slow
 def test_user_controller_runs_from_the_command_line(tmp_path):
     """``--controller package.module:Class`` loads a user's controller from the working
     folder (README "Using it from Python")."""

@@ -407,6 +407,7 @@ def test_many_workers_with_few_file_descriptors(tmp_path):
 
 
 @pytest.mark.parametrize("argv", [["vehicles", "--json"], ["vehicles"], ["linearize", "--json"]])
+@pytest.mark.slow
 def test_stdout_on_a_full_device(tmp_path, argv):
     with open("/dev/full", "w") as full:
         proc = _cli(argv, tmp_path, stdout=full)

@@ -76,6 +76,7 @@ class _Silent:
             c.close()
 
 
+@pytest.mark.slow
 def test_silent_service_times_out_naming_the_cause() -> None:
     server = _Silent()
     try:
@@ -87,6 +88,7 @@ def test_silent_service_times_out_naming_the_cause() -> None:
         server.close()
 
 
+@pytest.mark.slow
 def test_http_server_is_not_reported_as_out_of_memory(tmp_path) -> None:
     port = _free_port()
     http = subprocess.Popen(
@@ -114,6 +116,7 @@ def test_http_server_is_not_reported_as_out_of_memory(tmp_path) -> None:
         http.wait(10)
 
 
+@pytest.mark.slow
 def test_cli_refused_scheduler_names_the_flag(tmp_path) -> None:
     port = _free_port()  # nothing listens there
     argv = ["sweep", "--cycle", "1.0", "--duration", "2", "--metrics", "m.json"]

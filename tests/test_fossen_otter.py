@@ -103,6 +103,7 @@ def test_cross_flow_refuses_mismatched_strips():
         CrossFlowStrips((0.0,), (-1.0,))
 
 
+@pytest.mark.slow
 def test_compiled_loop_is_bitwise_the_numpy_reference_with_cross_flow():
     v = get_vehicle("otter")
     sims = [Simulator(v, current=(0.3, -0.2, 0.0), compiled=c) for c in (True, False)]

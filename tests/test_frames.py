@@ -57,6 +57,7 @@ def test_arrows_sum_to_the_logged_applied_force(run):
 
 
 @pytest.mark.requires_egl
+@pytest.mark.slow
 def test_strip_png_shows_the_vehicle_in_every_frame(run, tmp_path):
     from PIL import Image
 
@@ -93,6 +94,7 @@ def _probe_in_child(env: dict[str, str]) -> str:
     return out.stdout.strip().splitlines()[-1]
 
 
+@pytest.mark.slow
 def test_probe_reports_a_machine_without_egl_in_one_line():
     # libglvnd finds no EGL vendor library: what a machine without Mesa's EGL looks like
     env = {**os.environ, "__EGL_VENDOR_LIBRARY_FILENAMES": "/nonexistent/vendor.json"}

@@ -386,6 +386,7 @@ def test_cli_divergence_writes_only_the_metrics(cli_results):
     assert cli_results["_diverging"]["new_files"] == ["m.json"]
 
 
+@pytest.mark.slow
 def test_fork_server_matches_real_cli(cli_results, tmp_path):
     """Real ``python -m odyssey_sim.cli`` processes agree with the fork server."""
     sample = ["cycle-nan", "rrd-is-folder", "seed-fraction", "sweep-reversed-range"]
@@ -860,6 +861,7 @@ def _cpu_seconds(pid: int) -> float:
     return (int(fields[11]) + int(fields[12])) / os.sysconf("SC_CLK_TCK")
 
 
+@pytest.mark.slow
 def test_sigint_leaves_no_partial_output(tmp_path):
     proc = subprocess.Popen(
         [

@@ -191,6 +191,7 @@ def test_tumbling_impulse_is_conserved_in_mujoco():
     assert drift < 0.01
 
 
+@pytest.mark.slow
 def test_energy_test_has_teeth_mujoco_without_munk_terms():
     """The same MuJoCo run with the Munk/Coriolis terms removed breaks energy conservation
     (on the NumPy reference step, whose wrench is replaced)."""
@@ -209,6 +210,7 @@ def test_energy_test_has_teeth_mujoco_without_munk_terms():
     ("coriolis", "energy_ok", "impulse_ok"),
     [("full", True, True), ("none", True, False), ("naive", False, False)],
 )
+@pytest.mark.slow
 def test_conservation_tests_have_teeth_reference(coriolis, energy_ok, impulse_ok):
     """Reference ODE: correct model conserves both; dropping C_A breaks the impulse; the
     world-frame ("naive") added mass breaks the energy as well."""
@@ -262,6 +264,7 @@ def roll_quat_mj(phi: float) -> np.ndarray:
     return np.array([np.cos(phi / 2), np.sin(phi / 2), 0.0, 0.0])
 
 
+@pytest.mark.slow
 def test_pitch_oscillates_at_hydrostatic_frequency():
     """Damping off, released at 10 deg: omega = sqrt(W BG / (I_yy - M_qdot)) within 2 %."""
     sim = odyssey_simulator(hydro=HydroSwitches(damping=False))
@@ -279,6 +282,7 @@ def test_pitch_oscillates_at_hydrostatic_frequency():
     assert peaks(theta).min() > np.radians(9.9)  # no damping: amplitude kept
 
 
+@pytest.mark.slow
 def test_pitch_decays_with_damping():
     """Released at 10 deg the pitch decays monotonically, between two linear envelopes: faster
     than the skin friction alone would make it (the quadratic drag acts) and slower than the
@@ -308,6 +312,7 @@ def test_pitch_decays_with_damping():
     assert fast < pk[-1] < slow
 
 
+@pytest.mark.slow
 def test_roll_oscillates_at_hydrostatic_frequency():
     """Roll restores too: omega = sqrt(W BG / (I_xx - K_pdot)) within 2 %, undamped."""
     sim = odyssey_simulator(hydro=HydroSwitches(damping=False))
@@ -321,6 +326,7 @@ def test_roll_oscillates_at_hydrostatic_frequency():
     assert np.abs(ang[:, 1:]).max() < 1e-9  # a pure roll stays a pure roll
 
 
+@pytest.mark.slow
 def test_roll_decays_with_damping():
     sim = odyssey_simulator()
     t, ang = run_attitude(sim, roll_quat_mj(np.radians(10.0)), 30.0)

@@ -212,6 +212,7 @@ def test_interrupt_at_random_moments(command, tmp_path):
     assert interrupted >= len(results) // 2, results
 
 
+@pytest.mark.slow
 def test_a_signal_after_the_command_completed_does_not_kill_the_process():
     """The console script's process ignores SIGINT/SIGTERM once its command has completed (its
     output is complete: it must keep status 0, not die of the signal during teardown, which

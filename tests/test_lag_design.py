@@ -174,6 +174,7 @@ def test_quarter_start_warns_unstable_on_exact_model():
         {"lag_in_design": True, "sweep_amplitude": 1.0},
     ],
 )
+@pytest.mark.slow
 def test_lag_in_design_refuses_what_it_does_not_model(opts):
     from odyssey_sim.registry import make_controller
 
@@ -181,6 +182,7 @@ def test_lag_in_design_refuses_what_it_does_not_model(opts):
         make_controller("split-zoh", **opts)
 
 
+@pytest.mark.slow
 def test_monte_carlo_takes_the_lag_aware_design():
     """run_monte_carlo passes controller options to every run and to the design-time
     prediction (an 8-state loop: x, the force state f and the delay state)."""

@@ -118,6 +118,7 @@ def test_mass_matrix_and_force_map():
     assert t[2] @ f == pytest.approx(np.cross(r, [f[0], 0.0, f[1]])[1])
 
 
+@pytest.mark.slow
 def test_cli_linearize_json():
     out = subprocess.run(
         [sys.executable, "-m", "odyssey_sim.cli", "linearize", "--json"],

@@ -207,6 +207,7 @@ def test_cli_serve_is_received_by_a_client(tmp_path):
         (["--connect", "rerun+http://127.0.0.1:{closed}/proxy"], "--connect: no Rerun viewer"),
     ],
 )
+@pytest.mark.slow
 def test_bad_live_flags_exit_2(argv, message, tmp_path, monkeypatch, capsys):
     monkeypatch.chdir(tmp_path)
     argv = [a.format(closed=free_port()) for a in argv]

@@ -49,6 +49,7 @@ def test_sampler_reproducible_and_within_ranges():
     assert unc.factor_range("bg") == (0.8, 1.2)
 
 
+@pytest.mark.slow
 def test_time_constant_is_log_uniform():
     samples = un.UncertaintyModel().sample(2000, seed=0)
     logs = np.log([s.thrust_time_constant for s in samples])
@@ -279,6 +280,7 @@ def tiny_parallel():
     return mc.run_monte_carlo(**TINY, workers=2, progress=False)
 
 
+@pytest.mark.slow
 def test_tiny_study_end_to_end(tiny_parallel):
     r = tiny_parallel
     assert r.controllers == ("direct-lqr", "split-zoh")
@@ -305,6 +307,7 @@ def test_tiny_study_end_to_end(tiny_parallel):
     assert "split-zoh design-time prediction" in format_summary(r)
 
 
+@pytest.mark.slow
 def test_parallel_equals_serial(tiny_parallel):
     serial = mc.run_monte_carlo(**TINY, workers=1, progress=False)
     assert serial.metrics == tiny_parallel.metrics
@@ -437,6 +440,7 @@ def test_registered_in_odyssey_sim_cli(argv, monkeypatch, capsys):
 
 
 # ---- other vehicles ------------------------------------------------------------------------------
+@pytest.mark.slow
 def test_monte_carlo_on_the_twin_designs_and_perturbs_the_twin():
     """``vehicle="odyssey4-twin"``: every controller is designed for the twin and every plant is
     the twin rebuilt from the sample; the split-ZOH loop has one delay state per unit, so its

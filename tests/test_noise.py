@@ -15,6 +15,7 @@ from odyssey_sim.studies import noise
 
 
 @pytest.mark.parametrize("vehicle", ["odyssey4", "odyssey4-twin", "csad"])
+@pytest.mark.slow
 def test_truth_prediction_matches_linear_monte_carlo(vehicle):
     """The Lyapunov std of every held DOF of the split-ZOH design loop equals that of a long
     simulation of the same discrete loop (x, delay states, held disturbance, state noise)
@@ -115,6 +116,7 @@ def test_kalman_prediction_matches_linear_monte_carlo():
     assert not math.isnan(kp.filter_std["X"])
 
 
+@pytest.mark.slow
 def test_noise_cli_json_keys(tmp_path):
     out = tmp_path / "noise.json"
     r = subprocess.run(
@@ -161,6 +163,7 @@ def test_noise_cli_vehicle_keys_every_held_dof(tmp_path):
     assert data["vehicle"] == "csad" and set(data["sensitivity_m_per_N"]) == {"X", "Y"}
 
 
+@pytest.mark.slow
 def test_kalman_prediction_covers_direct_lqr_and_refuses_nonlinear():
     sc = get_scenario("noisy")
     pred, _, _, h = noise.predict(make_controller("direct-lqr"), "kalman", sc, 5.0)

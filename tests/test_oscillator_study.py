@@ -56,6 +56,7 @@ def test_row2_first_half_reading_matches_paper_text():
         assert osc.design_row("half_step_design", dt).spectral_radius > 1.0
 
 
+@pytest.mark.slow
 def test_default_study_row2_settles_then_fails(study_default):
     runs = study_default.runs
     assert study_default.rows == osc.ROWS
@@ -78,6 +79,7 @@ def test_mjcf_is_the_unit_oscillator(model):
 
 
 @pytest.mark.parametrize("which", ["study_identity", "study_default"])
+@pytest.mark.slow
 def test_mujoco_matches_discrete_model_at_samples(which, request):
     study = request.getfixturevalue(which)
     for rows in study.runs.values():
@@ -106,6 +108,7 @@ def test_radii_are_of_the_matrix_each_row_runs():
     np.testing.assert_allclose(rd3.Gamma, Phi_h @ Gam_h, atol=1e-14)
 
 
+@pytest.mark.slow
 def test_row2_instability_threshold_identity():
     """Q = I: row 2 (designed at Δt/2, run at Δt) goes unstable at Δt* ≈ 1.84 s, i.e.
     π/Δt* ≈ 1.71 ω_n — between the paper's 1.5 s (stable) and 2.0 s (unstable)."""
@@ -135,6 +138,7 @@ def test_row2_threshold_default_weights():
     assert thr is not None and 1.45 < thr < 1.5
 
 
+@pytest.mark.slow
 def test_row3_comparable_but_not_equal_to_row1(study_identity):
     for dt, rows in study_identity.runs.items():
         r1, r3 = rows["full_zoh"], rows["split_half"]
@@ -146,6 +150,7 @@ def test_row3_comparable_but_not_equal_to_row1(study_identity):
         assert r3.stability_radius > 0 and r1.stability_radius > 0
 
 
+@pytest.mark.slow
 def test_row2_unstable_runs_do_not_settle(study_identity):
     assert study_identity.runs[1.5]["half_step_design"].settling_time is not None
     for dt in (2.0, 2.5):
@@ -154,6 +159,7 @@ def test_row2_unstable_runs_do_not_settle(study_identity):
         assert np.abs(run.x[-1]).max() > 1.0
 
 
+@pytest.mark.slow
 def test_table_numbers_are_consistent(study_identity):
     for row in study_identity.table():
         run = study_identity.runs[row["dt_s"]][row["row"]]

@@ -77,6 +77,7 @@ def test_the_controllers_folder_refuses_a_second_name():
     assert "odyssey_sim.controllers" in out.stderr.splitlines()[-1]
 
 
+@pytest.mark.slow
 def test_no_module_is_imported_under_two_names():
     # import every module of the package (the viewer and env modules may need optional
     # dependencies: skipped where those are missing), then no file may back two modules
@@ -129,6 +130,7 @@ def _imports(tree: ast.AST) -> list[tuple[str, int]]:
     return out
 
 
+@pytest.mark.slow
 def test_the_package_never_imports_a_controller():
     # one import direction: odyssey_sim.controllers imports odyssey_sim, never the other way
     # (the registry finds controllers by import path, at run time, like a user's)

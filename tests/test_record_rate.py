@@ -49,6 +49,7 @@ def _run(tmp_path, tag, *flags):
     return json.loads(metrics.read_text()), _recorded_samples(rrd)
 
 
+@pytest.mark.slow
 def test_metrics_do_not_depend_on_the_recording_rate(tmp_path):
     default, n50 = _run(tmp_path, "default")
     slow, n5 = _run(tmp_path, "slow", "--record-hz", "5")

@@ -166,6 +166,7 @@ def arrow_entity(model: mujoco.MjModel, thruster: str, units: tuple[str, ...]) -
 
 
 # ---- content -----------------------------------------------------------------------------------
+@pytest.mark.slow
 def test_every_unit_thruster_and_series_is_recorded(run):
     traj, model = run.traj, run.result.model
     expected = {"/world", "/world/setpoint", "/world/trail", "/world/hull"}

@@ -92,6 +92,7 @@ def test_accelerations_match_reference_at_random_states(current):
 
 # ---- trajectories ------------------------------------------------------------------------------
 @pytest.mark.parametrize("current", [(0.0, 0.0), (0.1, 0.05)])
+@pytest.mark.slow
 def test_longitudinal_trajectory_matches_reference(current):
     """Offsets, velocity, pitch and a thrust sequence: 20 s, every paper signal within 1 %."""
     sim = odyssey_simulator(thrust_lag=False, current=current)
@@ -136,6 +137,7 @@ def six_dof_signals(y):
     return np.column_stack((y[:, :3], np.unwrap(eul, axis=0), y[:, 7:13]))
 
 
+@pytest.mark.slow
 def test_six_dof_trajectory_matches_reference(six_dof_mujoco):
     """Roll, yaw, sway and a 3-D current: the out-of-plane terms agree too (20 s, 1 %)."""
     sim, y_mj = six_dof_mujoco
@@ -154,6 +156,7 @@ def test_six_dof_trajectory_matches_reference(six_dof_mujoco):
         {"params": "bg"},  # righting arm 5 % off
     ],
 )
+@pytest.mark.slow
 def test_trajectory_comparison_has_teeth(six_dof_mujoco, wrong):
     """The same 1 % comparison rejects a reference with one term wrong."""
     sim, y_mj = six_dof_mujoco

@@ -54,6 +54,7 @@ def test_normal_matrix_radius_is_distance_of_spectrum_to_circle(seed):
 
 
 @pytest.mark.parametrize("seed", range(6))
+@pytest.mark.slow
 def test_random_radius_matches_brute_force(seed):
     rng = np.random.default_rng(100 + seed)
     p = 3 + seed % 4

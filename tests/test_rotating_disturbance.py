@@ -92,6 +92,7 @@ def _drive(sim: Simulator, step) -> StepLog:
         ("odyssey4", RotatingForce(35.0, -3.0, 2.0, "XY")),
     ],
 )
+@pytest.mark.slow
 def test_compiled_equals_reference_bitwise(vehicle, dist) -> None:
     ref = Simulator(vehicle, current=(0.1, 0.0), disturbance=dist, compiled=False)
     log_ref = _drive(ref, ref.step)
@@ -107,6 +108,7 @@ def test_compiled_equals_reference_bitwise(vehicle, dist) -> None:
     assert np.abs(log_plain.qpos[: log.rows, :3] - log.qpos[: log.rows, :3]).max() > 1e-3
 
 
+@pytest.mark.slow
 def test_csad_compiled_equals_reference_in_its_plane() -> None:
     dist = get_scenario("rotating-disturbance").rotating_force(get_vehicle("csad"))
     assert dist.plane == "XY" and dist.magnitude == pytest.approx(0.9)

@@ -63,6 +63,7 @@ class _Window:
 
 
 @pytest.mark.parametrize(("vehicle", "scenario"), PAIRS)
+@pytest.mark.slow
 def test_every_consumer_starts_where_run_starts(vehicle, scenario):
     envs = pytest.importorskip("odyssey_sim.envs")
     qpos, qvel = _run_start(vehicle, scenario)

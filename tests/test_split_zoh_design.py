@@ -237,6 +237,7 @@ SETTLE_CASES = [
 
 
 @pytest.mark.parametrize("controller, vehicle, dofs, scenario", SETTLE_CASES)
+@pytest.mark.slow
 def test_held_subsets_settle_on_the_plant(controller, vehicle, dofs, scenario):
     ctrl = make_controller(controller, vehicle=vehicle, dofs=dofs)
     m = run_closed_loop(ctrl, scenario).metrics

@@ -62,6 +62,7 @@ def _cli(*args, cwd=None):
         ["figures", "--out", "/no/such/dir/figs"],
     ],
 )
+@pytest.mark.slow
 def test_study_commands_bad_input_exit_2(args, tmp_path):
     out = _cli(*args, cwd=tmp_path)
     assert out.returncode == 2, out.stderr

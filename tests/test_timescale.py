@@ -188,6 +188,7 @@ def test_cli_writes_json_and_figure(tmp_path) -> None:  # type: ignore[no-untype
         (["--workers", "0"], "--workers"),
     ],
 )
+@pytest.mark.slow
 def test_cli_bad_input(tmp_path, args: list[str], flag: str) -> None:  # type: ignore[no-untyped-def]
     out = _cli(*args, "--json", "t.json", cwd=tmp_path)
     assert out.returncode == 2

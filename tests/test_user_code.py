@@ -98,6 +98,7 @@ def test_registered_controllers_go_through_the_same_path(compiled, monkeypatch):
         run_closed_loop(ctrl, "default", duration=1.0, compiled=compiled)
 
 
+@pytest.mark.slow
 def test_cli_exit_status_3_and_one_line(tmp_path):
     (tmp_path / "quitter.py").write_text(
         textwrap.dedent(

@@ -47,6 +47,7 @@ def test_vehicles_json_lists_every_vehicle_with_its_units_and_fixed_thrusters():
     ]
 
 
+@pytest.mark.slow
 def test_vehicles_table_and_help():
     out = cli("vehicles")
     assert out.returncode == 0 and "csad:" in out.stdout and "azimuth6" in out.stdout
@@ -93,6 +94,7 @@ def test_runner_scores_the_controllers_held_dofs():
     assert set(result.metrics["settling_time_s"]) == {"X", "Z", "theta", "phi"}
 
 
+@pytest.mark.slow
 def test_every_command_defaults_to_the_vehicles_own_scenario(tmp_path):
     """run, sweep and view pick the vehicle's default scenario when --scenario is not given (a
     surface vessel's is surface-dp: Odyssey's 'default' offsets Z and theta of a ship that

@@ -146,6 +146,7 @@ def energy_drift(ys: np.ndarray, m: np.ndarray) -> float:
     return float(np.abs(e - e[0]).max() / e[0])
 
 
+@pytest.mark.slow
 def test_csad_energy_is_conserved_and_the_test_has_teeth():
     """1/2 nu^T (M_RB + M_A) nu over a 10 s tumble (0.6 rad/s): what drifts is the first-order
     semi-implicit Euler step's (the drift halves with the step: 2.4 % at 2 ms, 1.2 % at 1 ms),
@@ -189,6 +190,7 @@ def free_oscillation(pose: list[float], duration: float, channel: int):
     return np.array(t), np.array(x)[:, channel]
 
 
+@pytest.mark.slow
 def test_csad_roll_natural_frequency():
     """Roll: omega = sqrt(G44 / (I_xx + A44)) within 1 % (sway-roll coupling is 0.05 %)."""
     t, phi = free_oscillation([0, 0, 0, np.radians(2.0), 0, 0], 12.0, 1)
@@ -198,6 +200,7 @@ def test_csad_roll_natural_frequency():
     assert omega == pytest.approx(formula, rel=0.01)
 
 
+@pytest.mark.slow
 def test_csad_heave_pitch_natural_frequencies():
     """Heave and pitch are coupled (G35, A35): the two frequencies of ``det(G - w^2 M) = 0``
     on the (Z, theta) block, each within 1 %; the uncoupled sqrt(G_ii / M_ii) are further off."""
@@ -254,6 +257,7 @@ def compare_driven(sim: Simulator, cmd: PlantCommand, wrench: np.ndarray, ref, d
     return ys, yr
 
 
+@pytest.mark.slow
 def test_csad_driven_run_matches_the_oracle():
     """Six thrusters at fixed azimuths for 20 s (lag off, current on): MuJoCo's X, Y, psi
     within 1 % of the oracle's range; heave/roll/pitch small and the same."""
@@ -279,6 +283,7 @@ def test_csad_driven_run_matches_the_oracle():
         assert np.ptp(b) > 1e-3 and err < 0.01
 
 
+@pytest.mark.slow
 def test_odyssey4_twin_driven_run_matches_the_oracle():
     """Both units at different fixed angles (differential thrust pitches the hull), 10 s."""
     sim = Simulator("odyssey4-twin", thrust_lag=False)
