@@ -39,6 +39,7 @@ from __future__ import annotations
 
 import contextlib
 import errno
+import functools
 import os
 import pickle
 import resource
@@ -54,7 +55,6 @@ from multiprocessing.context import BaseContext
 from typing import Any, TextIO, TypeVar
 
 from threadpoolctl import threadpool_limits
-from tqdm import tqdm
 
 from odyssey_sim import interrupts
 from odyssey_sim.errors import DivergenceError, InputError, ResourceError
@@ -103,9 +103,16 @@ class WorkerError(RuntimeError):
     """A worker process died (killed, out of memory) or returned something unpicklable."""
 
 
-class _Bar(tqdm):  # type: ignore[misc]
-    # no monitor thread: a second thread would make parallel_map use the slow forkserver
-    monitor_interval = 0
+@functools.cache
+def _bar_class() -> type:
+    """tqdm with no monitor thread (a second thread would make parallel_map use the slow
+    forkserver). Imported on first use: a command that draws no live bar never loads tqdm."""
+    from tqdm import tqdm
+
+    class _Bar(tqdm):  # type: ignore[misc]
+        monitor_interval = 0
+
+    return _Bar
 
 
 class ProgressBar:
@@ -131,7 +138,7 @@ class ProgressBar:
         self.n: float = 0
         self.start = time.monotonic()
         self._bar = (
-            _Bar(
+            _bar_class()(
                 total=total,
                 desc=label,
                 file=self.stream,
@@ -162,7 +169,7 @@ class ProgressBar:
         if self._bar is not None:
             self._bar.close()
         if self.enabled and completed:
-            line = tqdm.format_meter(
+            line = _bar_class().format_meter(
                 self.n, self.total, time.monotonic() - self.start, prefix=self.label, ascii=True
             )
             try:
