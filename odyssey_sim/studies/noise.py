@@ -158,10 +158,6 @@ class KalmanPrediction:
 
 
 # ---- prediction --------------------------------------------------------------------------------
-def _is_rotation(dof: str) -> bool:
-    return dof in ROTATIONS
-
-
 def _disturbed(dofs: tuple[str, ...]) -> tuple[str, ...]:
     """The held DOFs the body-force disturbance acts along (the translational ones)."""
     return tuple(d for d in dofs if d in FORCE_AXIS)

@@ -112,13 +112,6 @@ def slowed(vehicle: VehicleSpec | str, factor: float) -> VehicleSpec:
     return dataclasses.replace(spec, azimuth_units=units)
 
 
-def rate_ratio(controller: Any) -> float:
-    """``(2 ω_az / π) / ω_v`` of a dp-allocation controller: the slowest unit's quarter-turn rate
-    over the vessel LQR's fastest pole (rad/s over rad/s)."""
-    w_az = float(controller.problem.rate_limits.min()) / (0.5 * math.pi)
-    return w_az / controller.vessel_bandwidth
-
-
 def vessel_rates(vehicle: VehicleSpec | str) -> dict[str, float]:
     """The vessel-loop rate of each normalisation (rad/s; module docstring)."""
     from odyssey_sim.registry import make_controller
