@@ -170,3 +170,22 @@ def test_kalman_prediction_covers_direct_lqr_and_refuses_nonlinear():
     assert set(pred) == {"X", "Z", "theta"} and all(v > 0 for v in pred.values())
     with pytest.raises(ValueError, match="prediction"):
         noise.predict(make_controller("nonlinear-thruster"), "kalman", sc, 5.0)
+
+
+@pytest.mark.slow
+def test_kalman_prediction_uses_the_runs_filter_whatever_the_true_disturbance():
+    """Every ``--estimator kalman`` run builds its filter for the default 5 N held
+    disturbance, so the prediction's filter must be that one at any true disturbance: its
+    own std is the same at 0, 5 and 15 N, while the true loop's std grows with the
+    disturbance (more force, more motion). At 0 N (sensor noise alone, as on ``noisy``) a
+    filter designed for the true disturbance would have no process noise at all."""
+    c = make_controller("split-zoh")
+    kps = {w: noise.kalman_prediction(c, w) for w in (0.0, 5.0, 15.0)}
+    for w in (0.0, 15.0):
+        for d in ("X", "Z", "theta"):
+            assert kps[w].filter_std[d] == pytest.approx(kps[5.0].filter_std[d], rel=1e-9)
+    for d in ("X", "Z", "theta"):
+        assert kps[0.0].std[d] < kps[5.0].std[d] < kps[15.0].std[d]
+    # at 5 N the filter is matched: its error prediction is its own P (to the model-error
+    # moment, which X and Z hardly see)
+    assert kps[5.0].error_std["X"] == pytest.approx(kps[5.0].filter_std["X"], rel=0.02)

@@ -28,7 +28,10 @@ measurement noise. Its stationary covariance ``Σ`` comes from a discrete Lyapun
   noise ``N_p`` of one period give ``Σ_0 = Φ_p Σ_0 Φ_pᵀ + N_p``; the std is the mean of the
   variances at the sample instants of the period. The same ``Σ`` gives the predicted
   estimation error ``x - x̂`` at the instants; the filter's own ``P`` (which also assumes the
-  model-error moment) is reported beside it.
+  model-error moment) is reported beside it. The filter is the one every ``--estimator
+  kalman`` run builds, designed for a held disturbance of ``DEFAULT_DISTURBANCE_STD`` (5 N)
+  whatever the true ``σ_w`` (``0`` too: the sensor noise alone, as on ``noisy``), so off
+  ``σ_w = 5 N`` it is mismatched and the prediction is that of the mismatched loop.
 
 Lifted designs (split-ZOH, ``u[k]`` the ``n`` levels per unit, ``u = -K [ẑ; d]``, the lag
 state of a lag-aware design tracked by the controller itself) and continuous controllers with
@@ -380,8 +383,14 @@ def kalman_prediction(
     controller: Controller,
     disturbance_std: float,
     suite: SensorSuite = NAV_SUITE,
+    filter_disturbance_std: float = DEFAULT_DISTURBANCE_STD,
 ) -> KalmanPrediction:
-    """The stationary std with the multi-rate filter in the loop (module docstring)."""
+    """The stationary std with the multi-rate filter in the loop (module docstring).
+
+    ``disturbance_std`` (N) is the true held disturbance; ``filter_disturbance_std`` (N) the
+    one the filter is designed for: the run builder's filter (the measured runs', as every
+    ``--estimator kalman`` run) assumes :data:`DEFAULT_DISTURBANCE_STD` whatever the true
+    disturbance, so its gains come from that, and the joint loop redraws the true one."""
     dofs = tuple(getattr(controller, "held_dofs", controller.vehicle.held_dofs))
     pm, keys = plant_model(controller)  # the plant's lag on, as in the measured runs
     maps = SubstepMaps(pm)
@@ -429,7 +438,7 @@ def kalman_prediction(
         )
     # ---- the filter's periodic steady-state covariance (its own recursion) ----
     P0 = np.eye(q) * 1e-4
-    kf = MultiRateKalmanFilter(pm, std, disturbance_std, np.zeros(q), P0)
+    kf = MultiRateKalmanFilter(pm, std, filter_disturbance_std, np.zeros(q), P0)
     gains: list[tuple[np.ndarray, np.ndarray, np.ndarray] | None] = [None] * n_events
     post_std: list[np.ndarray | None] = [None] * n_events
     previous = None
