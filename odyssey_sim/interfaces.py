@@ -100,6 +100,8 @@ class PlantCommand:
     ----------
     units : :class:`UnitCommand` by azimuth-unit name (a unit left out: no thrust, zero rate).
     fixed : thrust of fixed thrusters by name (N, signed; left out: 0).
+    controls : the commanded angle of each control fin (rad) and shaft speed of each
+        propeller (rpm) by name (``VehicleSpec.controls``; left out: 0).
     ideal_wrench : the direct-LQR idealisation, body wrench ``[X, Y, Z, K, M, N]`` (N, N m) at
         the vehicle's ideal-wrench point, or ``None``. Only a controller whose
         ``uses_ideal_wrench`` is true may send it (the plant then has those actuators).
@@ -108,6 +110,7 @@ class PlantCommand:
 
     units: Mapping[str, UnitCommand] = field(default_factory=lambda: _EMPTY)
     fixed: Mapping[str, float] = field(default_factory=lambda: _EMPTY)
+    controls: Mapping[str, float] = field(default_factory=lambda: _EMPTY)
     ideal_wrench: tuple[float, ...] | None = None
     subinterval: int | None = None
 

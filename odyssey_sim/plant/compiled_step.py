@@ -96,6 +96,9 @@ MAX_FINS = 8
 MAX_LOADS = 4
 #: Most cross-flow strips (Hull.cross_flow) a hull may have in the record.
 MAX_STRIPS = 64
+#: Most control fins and most propellers a vehicle may have in the record.
+MAX_CONTROL_FINS = 8
+MAX_PROPELLERS = 4
 
 _f8, _i8 = np.float64, np.int64
 #: The vehicle's hydrodynamic coefficients, MuJoCo body frame (one record per simulator).
@@ -134,6 +137,26 @@ COEFFICIENTS = np.dtype(
         ("cross_flow", _f8, (MAX_STRIPS, 2)),
         ("cross_flow_height", _f8),
         ("n_strips", _i8),
+        # flow-dependent terms at the flow point P (Hull.flow_point, MuJoCo frame)
+        ("flow_point", _f8, (3,)),
+        ("flow_on", _i8),
+        ("speed_damping", _f8, (6, 6)),  # D_U of exp(-k U) D_U nu_r
+        ("speed_damping_decay", _f8),
+        ("speed_damping_on", _i8),
+        ("lift_drag", _f8, (4,)),  # 1/2 rho S, C_L_alpha, C_D0, k_induced
+        ("lift_drag_on", _i8),
+        ("munk_added_mass", _f8, (6, 6)),  # M_A about P
+        ("munk_mask", _f8, (6, 6)),
+        ("munk_on", _i8),
+        # control fins: r (3), n (3), 1/2 rho S C_Ld, 1/2 rho S C_D; activation addresses
+        ("control_fins", _f8, (MAX_CONTROL_FINS, 8)),
+        ("control_fin_act", _i8, (MAX_CONTROL_FINS,)),
+        ("n_control_fins", _i8),
+        # propellers: r (3), d (3), D, K_T0, dK_T/dJ, K_Q0, dK_Q/dJ, 1 - w, 1 - t, rho D^4,
+        # rho D^5, torque factor; activation addresses
+        ("propellers", _f8, (MAX_PROPELLERS, 16)),
+        ("propeller_act", _i8, (MAX_PROPELLERS,)),
+        ("n_propellers", _i8),
     ],
     align=True,
 )
@@ -153,6 +176,7 @@ VIEWS = np.dtype(
             "qfrc_bias",
             "qfrc_applied",
             "actuator_force",
+            "act",
             "external_wrench",
             "scratch",
             "drives",
@@ -160,6 +184,7 @@ VIEWS = np.dtype(
             "nq",
             "nv",
             "nu",
+            "na",
             "n_units",
         )
     ]
@@ -266,6 +291,31 @@ def coefficients(hydro) -> np.ndarray:
         r["cross_flow"][k] = strip
     r["cross_flow_height"] = hydro.cross_flow_height
     r["n_strips"] = len(hydro.cross_flow)
+    r["flow_point"] = hydro.flow_point_mj
+    r["flow_on"] = hydro.flow_terms
+    if hydro.speed_damping is not None:
+        r["speed_damping"] = hydro.speed_damping
+        r["speed_damping_decay"] = hydro.speed_damping_decay
+        r["speed_damping_on"] = 1
+    if hydro.lift_drag is not None:
+        r["lift_drag"] = hydro.lift_drag
+        r["lift_drag_on"] = 1
+    if hydro.munk is not None:
+        r["munk_added_mass"], r["munk_mask"] = hydro.munk
+        r["munk_on"] = 1
+    if len(hydro.control_fins) > MAX_CONTROL_FINS or len(hydro.propellers) > MAX_PROPELLERS:
+        raise KernelUnavailable(
+            f"the compiled loop takes at most {MAX_CONTROL_FINS} control fins and "
+            f"{MAX_PROPELLERS} propellers"
+        )
+    for k, (adr, pos, axis, lift, drag) in enumerate(hydro.control_fins):
+        r["control_fins"][k] = (*pos, *axis, lift, drag)
+        r["control_fin_act"][k] = adr
+    r["n_control_fins"] = len(hydro.control_fins)
+    for k, (adr, pos, axis, numbers) in enumerate(hydro.propellers):
+        r["propellers"][k] = (*pos, *axis, *numbers)
+        r["propeller_act"][k] = adr
+    r["n_propellers"] = len(hydro.propellers)
     return rec
 
 
@@ -476,7 +526,7 @@ class CompiledStepper:
         hydro = sim.hydro
         self._coef = coefficients(hydro)
         self._hydro = hydro  # owns m_total_inv and external_wrench, addressed by the records
-        self._scratch = np.zeros(24 + 2 * m.nv)
+        self._scratch = np.zeros(28 + 2 * m.nv)
         self._drives = np.array([u.drive_id for u in sim.units], dtype=np.int64)
         self._hinges = np.array([u.qpos for u in sim.units], dtype=np.int64)
         self._mode = np.zeros(len(sim.units), dtype=np.int64)
@@ -490,11 +540,15 @@ class CompiledStepper:
             v[field] = _address(getattr(d, field))
         v["qfrc_applied"] = _address(d.qfrc_applied)
         v["actuator_force"] = _address(d.actuator_force)
+        # the activations (+1: a valid view when the model has none)
+        self._act = d.act if d.act.size else np.zeros(1)
+        v["act"] = _address(self._act)
         v["hull_xmat"] = _address(d.xmat[hydro.hull_id])
         v["external_wrench"] = _address(hydro.external_wrench)
         v["scratch"] = _address(self._scratch)
         v["drives"], v["hinges"] = _address(self._drives), _address(self._hinges)
         v["nq"], v["nv"], v["nu"], v["n_units"] = m.nq, m.nv, m.nu, len(sim.units)
+        v["na"] = m.na
         base = int(self._warn.ctypes.data)
         stride = int(self._warn.strides[0])
         v["warnings"] = [base + stride * w for w in _BAD_WARNINGS]

@@ -30,6 +30,22 @@ Equations (Fossen 2021, eqs. 6.1, 10.3), body frame at the CG, relative velocity
   at ``(x_i, 0, z)`` sees ``v_i = v_r + x_i r - z p`` and makes ``Y_i = -k_i |v_i| v_i``;
   the sum acts in sway, roll (``-z Y``) and yaw (``sum x_i Y_i``)
   (:meth:`Hydrodynamics._add_cross_flow`).
+* Flow-dependent terms at the hull's flow point P (``Hull.flow_point``, the point a published
+  model writes them about), whose relative velocity is ``v_P = v_r + w x r_P`` and speed
+  ``U = |v_P|`` (:meth:`Hydrodynamics._flow_velocity`):
+
+  - speed-dependent linear damping ``-exp(-k U) D_U nu_r`` (``Hull.speed_damping``);
+  - hull lift and drag with the angle of attack ``alpha = atan2(w_P, u_P)``
+    (``Hull.lift_drag``, :meth:`Hydrodynamics._add_lift_drag`);
+  - masked Munk terms: with ``Hull.munk_mask`` the ``C_A`` block above is replaced by
+    ``-(mask o C_A(nu_P)) nu_P`` formed about P (Fossen's ``m2c`` of ``M_A`` moved to P) and
+    moved to the CG (:meth:`Hydrodynamics._add_masked_munk`);
+  - control fins (``VehicleSpec.control_fins``): lift ``1/2 rho S C_Ld U_f^2 delta`` along the
+    lift axis and drag ``1/2 rho S C_D U_f^2 delta^2`` against ``x`` at the fin,
+    ``U_f^2 = u_P^2 + (v_P . n)^2``, ``delta`` the fin actuator's activation;
+  - propellers (``VehicleSpec.propellers``): thrust and shaft torque from the shaft speed
+    (the actuator's activation, rpm) and the advance speed ``(1 - w) U``
+    (:meth:`Hydrodynamics._add_controls`).
 * Buoyancy ``B`` acts upward at the centre of buoyancy (``BG`` above the CG): with gravity
   (applied by MuJoCo at the CG) it gives the restoring moment ``W BG sin(theta)``.
 * Waterplane restoring of a surface vessel (a hull with a restoring matrix ``G``, Fossen
@@ -93,7 +109,7 @@ import mujoco
 import numpy as np
 
 from odyssey_sim.conventions import FLIP, FLIP6
-from odyssey_sim.vehicles.spec import Hull
+from odyssey_sim.vehicles.spec import ControlFin, Hull, Propeller, move_matrix
 
 
 @dataclass(frozen=True)
@@ -160,6 +176,8 @@ class Hydrodynamics:
     current : steady water current in the paper's inertial frame ``(X, Y, Z)`` (m/s, Z down).
     switches : which terms are on.
     disturbance : an optional :class:`RotatingForce` (None: none).
+    control_fins, propellers : the vehicle's actuators whose force the flow makes (their
+        actuators' activations are the fin angles and shaft speeds).
     """
 
     def __init__(
@@ -169,6 +187,9 @@ class Hydrodynamics:
         current: tuple[float, float, float] = (0.0, 0.0, 0.0),
         switches: HydroSwitches | None = None,
         disturbance: RotatingForce | None = None,
+        *,
+        control_fins: tuple[ControlFin, ...] = (),
+        propellers: tuple[Propeller, ...] = (),
     ) -> None:
         switches = switches or HydroSwitches()
         if disturbance is not None and not isinstance(disturbance, RotatingForce):
@@ -220,6 +241,7 @@ class Hydrodynamics:
             (FLIP6 @ hull.restoring_matrix())[:, 2:5] if hull.is_surface_vessel else None
         )
         self._init_model_form(hull)
+        self._init_flow_terms(model, hull, control_fins, propellers)
 
         m_body = self._body_mass_matrix(model)
         self.m_body = m_body
@@ -250,6 +272,7 @@ class Hydrodynamics:
         v_body: np.ndarray,
         w_body: np.ndarray,
         pos: np.ndarray | None = None,
+        act: np.ndarray | None = None,
     ) -> np.ndarray:
         """Hydrodynamic body wrench ``g`` (MuJoCo body frame, [force; moment] at the CG)
         excluding the inertial term ``-M_A S qacc``.
@@ -260,9 +283,12 @@ class Hydrodynamics:
         v_body, w_body : body-frame linear (m/s) and angular (rad/s) velocity of the hull.
         pos : world position of the CG (MuJoCo frame, m); only the waterplane restoring of a
             surface vessel uses it (default: at the equilibrium height).
+        act : the model's actuator activations (``data.act``: the control fins' angles and
+            the propellers' shaft speeds); default all zero.
         """
         v_r = np.asarray(v_body, dtype=float) - _rot_t(rot, self.current_world_mj)
-        return self._wrench(rot, v_r, np.asarray(w_body, dtype=float), pos, np.zeros(6))
+        w = np.asarray(w_body, dtype=float)
+        return self._wrench(rot, v_r, w, pos, np.zeros(6), act)
 
     def _wrench(
         self,
@@ -271,6 +297,7 @@ class Hydrodynamics:
         w_body: np.ndarray,
         pos: np.ndarray | None,
         g: np.ndarray,
+        act: np.ndarray | None = None,
     ) -> np.ndarray:
         """:meth:`wrench` added to ``g`` (in place), from the relative velocity ``v_r``.
 
@@ -281,16 +308,28 @@ class Hydrodynamics:
         sw = self.switches
         nu_r = np.concatenate((v_r, w_body))
         ma = self.m_added
+        flow = self._flow_velocity(v_r, w_body) if self.flow_terms else None
         if sw.added_mass and self.coriolis:
-            mom = _matvec(ma, nu_r)
-            p_lin, h_ang = mom[:3], mom[3:]
-            # -C_A(nu_r) nu_r and -M_A [ -w x v_r ; 0 ] (rotation of the body frame)
-            g[:3] -= np.cross(w_body, p_lin)
-            g[3:] -= np.cross(w_body, h_ang) + np.cross(v_r, p_lin)
+            if self.munk is None:
+                mom = _matvec(ma, nu_r)
+                p_lin, h_ang = mom[:3], mom[3:]
+                # -C_A(nu_r) nu_r and -M_A [ -w x v_r ; 0 ] (rotation of the body frame)
+                g[:3] -= np.cross(w_body, p_lin)
+                g[3:] -= np.cross(w_body, h_ang) + np.cross(v_r, p_lin)
+            else:
+                self._add_masked_munk(flow, w_body, g)
             c = np.cross(w_body, v_r)
             g += ma[:, 0] * c[0] + ma[:, 1] * c[1] + ma[:, 2] * c[2]
         if sw.damping:
             g -= _matvec(self.d_linear, nu_r) + self.d_quadratic * np.abs(nu_r) * nu_r
+            if self.speed_damping is not None:
+                scale = math.exp(-self.speed_damping_decay * flow[3])
+                d_u = self.speed_damping
+                for i in range(6):
+                    s = 0.0
+                    for j in range(6):
+                        s += d_u[i, j] * nu_r[j]
+                    g[i] -= scale * s
         for lift_gain, drag_gain, fin_x in self.fins:
             # MuJoCo z up: local fin heave velocity w_f = v_z + (w x r_f)_z = v_z - x_f w_y
             w_f = v_r[2] - fin_x * w_body[1]
@@ -301,6 +340,10 @@ class Hydrodynamics:
         g[3] -= self.fin_roll_drag * abs(w_body[0]) * w_body[0]
         if self.cross_flow:
             self._add_cross_flow(v_r, w_body, g)
+        if self.lift_drag is not None:
+            self._add_lift_drag(flow, g)
+        if self.control_fins or self.propellers:
+            self._add_controls(flow, act, g)
         if sw.buoyancy:
             f_b = self.buoyancy_force * rot[2, :]  # R^T (0, 0, B)
             g[:3] += f_b
@@ -337,6 +380,171 @@ class Hydrodynamics:
         g[1] += y_sum
         g[3] -= h * y_sum
         g[5] += n_sum
+
+    # ---- flow-dependent terms at the flow point P -----------------------------------------------
+    def _init_flow_terms(
+        self,
+        model: mujoco.MjModel,
+        hull: Hull,
+        control_fins: tuple[ControlFin, ...],
+        propellers: tuple[Propeller, ...],
+    ) -> None:
+        """Coefficients of the flow-dependent terms (MuJoCo body frame)."""
+        sw = self.switches
+        #: P, the point whose relative velocity the flow-dependent terms read (MuJoCo frame)
+        self.flow_point_mj = FLIP @ np.array(hull.flow_point)
+        #: ``D_U`` of ``exp(-k U) D_U nu_r`` and ``k`` (None with the damping off or no D_U)
+        self.speed_damping = (
+            FLIP6 @ np.array(hull.speed_damping) @ FLIP6
+            if hull.speed_damping is not None and sw.damping
+            else None
+        )
+        self.speed_damping_decay = float(hull.speed_damping_decay)
+        ld = hull.lift_drag
+        #: ``(1/2 rho S, C_L_alpha, C_D0, k_induced)`` of the hull's lift and drag, or None
+        self.lift_drag = (
+            (0.5 * hull.rho * ld.area, ld.lift_slope, ld.drag_coefficient, ld.induced_drag)
+            if ld is not None and sw.damping
+            else None
+        )
+        #: ``(M_A about P, mask)`` of the masked Munk terms (MuJoCo frame), or None
+        self.munk = None
+        if hull.munk_mask is not None and sw.added_mass and hull.coriolis:
+            m_a_p = move_matrix(hull.added_mass_matrix(), hull.flow_point)
+            self.munk = (FLIP6 @ m_a_p @ FLIP6, np.array(hull.munk_mask))
+        adr = model.actuator_actadr
+        #: per control fin: ``(act address, r (3), n (3), 1/2 rho S C_Ld, 1/2 rho S C_D)``
+        self.control_fins = tuple(
+            (
+                int(adr[model.actuator(f.name).id]),
+                FLIP @ np.array(f.position),
+                FLIP @ np.array(f.lift_axis),
+                0.5 * hull.rho * f.area * f.lift_slope * sw.fin_lift,
+                0.5 * hull.rho * f.area * f.drag_coefficient * sw.damping,
+            )
+            for f in control_fins
+        )
+        #: per propeller: ``(act address, r (3), d (3), (D, K_T0, dK_T/dJ, K_Q0, dK_Q/dJ,
+        #: 1 - w, 1 - t, rho D^4, rho D^5, torque factor))``
+        self.propellers = tuple(
+            (
+                int(adr[model.actuator(p.name).id]),
+                FLIP @ np.array(p.position),
+                FLIP @ np.array(p.direction),
+                (
+                    p.diameter,
+                    p.thrust_coefficient,
+                    p.thrust_slope,
+                    p.torque_coefficient,
+                    p.torque_slope,
+                    1.0 - p.wake_fraction,
+                    1.0 - p.thrust_deduction,
+                    hull.rho * p.diameter**4,
+                    hull.rho * p.diameter**5,
+                    p.torque_factor,
+                ),
+            )
+            for p in propellers
+        )
+        #: whether any term reads the flow point's velocity
+        self.flow_terms = bool(
+            self.speed_damping is not None
+            or self.lift_drag is not None
+            or self.munk is not None
+            or self.control_fins
+            or self.propellers
+        )
+
+    def _flow_velocity(self, v_r: np.ndarray, w: np.ndarray) -> tuple[float, float, float, float]:
+        """``(u_P, v_P, w_P, U)``: the relative velocity ``v_r + w x r_P`` of the flow point
+        (MuJoCo body frame) and its magnitude."""
+        r = self.flow_point_mj
+        ux = v_r[0] + (w[1] * r[2] - w[2] * r[1])
+        uy = v_r[1] + (w[2] * r[0] - w[0] * r[2])
+        uz = v_r[2] + (w[0] * r[1] - w[1] * r[0])
+        return ux, uy, uz, math.sqrt(ux * ux + uy * uy + uz * uz)
+
+    def _add_masked_munk(self, flow: tuple, w: np.ndarray, g: np.ndarray) -> None:
+        """``-(mask o C_A(nu_P)) nu_P`` about P moved to the CG, added to ``g``: Fossen's
+        ``C_A = [[0, -S(p)], [-S(p), -S(h)]]`` with ``[p; h] = M_A^P nu_P`` (``m2c``),
+        ``-S(p) = [[0, p_z, -p_y], [-p_z, 0, p_x], [p_y, -p_x, 0]]``; each row's non-zero
+        entries written out (column order), each weighted by its mask entry."""
+        m_a, k = self.munk  # type: ignore[misc]
+        n0, n1, n2, n3, n4, n5 = flow[0], flow[1], flow[2], w[0], w[1], w[2]
+        mom = [0.0] * 6
+        for i in range(6):
+            s = 0.0
+            s += m_a[i, 0] * n0
+            s += m_a[i, 1] * n1
+            s += m_a[i, 2] * n2
+            s += m_a[i, 3] * n3
+            s += m_a[i, 4] * n4
+            s += m_a[i, 5] * n5
+            mom[i] = s
+        p0, p1, p2, h0, h1, h2 = mom
+        f0 = k[0, 4] * p2 * n4 + k[0, 5] * -p1 * n5
+        f1 = k[1, 3] * -p2 * n3 + k[1, 5] * p0 * n5
+        f2 = k[2, 3] * p1 * n3 + k[2, 4] * -p0 * n4
+        f3 = k[3, 1] * p2 * n1 + k[3, 2] * -p1 * n2 + k[3, 4] * h2 * n4 + k[3, 5] * -h1 * n5
+        f4 = k[4, 0] * -p2 * n0 + k[4, 2] * p0 * n2 + k[4, 3] * -h2 * n3 + k[4, 5] * h0 * n5
+        f5 = k[5, 0] * p1 * n0 + k[5, 1] * -p0 * n1 + k[5, 3] * h1 * n3 + k[5, 4] * -h0 * n4
+        r = self.flow_point_mj
+        g[0] -= f0
+        g[1] -= f1
+        g[2] -= f2
+        g[3] -= f3 + (r[1] * f2 - r[2] * f1)
+        g[4] -= f4 + (r[2] * f0 - r[0] * f2)
+        g[5] -= f5 + (r[0] * f1 - r[1] * f0)
+
+    def _add_lift_drag(self, flow: tuple, g: np.ndarray) -> None:
+        """The hull's lift and drag with the angle of attack at P, added to ``g``. Fossen
+        frame: ``alpha = atan2(w, u)``, ``X = -cos(alpha) D + sin(alpha) L``, ``Z = -sin(alpha)
+        D - cos(alpha) L``; MuJoCo frame ``z`` up: ``w = -u_z`` and ``F_z = -Z``."""
+        half_rho_s, cl_alpha, cd0, k_ind = self.lift_drag  # type: ignore[misc]
+        ux, uz, speed = flow[0], flow[2], flow[3]
+        alpha = math.atan2(-uz, ux)
+        cl = cl_alpha * alpha
+        cd = cd0 + k_ind * cl * cl
+        q = half_rho_s * speed * speed
+        f_lift = q * cl
+        f_drag = q * cd
+        ca = math.cos(alpha)
+        sa = math.sin(alpha)
+        fx = ca * -f_drag - sa * -f_lift
+        fz = -(sa * -f_drag + ca * -f_lift)
+        r = self.flow_point_mj
+        g[0] += fx
+        g[2] += fz
+        g[3] += r[1] * fz
+        g[4] += r[2] * fx - r[0] * fz
+        g[5] -= r[1] * fx
+
+    def _add_controls(self, flow: tuple, act: np.ndarray | None, g: np.ndarray) -> None:
+        """The control fins' lift and drag and the propellers' thrust and torque, from their
+        activations ``act`` (zero when None), added to ``g`` (MuJoCo body frame)."""
+        ux, uy, uz, speed = flow
+        for adr, r, n, lift_gain, drag_gain in self.control_fins:
+            delta = 0.0 if act is None else float(act[adr])
+            vn = ux * n[0] + uy * n[1] + uz * n[2]
+            u2 = ux * ux + vn * vn
+            lift = lift_gain * u2 * delta
+            drag = drag_gain * u2 * delta * delta
+            _add_force_at(g, r, lift * n[0] - drag, lift * n[1], lift * n[2])
+        for adr, r, d, (dia, kt0, kts, kq0, kqs, w1, t1, rd4, rd5, tf) in self.propellers:
+            n_s = (0.0 if act is None else float(act[adr])) / 60.0
+            if n_s > 0.0:
+                j_term = (w1 * speed / dia) * abs(n_s)
+                kt = kt0 * abs(n_s) * n_s + kts * j_term
+                kq = kq0 * abs(n_s) * n_s + kqs * j_term
+            else:
+                kt = kt0 * abs(n_s) * n_s
+                kq = kq0 * abs(n_s) * n_s
+            thrust = t1 * (rd4 * kt)
+            torque = tf * (rd5 * kq)
+            _add_force_at(g, r, thrust * d[0], thrust * d[1], thrust * d[2])
+            g[3] += torque * d[0]
+            g[4] += torque * d[1]
+            g[5] += torque * d[2]
 
     def _add_point_loads(self, rot: np.ndarray, g: np.ndarray) -> None:
         """The hull's world-fixed point loads (``Hull.loads``): ``R^T f`` at ``r``, added to
@@ -417,7 +625,9 @@ class Hydrodynamics:
         rot = data.xmat[self.hull_id].reshape(3, 3)
         qvel = data.qvel
         v_r = _rot_t(rot, qvel[:3] - self.current_world_mj)
-        g = self._wrench(rot, v_r, qvel[3:6].copy(), data.qpos[:3], self.external_wrench.copy())
+        g = self._wrench(
+            rot, v_r, qvel[3:6].copy(), data.qpos[:3], self.external_wrench.copy(), data.act
+        )
         if self.disturbance is not None:
             self._add_rotating_force(rot, float(data.time), g)
         f_mj = data.qfrc_actuator + data.qfrc_passive - data.qfrc_bias
@@ -441,6 +651,16 @@ class Hydrodynamics:
         """Write this step's hydrodynamic generalized force into ``data.qfrc_applied`` (the
         NumPy reference, :meth:`solve`; the compiled loop does the same in machine code)."""
         data.qfrc_applied[:] = self.solve(data)[1]
+
+
+def _add_force_at(g: np.ndarray, r: np.ndarray, fx: float, fy: float, fz: float) -> None:
+    """Add the force ``(fx, fy, fz)`` at body point ``r`` and its moment ``r x f`` to ``g``."""
+    g[0] += fx
+    g[1] += fy
+    g[2] += fz
+    g[3] += r[1] * fz - r[2] * fy
+    g[4] += r[2] * fx - r[0] * fz
+    g[5] += r[0] * fy - r[1] * fx
 
 
 def _without_roundoff(matrix: np.ndarray) -> np.ndarray:

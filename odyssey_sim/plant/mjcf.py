@@ -20,7 +20,16 @@ Names (what the simulator, runner and recording look up)
 Body ``hull`` on the free joint ``root``; per azimuth unit a body and hinge joint named as the
 unit and a drive actuator ``<unit>_drive``; per thruster a site and an actuator named as the
 thruster (actuator order: each unit's thrusters then its drive, then the fixed thrusters, then
-the ideal-wrench actuators ``ideal_X ... ideal_N`` when asked for).
+the control fins and the propellers, then the ideal-wrench actuators ``ideal_X ... ideal_N``
+when asked for).
+
+Control fins and propellers (:class:`~odyssey_sim.vehicles.spec.ControlFin`,
+:class:`~odyssey_sim.vehicles.spec.Propeller`) are MuJoCo actuators whose *activation* is the
+fin angle (rad) or the shaft speed (rpm): ``dyntype="filterexact"`` with the servo or
+shaft-speed time constant, the control range the angle or rpm limit, and no force of their
+own (``gainprm="0"``, zero gear): the hydrodynamics read the activation and apply the fin's
+lift or the propeller's thrust, which depend on the flow. Their lag is part of the model and
+stays on without the thrust lag.
 
 Mass distribution
 -----------------
@@ -124,6 +133,36 @@ def _thruster_actuator(t: Thruster, thrust_lag: bool) -> str:
         f'    <general name="{t.name}" class="thruster" site="{t.name}" gear="{gear}"\n'
         f'             ctrlrange="-{limit} {limit}"{gain}{_lag(t.time_constant, thrust_lag)}/>'
     )
+
+
+def _control_actuator(name: str, limit: float, time_constant: float) -> str:
+    """A control fin's or propeller's actuator: its activation is the angle or shaft speed."""
+    lim = _fmt(limit)
+    return (
+        f'    <general name="{name}" class="thruster" site="cg" gear="0 0 0 0 0 0" gainprm="0"\n'
+        f'             ctrlrange="-{lim} {lim}" dyntype="filterexact" '
+        f'dynprm="{_fmt(time_constant)}"/>'
+    )
+
+
+def _control_visuals(vehicle: VehicleSpec) -> str:
+    """A plate per control fin (normal to its lift axis, chord along x) and a disc per
+    propeller, visual only."""
+    out = []
+    for f in vehicle.control_fins:
+        chord = float(np.sqrt(f.area))
+        out.append(
+            f'      <geom name="fin_{f.name}" class="visual" type="box" '
+            f'pos="{_vec(_mj(f.position))}"\n            size="{_fmt(chord / 2)} '
+            f'{_fmt(chord / 2)} 0.004" zaxis="{_vec(_mj(f.lift_axis))}" material="fin_grey"/>'
+        )
+    for p in vehicle.propellers:
+        out.append(
+            f'      <geom name="prop_{p.name}" class="visual" type="cylinder" '
+            f'pos="{_vec(_mj(p.position))}"\n            size="{_fmt(p.diameter / 2)} 0.01" '
+            f'zaxis="{_vec(_mj(p.direction))}" material="pod_black"/>'
+        )
+    return "\n".join(out)
 
 
 def _visual_scale(vehicle: VehicleSpec) -> float:
@@ -241,6 +280,10 @@ def build_mjcf(
             f'kv="{_fmt(u.servo_kv)}"\n              ctrlrange="-{slew} {slew}"/>'
         )
     actuators += [_thruster_actuator(t, thrust_lag) for t in vehicle.fixed_thrusters]
+    actuators += [
+        _control_actuator(f.name, f.max_angle, f.time_constant) for f in vehicle.control_fins
+    ]
+    actuators += [_control_actuator(p.name, p.max_rpm, p.time_constant) for p in vehicle.propellers]
     ideal_site = ""
     if ideal_wrench:
         iw = vehicle.ideal_wrench
@@ -292,6 +335,7 @@ def build_mjcf(
     hover_qvel = "0 0 0 0 0 0" + " 0" * nq_units
     body_parts = [
         _fins(vehicle),
+        _control_visuals(vehicle),
         '      <site name="cg" pos="0 0 0" size="0.02"/>',
         f'      <site name="cb" pos="{_vec(cb)}" size="0.02" rgba="0 0.4 1 1"/>',
         '      <site name="imu" pos="0 0 0" size="0.02"/>',

@@ -107,6 +107,7 @@ def _check_model_matches(
     model: mujoco.MjModel, spec: VehicleSpec, path: Path, ideal_wrench: bool
 ) -> None:
     names = [t.name for t in spec.all_thrusters] + [drive_name(u) for u in spec.azimuth_units]
+    names += [a.name for a in spec.controls]
     if ideal_wrench:
         names += list(IDEAL_ACTUATORS)
     for kind, objs in (
@@ -239,7 +240,13 @@ class Simulator:
                 f"disturbance must be a RotatingForce, got {disturbance!r}", "disturbance"
             )
         self.hydro = Hydrodynamics(
-            self.model, self.vehicle.hull, current3, hydro or HydroSwitches(), disturbance
+            self.model,
+            self.vehicle.hull,
+            current3,
+            hydro or HydroSwitches(),
+            disturbance,
+            control_fins=self.vehicle.control_fins,
+            propellers=self.vehicle.propellers,
         )
         self.dt = float(self.model.opt.timestep)
         self.units = tuple(_Unit(self.model, u) for u in self.vehicle.azimuth_units)
@@ -249,6 +256,8 @@ class Simulator:
         self._thruster_ids = {
             t.name: self.model.actuator(t.name).id for t in self.vehicle.all_thrusters
         }
+        #: actuator id of every control fin and propeller by name (VehicleSpec.controls)
+        self._controls = {a.name: self.model.actuator(a.name).id for a in self.vehicle.controls}
         self.has_ideal_wrench = bool(ideal_wrench)
         self._ideal = (
             tuple(self.model.actuator(n).id for n in IDEAL_ACTUATORS) if ideal_wrench else ()
@@ -387,6 +396,12 @@ class Simulator:
             pose_rate=rate,
         )
 
+    def control_states(self) -> dict[str, float]:
+        """The actual angle (rad) of every control fin and shaft speed (rpm) of every
+        propeller by name (the actuators' activations)."""
+        m, act = self.model, self.data.act
+        return {n: float(act[m.actuator_actadr[i]]) for n, i in self._controls.items()}
+
     def thruster_forces(self) -> dict[str, float]:
         """Delivered (lagged, clipped) thrust of every thruster by name (N)."""
         f = self.data.actuator_force
@@ -433,6 +448,15 @@ class Simulator:
             ctrl[act] = f
         if any(n not in self._fixed for n in cmd.fixed):
             raise InputError(f"command names unknown fixed thrusters {sorted(cmd.fixed)}")
+        for name, act in self._controls.items():
+            value = cmd.controls.get(name, 0.0)
+            if not math.isfinite(value):
+                raise DivergenceError(f"non-finite actuator command {cmd!r}", t)
+            ctrl[act] = value
+        if any(n not in self._controls for n in cmd.controls):
+            raise InputError(
+                f"command names unknown control fins or propellers {sorted(cmd.controls)}"
+            )
         wrench = cmd.ideal_wrench
         if wrench is not None:
             if not self.has_ideal_wrench:

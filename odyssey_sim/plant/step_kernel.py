@@ -169,8 +169,9 @@ def matvec(m, x, rows, cols, out):
 
 
 @numba.njit(**_JIT)
-def hydro_wrench(c, rot, qpos, qvel, ext, nu_r, g):
-    """:meth:`Hydrodynamics.wrench` plus the external wrench, into ``g`` (and ``nu_r``)."""
+def hydro_wrench(c, rot, qpos, qvel, ext, nu_r, g, act, fl):
+    """:meth:`Hydrodynamics.wrench` plus the external wrench, into ``g`` (and ``nu_r``);
+    ``act`` the actuator activations, ``fl`` scratch for the flow point's velocity."""
     wx, wy, wz = qvel[3], qvel[4], qvel[5]
     dx = qvel[0] - c.current[0]
     dy = qvel[1] - c.current[1]
@@ -181,8 +182,21 @@ def hydro_wrench(c, rot, qpos, qvel, ext, nu_r, g):
     nu_r[0], nu_r[1], nu_r[2], nu_r[3], nu_r[4], nu_r[5] = ur, vr, wr, wx, wy, wz
     for i in range(6):
         g[i] = ext[i]
+    if c.flow_on:  # Hydrodynamics._flow_velocity
+        r = c.flow_point
+        fl[0] = ur + (wy * r[2] - wz * r[1])
+        fl[1] = vr + (wz * r[0] - wx * r[2])
+        fl[2] = wr + (wx * r[1] - wy * r[0])
+        fl[3] = math.sqrt(fl[0] * fl[0] + fl[1] * fl[1] + fl[2] * fl[2])
     ma = c.added_mass
-    if c.added_mass_on:
+    if c.added_mass_on and c.munk_on:
+        masked_munk(c, fl, wx, wy, wz, g)
+        c0 = wy * wr - wz * vr
+        c1 = wz * ur - wx * wr
+        c2 = wx * vr - wy * ur
+        for i in range(6):
+            g[i] += ma[i, 0] * c0 + ma[i, 1] * c1 + ma[i, 2] * c2
+    elif c.added_mass_on:
         mom = nu_r[6:12]
         matvec(ma, nu_r, 6, 6, mom)
         px, py, pz, hx, hy, hz = mom[0], mom[1], mom[2], mom[3], mom[4], mom[5]
@@ -205,6 +219,14 @@ def hydro_wrench(c, rot, qpos, qvel, ext, nu_r, g):
             for j in range(6):
                 s += dl[i, j] * nu_r[j]
             g[i] -= s + dq[i] * abs(nu_r[i]) * nu_r[i]
+        if c.speed_damping_on:
+            scale = math.exp(-c.speed_damping_decay * fl[3])
+            du = c.speed_damping
+            for i in range(6):
+                s = 0.0
+                for j in range(6):
+                    s += du[i, j] * nu_r[j]
+                g[i] -= scale * s
     fins = c.fins
     for f in range(c.n_fins):
         fin_x = fins[f, 2]
@@ -215,6 +237,10 @@ def hydro_wrench(c, rot, qpos, qvel, ext, nu_r, g):
     g[3] -= c.fin_roll_drag * abs(wx) * wx
     if c.n_strips:
         cross_flow_drag(c, vr, wx, wz, g)
+    if c.lift_drag_on:
+        lift_drag(c, fl, g)
+    if c.n_control_fins or c.n_propellers:
+        controls(c, fl, act, g)
     if c.buoyancy_on:
         b = c.buoyancy
         bx, by, bz = c.center_of_buoyancy[0], c.center_of_buoyancy[1], c.center_of_buoyancy[2]
@@ -261,6 +287,129 @@ def cross_flow_drag(c, vr, wx, wz, g):
     g[1] += y_sum
     g[3] -= h * y_sum
     g[5] += n_sum
+
+
+@numba.njit(**_JIT)
+def masked_munk(c, fl, wx, wy, wz, g):
+    """:meth:`Hydrodynamics._add_masked_munk`: ``-(mask o C_A(nu_P)) nu_P`` about the flow
+    point, moved to the CG, added to ``g``."""
+    ma = c.munk_added_mass
+    k = c.munk_mask
+    n0, n1, n2, n3, n4, n5 = fl[0], fl[1], fl[2], wx, wy, wz
+    p0 = 0.0
+    p1 = 0.0
+    p2 = 0.0
+    h0 = 0.0
+    h1 = 0.0
+    h2 = 0.0
+    for i in range(6):
+        s = 0.0
+        s += ma[i, 0] * n0
+        s += ma[i, 1] * n1
+        s += ma[i, 2] * n2
+        s += ma[i, 3] * n3
+        s += ma[i, 4] * n4
+        s += ma[i, 5] * n5
+        if i == 0:
+            p0 = s
+        elif i == 1:
+            p1 = s
+        elif i == 2:
+            p2 = s
+        elif i == 3:
+            h0 = s
+        elif i == 4:
+            h1 = s
+        else:
+            h2 = s
+    f0 = k[0, 4] * p2 * n4 + k[0, 5] * -p1 * n5
+    f1 = k[1, 3] * -p2 * n3 + k[1, 5] * p0 * n5
+    f2 = k[2, 3] * p1 * n3 + k[2, 4] * -p0 * n4
+    f3 = k[3, 1] * p2 * n1 + k[3, 2] * -p1 * n2 + k[3, 4] * h2 * n4 + k[3, 5] * -h1 * n5
+    f4 = k[4, 0] * -p2 * n0 + k[4, 2] * p0 * n2 + k[4, 3] * -h2 * n3 + k[4, 5] * h0 * n5
+    f5 = k[5, 0] * p1 * n0 + k[5, 1] * -p0 * n1 + k[5, 3] * h1 * n3 + k[5, 4] * -h0 * n4
+    r = c.flow_point
+    g[0] -= f0
+    g[1] -= f1
+    g[2] -= f2
+    g[3] -= f3 + (r[1] * f2 - r[2] * f1)
+    g[4] -= f4 + (r[2] * f0 - r[0] * f2)
+    g[5] -= f5 + (r[0] * f1 - r[1] * f0)
+
+
+@numba.njit(**_JIT)
+def lift_drag(c, fl, g):
+    """:meth:`Hydrodynamics._add_lift_drag`: the hull's lift and drag with the angle of
+    attack at the flow point, added to ``g``."""
+    ld = c.lift_drag
+    ux, uz, speed = fl[0], fl[2], fl[3]
+    alpha = math.atan2(-uz, ux)
+    cl = ld[1] * alpha
+    cd = ld[2] + ld[3] * cl * cl
+    q = ld[0] * speed * speed
+    f_lift = q * cl
+    f_drag = q * cd
+    ca = math.cos(alpha)
+    sa = math.sin(alpha)
+    fx = ca * -f_drag - sa * -f_lift
+    fz = -(sa * -f_drag + ca * -f_lift)
+    r = c.flow_point
+    g[0] += fx
+    g[2] += fz
+    g[3] += r[1] * fz
+    g[4] += r[2] * fx - r[0] * fz
+    g[5] -= r[1] * fx
+
+
+@numba.njit(**_JIT)
+def force_at(g, rx, ry, rz, fx, fy, fz):
+    """The reference's ``_add_force_at``: a force at a body point and its moment."""
+    g[0] += fx
+    g[1] += fy
+    g[2] += fz
+    g[3] += ry * fz - rz * fy
+    g[4] += rz * fx - rx * fz
+    g[5] += rx * fy - ry * fx
+
+
+@numba.njit(**_JIT)
+def controls(c, fl, act, g):
+    """:meth:`Hydrodynamics._add_controls`: control-fin lift and drag and propeller thrust
+    and torque from the actuators' activations, added to ``g``."""
+    ux, uy, uz, speed = fl[0], fl[1], fl[2], fl[3]
+    fins = c.control_fins
+    for f in range(c.n_control_fins):
+        delta = act[c.control_fin_act[f]]
+        vn = ux * fins[f, 3] + uy * fins[f, 4] + uz * fins[f, 5]
+        u2 = ux * ux + vn * vn
+        lift = fins[f, 6] * u2 * delta
+        drag = fins[f, 7] * u2 * delta * delta
+        force_at(
+            g,
+            fins[f, 0],
+            fins[f, 1],
+            fins[f, 2],
+            lift * fins[f, 3] - drag,
+            lift * fins[f, 4],
+            lift * fins[f, 5],
+        )
+    props = c.propellers
+    for k in range(c.n_propellers):
+        pr = props[k]
+        n_s = act[c.propeller_act[k]] / 60.0
+        if n_s > 0.0:
+            j_term = (pr[11] * speed / pr[6]) * abs(n_s)
+            kt = pr[7] * abs(n_s) * n_s + pr[8] * j_term
+            kq = pr[9] * abs(n_s) * n_s + pr[10] * j_term
+        else:
+            kt = pr[7] * abs(n_s) * n_s
+            kq = pr[9] * abs(n_s) * n_s
+        thrust = pr[12] * (pr[13] * kt)
+        torque = pr[15] * (pr[14] * kq)
+        force_at(g, pr[0], pr[1], pr[2], thrust * pr[3], thrust * pr[4], thrust * pr[5])
+        g[3] += torque * pr[3]
+        g[4] += torque * pr[4]
+        g[5] += torque * pr[5]
 
 
 @numba.njit(**_JIT)
@@ -416,12 +565,14 @@ def run(coefficients, views, call):
     applied = f64(v.qfrc_applied, (nv,))
     force = f64(v.actuator_force, (nu,))
     ext = f64(v.external_wrench, (6,))
-    scratch = f64(v.scratch, (24 + 2 * nv,))
+    activation = f64(v.act, (v.na + 1,))
+    scratch = f64(v.scratch, (28 + 2 * nv,))
     nu_r = scratch[0:12]
     g = scratch[12:18]
     xs = scratch[18:24]
     b = scratch[24 : 24 + nv]
     a = scratch[24 + nv : 24 + 2 * nv]
+    fl = scratch[24 + 2 * nv : 28 + 2 * nv]
     warn0 = warnings_count(v)
     done = 0
     k.fb_bad = 0
@@ -434,7 +585,7 @@ def run(coefficients, views, call):
         drive_rates(v, k, ctrl, qpos)
         step1(v.model, v.data)
         fwd_actuation(v.model, v.data)
-        hydro_wrench(c, rot, qpos, qvel, ext, nu_r, g)
+        hydro_wrench(c, rot, qpos, qvel, ext, nu_r, g, activation, fl)
         if c.disturbance_on:
             rotating_force(c, rot, k.t, g)
         added_mass_solve(c, v, rot, g, act, pas, bias, applied, b, a)

@@ -262,6 +262,134 @@ class AzimuthUnit:
 
 
 @dataclass(frozen=True)
+class ControlFin:
+    """A control fin (rudder, stern plane) whose commanded angle is the actuator input.
+
+    The fin turns to its commanded angle ``delta`` (rad, clipped to ``+-max_angle``) through a
+    first-order servo lag ``time_constant`` (s, > 0: the angle is a state). The flow it meets
+    is the hull's at ``Hull.flow_point`` (Fossen's form: the speed in the fin's plane, not the
+    fin's own local velocity; the hull's damping carries the fin's share of the rotational
+    damping): with ``n`` = ``lift_axis`` and ``U_f^2 = u_P^2 + (v_P . n)^2`` (the plane of the
+    hull axis ``x`` and ``n``) the fin makes the lift ``1/2 rho area lift_slope U_f^2 delta``
+    along ``n`` and the drag ``1/2 rho area drag_coefficient U_f^2 delta^2`` along ``-x``, both
+    at ``position`` (m from the CG; moment ``r x F``). Nothing at zero speed.
+
+    Parameters
+    ----------
+    name : actuator name (unique in the vehicle).
+    position : (m) where the fin force acts, body frame from the CG.
+    lift_axis : the direction of the lift for a positive angle (unit vector; normalised).
+    area : S (m^2) of the fin (a pair: both).
+    lift_slope : ``C_L_delta`` (1/rad).
+    max_angle : |angle| limit (rad, > 0).
+    time_constant : servo lag (s, > 0).
+    drag_coefficient : coefficient of ``delta^2`` in the fin's drag (1/rad^2, default 0).
+    """
+
+    name: str
+    position: Vector3
+    lift_axis: Vector3
+    area: float
+    lift_slope: float
+    max_angle: float
+    time_constant: float
+    drag_coefficient: float = 0.0
+
+    def __post_init__(self) -> None:
+        _check_name(self.name, "control fin name")
+        object.__setattr__(
+            self, "position", finite_vector(self.position, f"{self.name}.position", 3)
+        )
+        object.__setattr__(
+            self, "lift_axis", _unit_vector(self.lift_axis, f"{self.name}.lift_axis")
+        )
+        if abs(self.lift_axis[0]) > 1e-9:
+            raise InputError(
+                f"{self.name}.lift_axis must be normal to the hull axis x, got {self.lift_axis}",
+                f"{self.name}.lift_axis",
+            )
+        positive_number(self.area, f"{self.name}.area")
+        positive_number(self.lift_slope, f"{self.name}.lift_slope")
+        real_number(self.max_angle, f"{self.name}.max_angle", low=1e-9, high=math.pi / 2)
+        positive_number(self.time_constant, f"{self.name}.time_constant")
+        positive_number(self.drag_coefficient, f"{self.name}.drag_coefficient", allow_zero=True)
+
+
+@dataclass(frozen=True)
+class Propeller:
+    """A propeller whose shaft speed ``n`` (rpm) is the actuator input; the thrust depends on
+    the speed through the advance ratio (Fossen's REMUS 100 propeller).
+
+    The shaft speed follows its command (clipped to ``+-max_rpm``) through a first-order lag
+    ``time_constant`` (s, > 0). With ``n_s = n / 60`` (rev/s), the advance speed ``V_a = (1 -
+    wake_fraction) U`` (``U`` the relative speed at ``Hull.flow_point``) and ``J = V_a / (n_s
+    D)``, the open-water coefficients are linear in ``J``: ``K_T = thrust_coefficient +
+    thrust_slope J``, ``K_Q = torque_coefficient + torque_slope J``. Ahead (``n > 0``) the
+    thrust is ``T = rho D^4 K_T n_s^2 = rho D^4 (K_T0 |n_s| n_s + slope (V_a / D) |n_s|)``
+    and the torque ``Q = rho D^5 K_Q n_s^2`` likewise; astern (``n <= 0``) the ``J = 0``
+    coefficients alone (``rho D^4 K_T0 |n_s| n_s``). The hull gets the force ``(1 -
+    thrust_deduction) T`` along ``direction`` at ``position`` and the moment ``torque_factor
+    Q`` about ``direction`` (the shaft torque's reaction; signed by the propeller's sense of
+    rotation, and a fraction where the published model scales it).
+
+    Parameters
+    ----------
+    name : actuator name. position : (m) from the CG. direction : thrust direction (unit).
+    diameter : D (m). thrust_coefficient, thrust_slope : ``K_T0``, ``dK_T/dJ``.
+    torque_coefficient, torque_slope : ``K_Q0``, ``dK_Q/dJ``.
+    max_rpm : |shaft speed| limit (rpm, > 0). time_constant : shaft-speed lag (s, > 0).
+    wake_fraction : w of ``V_a = (1 - w) U``. thrust_deduction : t of ``(1 - t) T``.
+    torque_factor : the moment on the hull per unit of ``Q`` about ``direction``.
+    """
+
+    name: str
+    position: Vector3
+    direction: Vector3
+    diameter: float
+    thrust_coefficient: float
+    thrust_slope: float
+    torque_coefficient: float
+    torque_slope: float
+    max_rpm: float
+    time_constant: float
+    wake_fraction: float = 0.0
+    thrust_deduction: float = 0.0
+    torque_factor: float = 1.0
+
+    def __post_init__(self) -> None:
+        _check_name(self.name, "propeller name")
+        object.__setattr__(
+            self, "position", finite_vector(self.position, f"{self.name}.position", 3)
+        )
+        object.__setattr__(
+            self, "direction", _unit_vector(self.direction, f"{self.name}.direction")
+        )
+        positive_number(self.diameter, f"{self.name}.diameter")
+        positive_number(self.thrust_coefficient, f"{self.name}.thrust_coefficient")
+        for attr in ("thrust_slope", "torque_slope", "torque_factor"):
+            real_number(getattr(self, attr), f"{self.name}.{attr}")
+        positive_number(self.torque_coefficient, f"{self.name}.torque_coefficient", allow_zero=True)
+        positive_number(self.max_rpm, f"{self.name}.max_rpm")
+        positive_number(self.time_constant, f"{self.name}.time_constant")
+        for attr in ("wake_fraction", "thrust_deduction"):
+            real_number(getattr(self, attr), f"{self.name}.{attr}", low=0.0, high=0.99)
+
+    def thrust(self, rpm: float, speed: float, rho: float) -> tuple[float, float]:
+        """``((1 - t) T, Q)`` (N, N m) at shaft speed ``rpm`` and relative speed ``speed``
+        (m/s) in water of density ``rho`` (kg/m^3): the formula of the class docstring."""
+        n = rpm / 60.0
+        d = self.diameter
+        va = (1.0 - self.wake_fraction) * speed
+        if n > 0:
+            kt = self.thrust_coefficient * abs(n) * n + self.thrust_slope * (va / d) * abs(n)
+            kq = self.torque_coefficient * abs(n) * n + self.torque_slope * (va / d) * abs(n)
+        else:
+            kt = self.thrust_coefficient * abs(n) * n
+            kq = self.torque_coefficient * abs(n) * n
+        return (1.0 - self.thrust_deduction) * rho * d**4 * kt, rho * d**5 * kq
+
+
+@dataclass(frozen=True)
 class IdealWrench:
     """The idealised body wrench ``[X, Y, Z, K, M, N]`` (N, N m) at ``point`` (direct LQR).
 
@@ -367,6 +495,45 @@ class FinPair:
 
 
 @dataclass(frozen=True)
+class HullLiftDrag:
+    """Lift and drag of the hull with the angle of attack in the ``x``-``z`` plane (Fossen's
+    ``forceLiftDrag``, a slender body as a wing of low aspect ratio; Beard and McLain 2012).
+
+    At the hull's flow point (``Hull.flow_point``) the relative velocity ``(u, v, w)`` gives
+    the angle of attack ``alpha = atan2(w, u)`` and the speed ``U = |(u, v, w)|``; with
+    ``C_L = lift_slope alpha`` and ``C_D = drag_coefficient + induced_drag C_L^2`` the lift
+    ``L = 1/2 rho U^2 area C_L`` and drag ``D = 1/2 rho U^2 area C_D`` act in the flow axes and
+    become the body force ``X = -cos(alpha) D + sin(alpha) L``, ``Z = -sin(alpha) D -
+    cos(alpha) L`` at the flow point (its moment about the CG is ``r_P x F``).
+    :meth:`wing` derives the lift slope and the induced-drag factor from a span and an area.
+    """
+
+    area: float
+    lift_slope: float
+    drag_coefficient: float
+    induced_drag: float = 0.0
+
+    def __post_init__(self) -> None:
+        positive_number(self.area, "lift_drag.area")
+        for attr in ("lift_slope", "drag_coefficient", "induced_drag"):
+            positive_number(getattr(self, attr), f"lift_drag.{attr}", allow_zero=True)
+
+    @classmethod
+    def wing(
+        cls, span: float, area: float, drag_coefficient: float, oswald: float = 0.7
+    ) -> HullLiftDrag:
+        """A wing of ``span`` b (m) and ``area`` S (m^2): aspect ratio ``AR = b^2 / S``, lift
+        slope ``pi AR / (1 + sqrt(1 + (AR / 2)^2))`` and induced drag ``C_L^2 / (pi e AR)``
+        (``e`` the Oswald efficiency ``oswald``)."""
+        positive_number(span, "lift_drag.span")
+        positive_number(area, "lift_drag.area")
+        positive_number(oswald, "lift_drag.oswald")
+        ar = span**2 / area
+        slope = math.pi * ar / (1 + math.sqrt(1 + (ar / 2) ** 2))
+        return cls(area, slope, drag_coefficient, 1 / (math.pi * oswald * ar))
+
+
+@dataclass(frozen=True)
 class Hull:
     """Rigid-body and hydrodynamic coefficients of the hull (SI, Fossen body frame at the CG).
 
@@ -394,6 +561,23 @@ class Hull:
       weight that the published model adds on top of its restoring matrix.
     * ``cross_flow``: strip-theory cross-flow drag in sway and yaw (:class:`CrossFlowStrips`,
       Fossen's ``crossFlowDrag``), on top of ``D_L`` and ``d`` (off with the damping).
+
+    Flow-dependent terms (all read the relative velocity ``nu_P`` of one body point, the
+    **flow point** ``flow_point`` P, m from the CG: the point a published model writes them
+    about, e.g. Fossen's CO; :func:`hull_about_reference_point` sets it to CO):
+
+    * ``speed_damping`` ``D_U`` (6x6, ``D nu`` form about the CG) and ``speed_damping_decay``
+      ``k`` (s/m): the linear damping ``exp(-k U) D_U nu_r`` on top of ``D_L``, ``U = |v_P|``
+      the relative speed at P (Fossen's REMUS 100: the surge and sway parts of ``D`` scaled by
+      ``exp(-3 U)``, linear damping that fades where the quadratic drag and lift take over).
+    * ``lift_drag``: hull lift and drag with the angle of attack at P
+      (:class:`HullLiftDrag`, off with the damping).
+    * ``munk_mask`` (6x6 of weights, 1 keeps an entry): the added-mass Coriolis-centripetal
+      matrix is formed as Fossen's ``C_A = m2c(M_A^P, nu_P)`` about P (``M_A^P`` the added
+      mass moved there exactly) and multiplied entry by entry by the mask before it acts
+      (its wrench moved back to the CG). Fossen zeroes eight entries for REMUS 100 (the Munk
+      moments, which destabilise a model without quadratic rotational damping);
+      ``None`` (default) is the full, frame-independent ``C_A``.
 
     Damping: the plant applies ``D_L nu_r + diag(d)|nu_r|nu_r`` (and the fins' drag), so
     ``D_L`` is the physical linear part only (skin friction, radiation) — the derivative at
@@ -442,9 +626,20 @@ class Hull:
     restoring_point: Vector3 = (0.0, 0.0, 0.0)
     loads: tuple[PointLoad, ...] = ()
     cross_flow: CrossFlowStrips | None = None
+    flow_point: Vector3 = (0.0, 0.0, 0.0)
+    speed_damping: Matrix6 | None = None
+    speed_damping_decay: float = 0.0
+    lift_drag: HullLiftDrag | None = None
+    munk_mask: Matrix6 | None = None
 
     def __post_init__(self) -> None:
         positive_number(self.mass, "hull.mass")
+        object.__setattr__(self, "flow_point", finite_vector(self.flow_point, "hull.flow_point", 3))
+        positive_number(self.speed_damping_decay, "hull.speed_damping_decay", allow_zero=True)
+        if self.lift_drag is not None and not isinstance(self.lift_drag, HullLiftDrag):
+            raise InputError("hull.lift_drag must be a HullLiftDrag", "hull.lift_drag")
+        if self.munk_mask is not None:
+            object.__setattr__(self, "munk_mask", _matrix6(self.munk_mask, "hull.munk_mask"))
         if self.cross_flow is not None and not isinstance(self.cross_flow, CrossFlowStrips):
             raise InputError("hull.cross_flow must be a CrossFlowStrips", "hull.cross_flow")
         object.__setattr__(self, "loads", tuple(self.loads))
@@ -493,10 +688,17 @@ class Hull:
             object.__setattr__(
                 self, "design_damping", _matrix6(self.design_damping, "hull.design_damping")
             )
-        for attr, d_lin in (
+        damping_checks = [
             ("linear_damping", self.linear_damping_matrix()),
             ("design_damping", self.design_damping_matrix()),
-        ):
+        ]
+        if self.speed_damping is not None:
+            object.__setattr__(
+                self, "speed_damping", _matrix6(self.speed_damping, "hull.speed_damping")
+            )
+            # at every speed the linear damping is D_L + e^(-k U) D_U, e^(-k U) in (0, 1]
+            damping_checks.append(("speed_damping", np.array(self.speed_damping)))
+        for attr, d_lin in damping_checks:
             sym = 0.5 * (d_lin + d_lin.T)
             s = 1.0 / np.sqrt(np.maximum(np.abs(np.diag(sym)), 1e-300))
             eig, vec = np.linalg.eigh(sym * np.outer(s, s))
@@ -646,6 +848,7 @@ def hull_about_reference_point(
     center_of_buoyancy: object | None = None,
     buoyancy: float | None = None,
     design_damping: object | None = None,
+    speed_damping: object | None = None,
     quadratic_damping: object = (0.0,) * 6,
     **hull_fields: object,
 ) -> Hull:
@@ -657,7 +860,8 @@ def hull_about_reference_point(
     rigid_body_mass : ``M_RB`` (6x6) about O (then ``mass`` and ``inertia`` are left out; its
         ``r_g`` must agree with the one given); or ``mass`` (kg) and ``inertia`` about the
         **CG** (3 moments or a 3x3 tensor).
-    added_mass, linear_damping, design_damping : 6x6 about O (``M_A nu_dot``, ``D nu``).
+    added_mass, linear_damping, design_damping, speed_damping : 6x6 about O (``M_A nu_dot``,
+        ``D nu``; ``speed_damping`` the part scaled by ``exp(-k U)``, Hull).
     restoring : ``G`` (6x6) about O of a floating hull; kept as given and applied at O with O's
         exact heave (``Hull.restoring_point = -r_g``), buoyancy = weight at the CG.
     center_of_buoyancy : (m) the CB from O (submerged hull); the plant applies ``B`` there
@@ -665,7 +869,10 @@ def hull_about_reference_point(
     buoyancy : (N) default the weight (neutral).
     quadratic_damping : ``d`` of ``diag(d)|nu|nu`` about the **CG** (a diagonal about O has
         no exact diagonal form about another point).
-    hull_fields : the other :class:`Hull` fields (length, beam, draft, rho, coriolis, ...).
+    hull_fields : the other :class:`Hull` fields (length, beam, draft, rho, coriolis, ...);
+        ``flow_point`` defaults to O (``-r_g`` from the CG): the flow-dependent terms of a
+        published model (lift and drag, ``exp(-k U)`` damping, a Munk mask) are written
+        about O.
 
     The transforms are exact (Fossen 2021 eqs. 3.42-3.46): with ``nu_O = H(-r_g) nu_CG`` and
     ``tau_CG = H(-r_g)^T tau_O`` every matrix becomes ``H(-r_g)^T X_O H(-r_g)``
@@ -695,6 +902,9 @@ def hull_about_reference_point(
     )
     if design_damping is not None:
         fields["design_damping"] = move_matrix(_matrix6(design_damping, "design_damping"), r)
+    if speed_damping is not None:
+        fields["speed_damping"] = move_matrix(_matrix6(speed_damping, "speed_damping"), r)
+    fields["flow_point"] = hull_fields.pop("flow_point", tuple(float(c) + 0.0 for c in -r))
     if restoring is not None:
         if center_of_buoyancy is not None:
             raise InputError("a floating hull's buoyancy acts at the CG: give G, not a CB")
@@ -728,10 +938,15 @@ class VehicleSpec:
     hull : :class:`Hull` coefficients.
     azimuth_units : the rotating assemblies.
     fixed_thrusters : thrusters on the hull.
+    control_fins : :class:`ControlFin` s (angle commands) on the hull.
+    propellers : :class:`Propeller` s (shaft-speed commands) on the hull.
     ideal_wrench : the direct-LQR idealisation (``None``: the vehicle offers none).
     held_dofs : the DOFs its controllers hold (metrics score these), from :data:`DOF_NAMES`.
     description : one line for ``odyssey-sim vehicles``.
     default_scenario : the registered scenario its commands use when none is given.
+    default_controller : the registered controller ``odyssey-sim run`` uses when none is
+        given (one that holds station on it), with ``default_controller_options`` (name, value)
+        pairs (e.g. ``("integral", True)`` where the default scenario has a steady current).
     parameters : the source parameter set the description was built from (e.g. a
         :class:`~odyssey_sim.vehicles.params.VehicleParams`), kept for perturbation studies.
     """
@@ -741,10 +956,15 @@ class VehicleSpec:
     azimuth_units: tuple[AzimuthUnit, ...] = ()
     fixed_thrusters: tuple[Thruster, ...] = ()
     ideal_wrench: IdealWrench | None = None
+    control_fins: tuple[ControlFin, ...] = ()
+    propellers: tuple[Propeller, ...] = ()
     held_dofs: tuple[str, ...] = ("X", "Z", "theta")
     description: str = ""
     #: the scenario ``odyssey-sim run --vehicle NAME`` uses when none is given
     default_scenario: str = "default"
+    #: the controller ``odyssey-sim run --vehicle NAME`` uses when none is given
+    default_controller: str = "split-zoh"
+    default_controller_options: tuple[tuple[str, object], ...] = ()
     parameters: object = field(default=None, compare=False)
 
     def __post_init__(self) -> None:
@@ -753,7 +973,21 @@ class VehicleSpec:
             raise InputError(f"vehicle {self.name!r}: hull must be a Hull")
         object.__setattr__(self, "azimuth_units", tuple(self.azimuth_units))
         object.__setattr__(self, "fixed_thrusters", tuple(self.fixed_thrusters))
+        if not isinstance(self.default_controller, str) or not self.default_controller:
+            raise InputError(f"vehicle {self.name!r}: default_controller must be a name")
+        object.__setattr__(
+            self,
+            "default_controller_options",
+            tuple((str(k), v) for k, v in dict(self.default_controller_options).items()),
+        )
+        object.__setattr__(self, "control_fins", tuple(self.control_fins))
+        object.__setattr__(self, "propellers", tuple(self.propellers))
+        if not all(isinstance(f, ControlFin) for f in self.control_fins):
+            raise InputError(f"vehicle {self.name!r}: control_fins must be ControlFin entries")
+        if not all(isinstance(p, Propeller) for p in self.propellers):
+            raise InputError(f"vehicle {self.name!r}: propellers must be Propeller entries")
         names = [u.name for u in self.azimuth_units] + [t.name for t in self.all_thrusters]
+        names += [a.name for a in self.controls]
         dup = sorted({n for n in names if names.count(n) > 1})
         if dup:
             raise InputError(f"vehicle {self.name!r}: duplicate actuator names {dup}")
@@ -770,6 +1004,12 @@ class VehicleSpec:
         carried = tuple(t for u in self.azimuth_units for t in u.thrusters)
         return carried + self.fixed_thrusters
 
+    @property
+    def controls(self) -> tuple[ControlFin | Propeller, ...]:
+        """The actuators commanded by angle or shaft speed: the control fins, then the
+        propellers (``PlantCommand.controls`` keys)."""
+        return self.control_fins + self.propellers
+
     def unit(self, name: str) -> AzimuthUnit:
         """The azimuth unit called ``name``."""
         for u in self.azimuth_units:
@@ -785,6 +1025,8 @@ class VehicleSpec:
             "description": self.description,
             "held_dofs": list(self.held_dofs),
             "default_scenario": self.default_scenario,
+            "default_controller": self.default_controller,
+            "default_controller_options": dict(self.default_controller_options),
             "azimuth_units": [
                 {
                     "name": u.name,
@@ -797,6 +1039,26 @@ class VehicleSpec:
                 for u in self.azimuth_units
             ],
             "fixed_thrusters": [_thruster_summary(t) for t in self.fixed_thrusters],
+            "control_fins": [
+                {
+                    "name": f.name,
+                    "position_m": list(f.position),
+                    "lift_axis": list(f.lift_axis),
+                    "max_angle_rad": f.max_angle,
+                    "time_constant_s": f.time_constant,
+                }
+                for f in self.control_fins
+            ],
+            "propellers": [
+                {
+                    "name": p.name,
+                    "position_m": list(p.position),
+                    "direction": list(p.direction),
+                    "max_rpm": p.max_rpm,
+                    "time_constant_s": p.time_constant,
+                }
+                for p in self.propellers
+            ],
             "ideal_wrench": self.ideal_wrench is not None,
             "mass_kg": self.hull.mass,
         }
