@@ -189,3 +189,55 @@ def test_kalman_prediction_uses_the_runs_filter_whatever_the_true_disturbance():
     # at 5 N the filter is matched: its error prediction is its own P (to the model-error
     # moment, which X and Z hardly see)
     assert kps[5.0].error_std["X"] == pytest.approx(kps[5.0].filter_std["X"], rel=0.02)
+
+
+def test_default_disturbance_scales_with_the_vehicles_thrust():
+    """5 N on Odyssey IV (and its twin: the same 300 N in all), 1/60 of the total thrust
+    elsewhere: CSAD's six 1.5 N units give 0.15 N."""
+    from odyssey_sim.vehicles.catalog import get_vehicle
+
+    assert noise.default_disturbance(get_vehicle("odyssey4")) == pytest.approx(5.0, rel=1e-12)
+    assert noise.default_disturbance(get_vehicle("odyssey4-twin")) == pytest.approx(5.0)
+    assert noise.default_disturbance(get_vehicle("csad")) == pytest.approx(0.15)
+
+
+@pytest.mark.parametrize("vehicle", ["supply", "csad"])
+def test_dp_allocation_prediction_is_the_continuous_design_loop(vehicle):
+    """The vessel loop of dp-allocation, sampled at its call period ``h`` with the
+    disturbance held per call, against the continuous Lyapunov equation of the same loop,
+    ``A_cl Σ + Σ A_clᵀ + B_w (σ² h) B_wᵀ = 0`` (a held white force of variance σ² over ``h``
+    has intensity σ² h): two computations that agree when ``h`` is far below the loop's
+    time constants (here h ω_max < 0.1), to a few per cent."""
+    from scipy.linalg import solve_continuous_lyapunov
+
+    c = make_controller("dp-allocation", vehicle=vehicle)
+    sigma = 2.0
+    pred, bw, _, h = noise.predict(c, "truth", get_scenario("default"), sigma)
+    A, B = np.asarray(c.model.A), np.asarray(c.model.force_input)
+    G = np.asarray(c.basis) @ np.asarray(c.K)
+    A_cl = A - B @ G
+    assert h * np.max(np.abs(np.linalg.eigvals(A_cl))) < 0.1
+    dofs = c.held_dofs
+    Bw = B[:, [dofs.index(d) for d in dofs if d in ("X", "Y", "Z")]]
+    S = solve_continuous_lyapunov(A_cl, -(sigma**2) * h * Bw @ Bw.T)
+    expect = np.sqrt(np.diag(S)[: len(dofs)])
+    np.testing.assert_allclose([pred[d] for d in dofs], expect, rtol=0.05)
+
+
+def test_a_dof_the_noises_do_not_reach_has_no_ratio():
+    r = noise.NoiseResult(
+        controller="c",
+        estimator="truth",
+        scenario="s",
+        disturbance_std_N=1.0,
+        duration_s=60.0,
+        predicted_std={"X": 0.01, "psi": 1e-21},
+        measured_std={"X": 0.011, "psi": 1e-19},
+        bandwidth_rad_s=1.0,
+        sensitivity_m_per_N={"X": 0.1},
+        samples=100,
+        period_s=0.02,
+        dofs=("X", "psi"),
+    )
+    assert r.ratio["X"] == pytest.approx(1.1)
+    assert r.to_json()["ratio_measured_to_predicted"] == {"X": pytest.approx(1.1), "psi": None}

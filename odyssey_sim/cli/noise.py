@@ -64,9 +64,10 @@ def add_parser(sub: Any) -> None:
     )
     p.add_argument(
         "--disturbance",
-        type=common.number("--disturbance", low=0.0, high=1e4),
-        default=5.0,
-        help="body-force disturbance std per axis (N), held per control sample",
+        type=common.number("--disturbance", low=0.0, high=1e7),
+        default=None,
+        help="body-force disturbance std per axis (N), held per control sample (default: "
+        "1/60 of the vehicle's total thrust: 5 N on odyssey4, 0.15 N on csad)",
     )
     p.add_argument(
         "--scenario",
@@ -128,7 +129,8 @@ def handle(args: argparse.Namespace) -> int:
         unit = "rad" if d in ROTATIONS else "m"
         print(
             f"  {d:<5} predicted {result.predicted_std[d]:.4g} {unit}  measured "
-            f"{result.measured_std[d]:.4g} {unit}  ratio {result.ratio[d]:.3f}"
+            f"{result.measured_std[d]:.4g} {unit}  "
+            + ("not excited" if math.isnan(result.ratio[d]) else f"ratio {result.ratio[d]:.3f}")
         )
     if result.estimation is not None:
         e = result.estimation

@@ -6,6 +6,8 @@ deviation per DOF; right: the measured series in units of its predicted σ.
 
 from __future__ import annotations
 
+import math
+
 import matplotlib
 
 matplotlib.use("Agg")
@@ -28,7 +30,9 @@ def noise_figure(result: NoiseResult) -> matplotlib.figure.Figure:
     ax = axes[0]
     dofs = tuple(result.dofs)
     pos = np.arange(len(dofs))
-    ratio = [result.ratio[d] for d in dofs]
+    # a DOF the noises do not excite has no ratio: drawn as 0 and labelled so
+    excited = [not math.isnan(result.ratio[d]) for d in dofs]
+    ratio = [result.ratio[d] if ok else 0.0 for d, ok in zip(dofs, excited, strict=True)]
     ax.axhspan(0.8, 1.25, color="0.9", label="0.8-1.25")
     ax.axhline(1.0, color="0.5", lw=0.8)
     ax.bar(pos, ratio, 0.5, color="C0")
@@ -37,7 +41,9 @@ def noise_figure(result: NoiseResult) -> matplotlib.figure.Figure:
         ax.text(
             x,
             ratio[x] + 0.03,
-            f"{result.measured_std[d] * k:.3g} / {result.predicted_std[d] * k:.3g} {unit}",
+            f"{result.measured_std[d] * k:.3g} / {result.predicted_std[d] * k:.3g} {unit}"
+            if excited[x]
+            else "not excited",
             ha="center",
             fontsize=7,
         )
@@ -49,7 +55,8 @@ def noise_figure(result: NoiseResult) -> matplotlib.figure.Figure:
     s = result.series
     k = np.arange(s.shape[0]) * result.period_s
     for j, d in enumerate(dofs):
-        ax.plot(k, s[:, j] / result.predicted_std[d], lw=0.8, label=d)
+        if excited[j]:
+            ax.plot(k, s[:, j] / result.predicted_std[d], lw=0.8, label=d)
     for level in (-1.0, 1.0):
         ax.axhline(level, color="0.4", ls="--", lw=0.7)
     ax.set_xlabel("time after the transient (s)")

@@ -96,6 +96,11 @@ DOFS: tuple[str, ...] = VERTICAL_PLANE
 FORCE_AXIS: dict[str, int] = {"X": 0, "Y": 1, "Z": 2}
 #: Rotational DOFs (rad) among the held ones; the others are in m.
 ROTATIONS: tuple[str, ...] = ("phi", "theta", "psi")
+#: The total actuator force (N) the default disturbance std (:data:`DEFAULT_DISTURBANCE_STD`,
+#: 5 N) belongs to: Odyssey IV's 300 N; other vehicles scale it (:func:`default_disturbance`).
+REFERENCE_THRUST_N = 300.0
+#: A predicted std (m or rad) below this is "not excited" (:attr:`NoiseResult.ratio`).
+UNEXCITED_STD = 1e-12
 #: Most filter periods run to find its periodic steady-state covariance.
 MAX_FILTER_PERIODS = 400
 
@@ -123,7 +128,17 @@ class NoiseResult:
 
     @property
     def ratio(self) -> dict[str, float]:
-        return {d: self.measured_std[d] / self.predicted_std[d] for d in self.dofs}
+        """Measured / predicted std per DOF; NaN (JSON ``null``) for a DOF the noises do not
+        excite (predicted below :data:`UNEXCITED_STD`: e.g. the Otter's yaw, which neither
+        the surge disturbance nor the ``X`` noise reaches), whose ratio is one of roundoff."""
+        return {
+            d: (
+                self.measured_std[d] / self.predicted_std[d]
+                if self.predicted_std[d] > UNEXCITED_STD
+                else float("nan")
+            )
+            for d in self.dofs
+        }
 
     def to_json(self) -> dict[str, object]:
         out: dict[str, object] = {
@@ -136,7 +151,9 @@ class NoiseResult:
             "disturbance_std_N": self.disturbance_std_N,
             "predicted_std": self.predicted_std,
             "measured_std": self.measured_std,
-            "ratio_measured_to_predicted": self.ratio,
+            "ratio_measured_to_predicted": {
+                d: (None if math.isnan(v) else v) for d, v in self.ratio.items()
+            },
             "bandwidth_rad_s": self.bandwidth_rad_s,
             "sensitivity_m_per_N": self.sensitivity_m_per_N,
             "samples": self.samples,
@@ -158,6 +175,20 @@ class KalmanPrediction:
     filter_std: dict[str, float]
     h: float
     event_s: float
+
+
+def default_disturbance(vehicle: Any) -> float:
+    """The default disturbance std (N per axis): 1/60 of the vehicle's total actuator force (every thruster's limit summed, or the ideal wrench's
+    force limit when it has no thruster) — 5 N on Odyssey IV and its twin, 0.15 N on the
+    1:90 CSAD model, 40 kN on the supply vessel. Why scaled: the loop must be probed in
+    the same regime on every vehicle; 5 N on CSAD (9 N of thrust in all) saturates it, on the
+    6000 t supply vessel it moves nothing the sensors can see."""
+    limits = [t.max_thrust for u in vehicle.azimuth_units for t in u.thrusters]
+    limits += [t.max_thrust for t in vehicle.fixed_thrusters]
+    total = float(sum(limits))
+    if total <= 0.0 and vehicle.ideal_wrench is not None:
+        total = float(vehicle.ideal_wrench.force_limit)
+    return DEFAULT_DISTURBANCE_STD * total / REFERENCE_THRUST_N
 
 
 # ---- prediction --------------------------------------------------------------------------------
@@ -187,6 +218,12 @@ def _design_loop(controller: Controller, period: float):
         K = np.asarray(controller.K)
         return Phi, Gamma, Gw, K[:, :q], K[:, q:], q, True
     K = getattr(controller, "K", None)
+    vessel = _vessel_law(controller)
+    if vessel is not None:
+        A, B_tau, G = vessel
+        Phi, Gamma = zoh(A, B_tau, period)
+        _, Gw = zoh(A, B_tau[:, [dofs.index(d) for d in _disturbed(dofs)]], period)
+        return Phi, Gamma, Gw, G, np.zeros((B_tau.shape[1], 0)), A.shape[0], False
     if K is None or np.asarray(K).shape != (2, 6) or dofs != VERTICAL_PLANE:
         raise InputError(
             f"noise: no linear prediction for controller {controller.name!r} (needs a lifted "
@@ -197,6 +234,28 @@ def _design_loop(controller: Controller, period: float):
     Phi, Gamma = zoh(m.A, m.B, period)
     _, Gw = zoh(m.A, disturbance_input(vehicle), period)
     return Phi, Gamma, Gw, np.asarray(K, dtype=float), np.zeros((2, 0)), 6, False
+
+
+def _vessel_law(controller: Controller) -> tuple[np.ndarray, np.ndarray, np.ndarray] | None:
+    """``(A, B_τ, G)`` of a continuous vessel-loop design on the held model, ``ẋ = A x + B_τ τ``
+    with the generalized force ``τ = -G x`` (``G = U K``: the LQR gain on the wrench
+    coordinates ``w``, ``τ = U w``, as ``dp-allocation`` designs it), else ``None``. The
+    prediction is the design's: the allocation is taken to deliver ``τ`` exactly (no
+    saturation, no slew), which the measured run then tests."""
+    model = getattr(controller, "model", None)
+    basis = getattr(controller, "basis", None)
+    K = getattr(controller, "K", None)
+    if not getattr(controller, "continuous_time", False) or basis is None or K is None:
+        return None
+    A = getattr(model, "A", None)
+    B_tau = getattr(model, "force_input", None)
+    if A is None or B_tau is None:
+        return None
+    G = np.asarray(basis, dtype=float) @ np.asarray(K, dtype=float)
+    A, B_tau = np.asarray(A, dtype=float), np.asarray(B_tau, dtype=float)
+    if G.shape != (B_tau.shape[1], A.shape[0]):
+        return None
+    return A, B_tau, G
 
 
 def _dc_and_bandwidth(
@@ -654,18 +713,20 @@ def noise_study(
     *,
     scenario: str | Scenario = "noisy",
     duration: float = DEFAULT_DURATION_S,
-    disturbance_std: float = DEFAULT_DISTURBANCE_STD,
+    disturbance_std: float | None = None,
     seed: int = 0,
     options: dict[str, object] | None = None,
     vehicle: object = None,
 ) -> NoiseResult:
     """Predict, then measure (module docstring). ``controller`` a name (built with ``options``
     and, when given, ``vehicle``: a registered name, ``module:function`` or VehicleSpec) or a
-    controller; ``duration`` (s) of the measured run, > :data:`TRANSIENT_S` + 10 s."""
+    controller; ``duration`` (s) of the measured run, > :data:`TRANSIENT_S` + 10 s;
+    ``disturbance_std`` (N per axis) ``None``: :func:`default_disturbance` of its vehicle."""
     choice(estimator, "estimator", ESTIMATORS)
     sc = get_scenario(scenario) if isinstance(scenario, str) else scenario
     duration = real_number(duration, "duration", low=TRANSIENT_S + 10.0, high=1e5)
-    disturbance_std = real_number(disturbance_std, "disturbance_std", low=0.0, high=1e4)
+    if disturbance_std is not None:
+        disturbance_std = real_number(disturbance_std, "disturbance_std", low=0.0, high=1e7)
     seed = integer(seed, "seed", low=0)
     if isinstance(controller, str):
         opts = dict(options or {})
@@ -674,6 +735,8 @@ def noise_study(
         c = make_controller(controller, **opts)
     else:
         c = controller
+    if disturbance_std is None:
+        disturbance_std = default_disturbance(c.vehicle)
     pred, bw, sens, h, kp = _predict(c, estimator, sc, disturbance_std)
     meas, series, _, est = measure_all(c, estimator, sc, disturbance_std, duration, seed)
     if est is not None and kp is not None:
