@@ -616,3 +616,189 @@ def otter_reference(params, thrust, t_end, current=(0.0, 0.0), t_eval=None):
     return solve_ivp(
         rhs, (0.0, t_end), np.zeros(12), rtol=RTOL, atol=ATOL, t_eval=t_eval, method="DOP853"
     )
+
+
+def _m2c(m: np.ndarray, nu: np.ndarray) -> np.ndarray:
+    """Fossen's ``m2c``: ``[[0, -S(p)], [-S(p), -S(h)]]`` with ``[p; h] = sym(M) nu``."""
+    ms = 0.5 * (m + m.T)
+    p, h = ms[:3] @ nu, ms[3:] @ nu
+    c = np.zeros((6, 6))
+    c[:3, 3:] = -skew(p)
+    c[3:, :3] = -skew(p)
+    c[3:, 3:] = -skew(h)
+    return c
+
+
+def remus100_reference(params, commands, t_end, t_eval=None):
+    """Fossen's REMUS 100 at CO (``vehicles/remus100.py``, ``remus100.dynamics``) in still
+    water, 6-DOF, written from the source parameter set's raw [S] fields::
+
+        M nu_dot = tau + tau_liftdrag + tau_crossflow - (C_RB + C_A~ + D(U)) nu - g(eta)
+
+    ``M = H(r_g)^T M_RB,CG H(r_g) + M_A`` (a spheroid, Lamb's k-factors), ``C_RB =
+    m2c(M_RB, nu)``, ``C_A~`` Fossen's ``m2c(M_A, nu)`` with its eight entries zeroed, ``D(U)``
+    diagonal with the surge and sway entries times ``exp(-3 U)``, ``g = gvect(W, B, ...)``,
+    the lift and drag of a wing of span ``diam`` and area ``S`` with the angle of attack, the
+    21-strip cross-flow drag, the fins' lift and drag and the propeller's thrust and torque
+    (``K_prop / 10``) from the lagged actuator states ``[delta_r, delta_s, n]``
+    (``x_dot = (sat(x_c) - x) / T``). ``commands(t)`` gives ``(delta_r, delta_s, n)`` (rad,
+    rad, rpm), piecewise constant; the integration restarts at every ``breaks`` time of
+    ``commands.breaks``. Returns ``(t, y)`` with ``y`` rows ``[eta_CO, nu_CO, delta_r,
+    delta_s, n]`` at ``t_eval``.
+    """
+    p = params
+    rho, grav = p.rho, p.gravity
+    a, b = p.length / 2, p.diameter / 2
+    m = 4 / 3 * np.pi * rho * a * b**2
+    ix, iy = 2 / 5 * m * b**2, 1 / 5 * m * (a**2 + b**2)
+    r_g = np.array(p.cg, float)
+    h = np.eye(6)
+    h[:3, 3:] = skew(r_g).T
+    m_rb = h.T @ np.diag([m, m, m, ix, iy, iy]) @ h
+    e = np.sqrt(1 - (b / a) ** 2)
+    lg = np.log((1 + e) / (1 - e))
+    alpha_0 = 2 * (1 - e**2) / e**3 * (0.5 * lg - e)
+    beta_0 = 1 / e**2 - (1 - e**2) / (2 * e**3) * lg
+    k1, k2 = alpha_0 / (2 - alpha_0), beta_0 / (2 - beta_0)
+    kp = e**4 * (beta_0 - alpha_0) / ((2 - e**2) * (2 * e**2 - (2 - e**2) * (beta_0 - alpha_0)))
+    m_a = np.diag([m * k1, m * k2, m * k2, p.roll_added_inertia * ix, kp * iy, kp * iy])
+    mm = m_rb + m_a
+    m_inv = np.linalg.inv(mm)
+    w = m * grav
+    bg = r_g[2] - p.cb[2]
+    d_diag = np.array(
+        [
+            mm[0, 0] / p.surge_time_constant,
+            mm[1, 1] / p.sway_time_constant,
+            mm[2, 2] / p.sway_time_constant,
+            mm[3, 3] * 2 * p.zeta_roll * np.sqrt(w * bg / mm[3, 3]),
+            mm[4, 4] * 2 * p.zeta_pitch * np.sqrt(w * bg / mm[4, 4]),
+            mm[5, 5] / p.yaw_time_constant,
+        ]
+    )
+    s_area = p.area_fraction * p.length * p.diameter
+    cd_0 = p.hull_drag_coefficient * np.pi * b**2 / s_area
+    aspect = p.diameter**2 / s_area
+    cl_alpha = np.pi * aspect / (1 + np.sqrt(1 + (aspect / 2) ** 2))
+    b_2t = [
+        0.0109, 0.1766, 0.3530, 0.4519, 0.4728, 0.4929, 0.4933, 0.5585, 0.6464, 0.8336,
+        0.9880, 1.3081, 1.6392, 1.8600, 2.3129, 2.6000, 3.0088, 3.4508, 3.7379, 4.0031,
+    ]  # fmt: skip
+    c_d = [
+        1.9661, 1.9657, 1.8976, 1.7872, 1.5837, 1.2786, 1.2108, 1.0836, 0.9986, 0.8796,
+        0.8284, 0.7599, 0.6914, 0.6571, 0.6307, 0.5962, 0.5868, 0.5859, 0.5599, 0.5593,
+    ]  # fmt: skip
+    cd_2d = np.interp(0.5, b_2t, c_d)  # B / 2T with B = T = diam
+    dx = p.length / 20
+    strips_x = [-p.length / 2 + i * dx for i in range(21)]
+    fin_area = 2 * p.fin_area
+    x_fin = -a
+    d_prop = p.propeller_diameter
+    j_max = p.advance_ratio_max
+    limits = np.array([p.max_rudder, p.max_stern_plane, p.max_rpm])
+    lags = np.array([p.fin_time_constant, p.fin_time_constant, p.propeller_time_constant])
+    zeroed = [(4, 0), (0, 4), (4, 2), (2, 4), (5, 0), (0, 5), (5, 1), (1, 5)]
+
+    def forces(nu, u_act):
+        u_r, v_r, w_r = nu[:3]
+        speed = np.sqrt(u_r**2 + v_r**2 + w_r**2)
+        alpha = np.arctan2(w_r, u_r)
+        cl = cl_alpha * alpha
+        cd = cd_0 + cl**2 / (np.pi * p.oswald * aspect)
+        f_drag = 0.5 * rho * speed**2 * s_area * cd
+        f_lift = 0.5 * rho * speed**2 * s_area * cl
+        tau_ld = np.array(
+            [
+                np.cos(alpha) * -f_drag - np.sin(alpha) * -f_lift,
+                0.0,
+                np.sin(alpha) * -f_drag + np.cos(alpha) * -f_lift,
+                0.0,
+                0.0,
+                0.0,
+            ]
+        )
+        y_h = n_h = 0.0
+        for x in strips_x:
+            u_cf = abs(v_r + x * nu[5]) * (v_r + x * nu[5])
+            y_h -= 0.5 * rho * p.diameter * cd_2d * u_cf * dx
+            n_h -= 0.5 * rho * p.diameter * cd_2d * x * u_cf * dx
+        tau_cf = np.array([0.0, y_h, 0.0, 0.0, 0.0, n_h])
+        delta_r, delta_s, n_rpm = u_act
+        n_rps = n_rpm / 60
+        v_a = 0.944 * speed
+        if n_rps > 0:
+            x_prop = (
+                rho
+                * d_prop**4
+                * (
+                    p.kt_0 * abs(n_rps) * n_rps
+                    + (p.kt_max - p.kt_0) / j_max * (v_a / d_prop) * abs(n_rps)
+                )
+            )
+            k_prop = (
+                rho
+                * d_prop**5
+                * (
+                    p.kq_0 * abs(n_rps) * n_rps
+                    + (p.kq_max - p.kq_0) / j_max * (v_a / d_prop) * abs(n_rps)
+                )
+            )
+        else:
+            x_prop = rho * d_prop**4 * p.kt_0 * abs(n_rps) * n_rps
+            k_prop = rho * d_prop**5 * p.kq_0 * abs(n_rps) * n_rps
+        u_rh2 = u_r**2 + v_r**2
+        u_rv2 = u_r**2 + w_r**2
+        x_r = -0.5 * rho * u_rh2 * fin_area * p.rudder_lift_slope * delta_r**2
+        x_s = -0.5 * rho * u_rv2 * fin_area * p.stern_plane_lift_slope * delta_s**2
+        y_r = -0.5 * rho * u_rh2 * fin_area * p.rudder_lift_slope * delta_r
+        z_s = -0.5 * rho * u_rv2 * fin_area * p.stern_plane_lift_slope * delta_s
+        tau = np.array(
+            [
+                (1 - p.thrust_deduction) * x_prop + x_r + x_s,
+                y_r,
+                z_s,
+                k_prop / 10,
+                -x_fin * z_s,
+                x_fin * y_r,
+            ]
+        )
+        c_a = _m2c(m_a, nu)
+        for i, j in zeroed:
+            c_a[i, j] = 0.0
+        d = np.diag(d_diag)
+        d[0, 0] *= np.exp(-3 * speed)
+        d[1, 1] *= np.exp(-3 * speed)
+        return tau + tau_ld + tau_cf - (_m2c(m_rb, nu) + c_a + d) @ nu
+
+    def rhs(t, s, cmd):
+        eta, nu, u_act = s[:6], s[6:12], s[12:]
+        phi, theta, psi = eta[3:]
+        sth, cth, sph = np.sin(theta), np.cos(theta), np.sin(phi)
+        g = np.array([0.0, 0.0, 0.0, bg * w * cth * sph, bg * w * sth, 0.0])  # gvect, W = B
+        nu_dot = m_inv @ (forces(nu, u_act) - g)
+        eta_dot = np.concatenate((rzyx(phi, theta, psi) @ nu[:3], tzyx(phi, theta) @ nu[3:]))
+        return np.concatenate((eta_dot, nu_dot, (np.clip(cmd, -limits, limits) - u_act) / lags))
+
+    t_eval = np.asarray(t_eval if t_eval is not None else [t_end], float)
+    edges = [0.0, *[tb for tb in commands.breaks if 0.0 < tb < t_end], t_end]
+    y0 = np.zeros(15)
+    out_t, out_y = [], []
+    for t0, t1 in zip(edges[:-1], edges[1:], strict=True):
+        cmd = np.array(commands(0.5 * (t0 + t1)), float)
+        inside = t_eval[(t_eval > t0) & (t_eval <= t1)] if t0 > 0 else t_eval[t_eval <= t1]
+        sol = solve_ivp(
+            rhs,
+            (t0, t1),
+            y0,
+            args=(cmd,),
+            rtol=RTOL,
+            atol=ATOL,
+            method="DOP853",
+            t_eval=np.unique(np.append(inside, t1)),
+            dense_output=False,
+        )
+        keep = np.isin(sol.t, inside)
+        out_t.append(sol.t[keep])
+        out_y.append(sol.y[:, keep])
+        y0 = sol.y[:, -1]
+    return np.concatenate(out_t), np.concatenate(out_y, axis=1)

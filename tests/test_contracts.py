@@ -43,6 +43,11 @@ def test_linearize_json_for_every_vehicle(capsys):
     from odyssey_sim.vehicles.catalog import vehicle_names
 
     for name in vehicle_names():
+        if name == "remus100":  # no thruster, no hover: refused in one line naming the flag
+            assert cli.main(["linearize", "--json", "--vehicle", name]) == 2
+            err = capsys.readouterr().err.strip()
+            assert err.count("\n") == 0 and "--vehicle remus100" in err and "hover" in err
+            continue
         assert cli.main(["linearize", "--json", "--vehicle", name]) == 0
         result = json.loads(capsys.readouterr().out)
         assert result["vehicle"] == name

@@ -21,7 +21,7 @@ from odyssey_sim.errors import InputError  # noqa: E402
 from odyssey_sim.registry import make_controller  # noqa: E402
 from odyssey_sim.resources import baseline_dir  # noqa: E402
 from odyssey_sim.studies.regression import flatten_metrics  # noqa: E402
-from odyssey_sim.vehicles.catalog import vehicle_names  # noqa: E402
+from odyssey_sim.vehicles.catalog import get_vehicle, vehicle_names  # noqa: E402
 
 
 def test_every_vehicle_has_an_id():
@@ -34,6 +34,11 @@ def test_every_vehicle_has_an_id():
 @pytest.mark.parametrize("env_id", envs.ENV_IDS)
 @pytest.mark.parametrize("action", ["thrust", "thrust_angle", "ideal"])
 def test_gymnasium_env_checker(env_id, action):
+    names = {envs.env_id(n): n for n in vehicle_names()}
+    if action == "ideal" and env_id in names and get_vehicle(names[env_id]).ideal_wrench is None:
+        with pytest.raises(InputError, match="has no ideal body wrench"):  # REMUS 100
+            gym.make(env_id, duration=0.5, action=action, control_period=0.1)
+        return
     env = gym.make(env_id, duration=0.5, action=action, control_period=0.1)
     with warnings.catch_warnings():
         # real limits (N, rad/s) instead of [-1, 1], and an unbounded state: by design

@@ -74,15 +74,22 @@ def test_named_parts(scene):
 @pytest.mark.parametrize("name", vehicle_names())
 def test_every_actuator_of_the_description_is_in_the_model(name):
     vehicle = get_vehicle(name)
-    model = mujoco.MjModel.from_xml_string(build_mjcf(vehicle, ideal_wrench=True))
+    ideal = vehicle.ideal_wrench is not None  # REMUS 100 has none
+    model = mujoco.MjModel.from_xml_string(build_mjcf(vehicle, ideal_wrench=ideal))
     expected = []
     for unit in vehicle.azimuth_units:
         expected += [t.name for t in unit.thrusters] + [drive_name(unit)]
-    expected += [t.name for t in vehicle.fixed_thrusters] + list(IDEAL_ACTUATORS)
+    expected += [t.name for t in vehicle.fixed_thrusters] + [a.name for a in vehicle.controls]
+    expected += list(IDEAL_ACTUATORS) if ideal else []
     assert [model.actuator(i).name for i in range(model.nu)] == expected
     assert model.njnt == 1 + len(vehicle.azimuth_units)
     without = mujoco.MjModel.from_xml_string(build_mjcf(vehicle))
-    assert without.nu == model.nu - 6  # the ideal wrench only when asked for
+    assert without.nu == model.nu - 6 * ideal  # the ideal wrench only when asked for
+    for a in vehicle.controls:  # a fin's angle, a propeller's rpm: the actuator's activation
+        i = model.actuator(a.name).id
+        assert model.actuator_dyntype[i] == mujoco.mjtDyn.mjDYN_FILTEREXACT
+        assert model.actuator_dynprm[i][0] == a.time_constant
+        assert not model.actuator_gainprm[i].any() and not model.actuator_gear[i].any()
 
 
 @pytest.mark.parametrize("name", vehicle_names())

@@ -46,6 +46,7 @@ def test_registry_names_exact() -> None:
         "rotating-disturbance",
         "ship-dp",
         "otter-hold",
+        "transit",
     ]
     assert list(SCENARIOS) == list_scenarios()
     for name, sc in SCENARIOS.items():

@@ -32,6 +32,8 @@ def reachable_dofs(vehicle: str) -> tuple[str, ...]:
     units' equal split): the candidates a user may ask to hold."""
     spec = get_vehicle(vehicle)
     T = np.hstack([thruster_input_matrix(spec, DOF_NAMES, a) for a in (0.0, 0.7, 1.9, 3.3)])
+    if not T.size:  # no thruster (REMUS 100: fins and an rpm propeller)
+        return ()
     return tuple(d for d, r in zip(DOF_NAMES, np.abs(T).max(axis=1), strict=True) if r > 1e-9)
 
 

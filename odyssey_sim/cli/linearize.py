@@ -49,6 +49,14 @@ def handle(args: argparse.Namespace) -> int:
 
     run_cli.load_user_code(args)
     vehicle = get_vehicle(args.vehicle)
+    if not vehicle.all_thrusters and vehicle.ideal_wrench is None:
+        from odyssey_sim.errors import InputError
+
+        raise InputError(
+            f"--vehicle {vehicle.name}: linearize is about hover, and {vehicle.name} has no "
+            "thruster (its fins and propeller make no force at rest: it cannot hover)",
+            "--vehicle",
+        )
     paper = tuple(vehicle.held_dofs) == ("X", "Z", "theta") and vehicle.ideal_wrench is not None
     if paper:  # the paper's model: the ideal force (u_U, u_V) at the assembly as inputs
         analytic = hover_linear_model(vehicle, damping="plant")

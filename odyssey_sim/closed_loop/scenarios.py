@@ -55,6 +55,12 @@ Registered scenarios (:data:`SCENARIOS`, look-up with :func:`get_scenario`)
     sway force): pose ``eta0 = [1 m, 0.5 m, 0, 0, 0, 10 deg]``, at rest, in a steady current
     ``(0.1, 0, 0) m/s`` **[G]** along ``X`` (a current with a sway part would carry it away
     sideways, which nothing can resist), no noise, 60 s.
+``transit``
+    REMUS 100's cruise (it cannot hover): pose ``eta0 = [0, 0, 1 m, 0, 0, 10 deg]`` (1 m
+    deeper than the depth set-point, 10 deg off the heading set-point) at the published cruise
+    speed ``nu0 = [2.5, 0, 0, 0, 0, 0] m/s`` (remus100.py: 2.5 m/s at 1525 rpm), no current,
+    no noise, 60 s. The held DOFs are depth ``Z`` and heading ``psi``; ``X`` runs on (150 m).
+    The shaft speed and the fins start at zero and follow their commands through their lags.
 ``rotating-disturbance``
     At rest on the set-point, a world-frame force at the CG turning in the vehicle's plane of
     action, so the demanded thrust direction must turn with it: magnitude 10 % of the summed
@@ -451,6 +457,10 @@ SHIP_DP_POSE: tuple[float, ...] = (5.0, 3.0, 0.0, 0.0, 0.0, math.radians(10.0))
 #: The Otter's start (``otter-hold``): X, Y (m), psi (rad); Z, roll, pitch at rest (the
 #: payload then trims it: it settles in the first seconds).
 OTTER_HOLD_POSE: tuple[float, ...] = (1.0, 0.5, 0.0, 0.0, 0.0, math.radians(10.0))
+#: REMUS 100's transit start (``transit``): 1 m deep of the set-point, psi 10 deg, and its
+#: cruise speed (m/s) [S] remus100.py lines 9-10.
+TRANSIT_POSE: tuple[float, ...] = (0.0, 0.0, 1.0, 0.0, 0.0, math.radians(10.0))
+TRANSIT_SPEED = 2.5
 POSE_NAMES: tuple[str, ...] = ("X", "Y", "Z", "phi", "theta", "psi")
 VELOCITY_NAMES: tuple[str, ...] = ("u", "v", "w", "p", "q", "r")
 
@@ -544,6 +554,15 @@ _SCENARIO_LIST = (
         current=(0.1, 0.0, 0.0),
         duration_s=60.0,
         initial_pose=OTTER_HOLD_POSE,
+    ),
+    # REMUS 100 (one propeller and fins: a transit vehicle, held in depth and heading)
+    Scenario(
+        "transit",
+        "REMUS 100 cruising at 2.5 m/s: Z0 = 1 m below the depth set-point, psi0 = 10 deg, 60 s",
+        (0.0, TRANSIT_POSE[2], 0.0, TRANSIT_SPEED, 0.0, 0.0),
+        duration_s=60.0,
+        initial_pose=TRANSIT_POSE,
+        initial_velocity=(TRANSIT_SPEED, 0.0, 0.0, 0.0, 0.0, 0.0),
     ),
 )
 

@@ -29,8 +29,12 @@ Action (float64 Box with the vehicle's real limits; with ``normalize_actions`` a
 ``[-1, 1]`` scaled linearly onto those limits), by ``action``:
 
 * ``"thrust"``: thrust of every thruster (N, ``±max_thrust``; the units' thrusters in unit
-  order, then the fixed ones), then every unit's rate command (rad/s, ``±rate_limit``);
-* ``"thrust_angle"``: as ``"thrust"``, then every unit's angle reference as an offset from its
+  order, then the fixed ones), then every unit's rate command (rad/s, ``±rate_limit``), then
+  the commanded angle of every control fin (rad, ``±max_angle``) and shaft speed of every
+  propeller (rpm, ``±max_rpm``; ``VehicleSpec.controls`` order, e.g. REMUS 100's rudder,
+  stern planes and propeller);
+* ``"thrust_angle"``: as ``"thrust"`` (without the controls), then the controls, then every
+  unit's angle reference as an offset from its
   measured angle at the step start (rad, ``±pi``): the drive tracks the ramp
   ``alpha_ref(t) = alpha + offset + rate (t - t_k)`` with its position loop (the split-ZOH
   controller's command);
@@ -53,7 +57,9 @@ physics step along every held translational DOF (body x for X, y for Y, z for Z;
   the same kind of quantity (the same maxima, 0.1 m, 1 deg and 0.1, as dp-allocation's Bryson
   weights), so no DOF of a 6-DOF or DP task counts more than its paper counterpart;
 * ``R = 1/F^2`` per force component, ``F`` the vehicle's ideal-wrench force limit (odyssey4:
-  200 N, i.e. the direct-LQR ``DEFAULT_R``; csad: 9 N), else the sum of its thruster limits.
+  200 N, i.e. the direct-LQR ``DEFAULT_R``; csad: 9 N), else the sum of its thruster limits;
+  none for a vehicle without thrusters (REMUS 100: its fins' and propeller's forces are
+  flow forces, not thruster forces).
 
 Termination: a :class:`~odyssey_sim.errors.DivergenceError` of the plant (reward
 ``-DIVERGENCE_PENALTY``), a held position beyond ``POSITION_BOUND_M`` (or 10x the scenario's
@@ -224,11 +230,15 @@ class OdysseyHoverEnv(gym.Env):
         units = self.vehicle.azimuth_units
         self._thrust_limits = [t.max_thrust for t in self.vehicle.all_thrusters]
         self._rate_limits = [u.rate_limit for u in units]
+        #: limits of the control fins (rad) and propellers (rpm), VehicleSpec.controls order
+        self._control_limits = [
+            getattr(a, "max_angle", None) or a.max_rpm for a in self.vehicle.controls
+        ]
         if self.action_kind == "ideal":
             f = self.vehicle.ideal_wrench.force_limit
             high = [f, f]
         else:
-            high = self._thrust_limits + self._rate_limits
+            high = self._thrust_limits + self._rate_limits + self._control_limits
             if self.action_kind == "thrust_angle":
                 high = high + [math.pi] * len(units)
         self._high = np.array(high, dtype=float)
@@ -266,6 +276,8 @@ class OdysseyHoverEnv(gym.Env):
             force = ideal.force_limit
         else:
             force = sum(t.max_thrust for t in self.vehicle.all_thrusters)
+        if force == 0:  # no thrusters: no thruster force to weigh
+            return [0.0] * len(self._force_axes)
         return [1.0 / force**2] * len(self._force_axes)
 
     # ---- episode --------------------------------------------------------------------------------
@@ -399,14 +411,17 @@ class OdysseyHoverEnv(gym.Env):
             rate = float(action[len(self._thrust_limits) + i])
             angle = None
             if self.action_kind == "thrust_angle":
-                offset = float(action[len(self._thrust_limits) + len(units) + i])
+                k = len(self._thrust_limits) + len(units) + len(self._control_limits) + i
+                offset = float(action[k])
                 angle = angles[unit.name] + offset
             commands[unit.name] = UnitCommand(thrust=thrust, rate=rate, angle=angle)
         fixed = {
             t.name: float(action[n_unit_thr + j])
             for j, t in enumerate(self.vehicle.fixed_thrusters)
         }
-        return PlantCommand(units=commands, fixed=fixed)
+        first = len(self._thrust_limits) + len(units)
+        controls = {a.name: float(action[first + j]) for j, a in enumerate(self.vehicle.controls)}
+        return PlantCommand(units=commands, fixed=fixed, controls=controls)
 
     def action_from_command(self, cmd: PlantCommand, measurement: Measurement) -> np.ndarray:
         """The action that stands for ``cmd`` (the inverse of :meth:`command`), in the action
@@ -451,8 +466,10 @@ class OdysseyHoverEnv(gym.Env):
             )
         units = self.vehicle.azimuth_units
         names = {u.name for u in units}
-        extra = sorted(set(cmd.units) - names) + sorted(
-            set(cmd.fixed) - {t.name for t in self.vehicle.fixed_thrusters}
+        extra = (
+            sorted(set(cmd.units) - names)
+            + sorted(set(cmd.fixed) - {t.name for t in self.vehicle.fixed_thrusters})
+            + sorted(set(cmd.controls) - {a.name for a in self.vehicle.controls})
         )
         if extra:
             raise InputError(f"action: the command names actuators the vehicle lacks: {extra}")
@@ -476,7 +493,10 @@ class OdysseyHoverEnv(gym.Env):
         thrust += [cmd.fixed.get(t.name, 0.0) for t in self.vehicle.fixed_thrusters]
         limits = np.array(self._thrust_limits)
         thrust_arr = np.clip(np.array(thrust, dtype=float), -limits, limits)
-        return self._scaled(np.concatenate((thrust_arr, rates, offsets)))
+        c_limits = np.array(self._control_limits)
+        controls = np.array([cmd.controls.get(a.name, 0.0) for a in self.vehicle.controls])
+        controls = np.clip(controls, -c_limits, c_limits)
+        return self._scaled(np.concatenate((thrust_arr, rates, controls, offsets)))
 
     @staticmethod
     def _inside(value: float, limit: float, what: str) -> float:

@@ -409,6 +409,7 @@ def committed_models() -> dict[str, Path]:
         "supply": mjcf_path("supply.xml"),
         "semisub": mjcf_path("semisub.xml"),
         "otter": mjcf_path("otter.xml"),
+        "remus100": mjcf_path("remus100.xml"),
     }
 
 

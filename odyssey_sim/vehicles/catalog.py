@@ -21,6 +21,7 @@ from odyssey_sim.vehicles.csad import DEFAULT_CSAD_PARAMS, csad
 from odyssey_sim.vehicles.odyssey4 import odyssey4, odyssey4_twin
 from odyssey_sim.vehicles.otter import DEFAULT_OTTER_PARAMS, otter
 from odyssey_sim.vehicles.params import DEFAULT_PARAMS
+from odyssey_sim.vehicles.remus100 import DEFAULT_REMUS100_PARAMS, remus100
 from odyssey_sim.vehicles.semisub import DEFAULT_SEMISUB_PARAMS, semisub
 from odyssey_sim.vehicles.spec import VehicleSpec
 from odyssey_sim.vehicles.supply import DEFAULT_SUPPLY_PARAMS, supply
@@ -44,6 +45,7 @@ _REGISTRY: dict[str, Registration] = {
     "supply": Registration(supply, DEFAULT_SUPPLY_PARAMS),  # type: ignore[arg-type]
     "semisub": Registration(semisub, DEFAULT_SEMISUB_PARAMS),  # type: ignore[arg-type]
     "otter": Registration(otter, DEFAULT_OTTER_PARAMS),  # type: ignore[arg-type]
+    "remus100": Registration(remus100, DEFAULT_REMUS100_PARAMS),  # type: ignore[arg-type]
 }
 _CACHE: dict[str, VehicleSpec] = {}
 #: Vehicles built by a user's ``module:function``, by that reference and by the spec's name.
