@@ -182,3 +182,23 @@ class NonlinearThrusterConfig(ControllerConfig):
     )
     min_force: float = option(1e-6, "below this force magnitude (N) the unit holds still", low=0.0)
     control_rate_hz: float = option(DEFAULT_CONTROL_RATE_HZ, "control rate (Hz)", **_RATE)
+
+
+@dataclass(frozen=True)
+class TransitLQRConfig(ControllerConfig):
+    """Options of :class:`TransitLQR` (depth and heading with the fins, REMUS 100)."""
+
+    rpm: float | None = option(
+        None,
+        "shaft speed of the propellers (rpm; default their limit, REMUS 100's 1525)",
+        **_POSITIVE,
+    )
+    depth_max: float = option(0.5, "Bryson maximum of the depth error (m)", **_POSITIVE)
+    heading_max_deg: float = option(5.0, "Bryson maximum of the heading error (deg)", **_POSITIVE)
+    depth_integral_max: float = option(
+        5.0, "Bryson maximum of the depth error's integral (m s)", **_POSITIVE
+    )
+    heading_integral_max: float = option(
+        0.5, "Bryson maximum of the heading error's integral (rad s)", **_POSITIVE
+    )
+    control_rate_hz: float = option(50.0, "control rate (Hz)", **_RATE)

@@ -17,6 +17,7 @@ for, like a user's.
 ``nonlinear-thruster`` :class:`odyssey_sim.controllers.nonlinear_thruster.NonlinearThruster`
 ``split-zoh``          :class:`odyssey_sim.controllers.split_zoh.SplitZOH` (k azimuth units)
 ``dp-allocation``      :class:`odyssey_sim.controllers.dp_allocation.DPAllocation`
+``transit-lqr``        :class:`odyssey_sim.controllers.transit_lqr.TransitLQR` (fins, REMUS 100)
 =====================  ==========================================================
 """
 
@@ -51,6 +52,10 @@ CONTROLLERS: dict[str, tuple[str, str]] = {
     "dp-allocation": (
         f"{_CONTROLLERS_PACKAGE}.dp_allocation:DPAllocation",
         f"{_CONTROLLERS_PACKAGE}.configs:DPAllocationConfig",
+    ),
+    "transit-lqr": (
+        f"{_CONTROLLERS_PACKAGE}.transit_lqr:TransitLQR",
+        f"{_CONTROLLERS_PACKAGE}.configs:TransitLQRConfig",
     ),
 }
 

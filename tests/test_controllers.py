@@ -48,9 +48,16 @@ def assembly(cmd):
 
 # ---- registry & bad input ------------------------------------------------------------------
 def test_registry_names():
-    assert list_controllers() == ["direct-lqr", "nonlinear-thruster", "split-zoh", "dp-allocation"]
+    assert list_controllers() == [
+        "direct-lqr",
+        "nonlinear-thruster",
+        "split-zoh",
+        "dp-allocation",
+        "transit-lqr",
+    ]
     for name in list_controllers():
-        assert make_controller(name).name == name
+        vehicle = "remus100" if name == "transit-lqr" else "odyssey4"  # fins and a propeller
+        assert make_controller(name, vehicle=vehicle).name == name
 
 
 @pytest.mark.parametrize(

@@ -96,3 +96,93 @@ def test_cruise_speed_is_the_published_one():
     sim.data.act[sim.model.actuator_actadr[sim.model.actuator("propeller").id]] = 1525.0
     sim.step(30000)
     assert sim.body_velocity()[0] == pytest.approx(2.5, abs=0.1)
+
+
+# ---- the transit controller and every command with it ------------------------------------------
+def test_transit_lqr_holds_depth_and_heading_in_transit():
+    """transit-lqr (fins about the cruise trim, 1525 rpm): from 1 m deep and 10 deg off, depth
+    and heading settle within the 60 s transit, the fins within their limits."""
+    from odyssey_sim.closed_loop.runner import run_closed_loop
+    from odyssey_sim.registry import make_controller
+
+    ctrl = make_controller("transit-lqr", vehicle="remus100")
+    assert ctrl.cruise_speed == pytest.approx(2.55, abs=0.05)  # about the published 2.5 m/s
+    assert np.all(np.asarray(ctrl.lqr.poles).real < 0)
+    result = run_closed_loop(ctrl, "transit")
+    m = result.metrics
+    assert not m["diverged"] and m["settling_time_s"]["Z"] < 40 and m["settling_time_s"]["psi"] < 20
+    assert abs(m["final_error"]["Z"]) < 0.01 and abs(m["final_error"]["psi"]) < 1e-3
+
+
+def test_transit_lqr_refuses_a_vehicle_without_fins():
+    from odyssey_sim.errors import InputError
+    from odyssey_sim.registry import make_controller
+
+    with pytest.raises(InputError, match="needs a vehicle with control fins and propellers"):
+        make_controller("transit-lqr", vehicle="otter")
+
+
+def test_run_cli_with_remus(tmp_path, capsys):
+    """`run --vehicle remus100 --controller transit-lqr` works; split-zoh is refused in one
+    line (REMUS 100 has no azimuth unit), exit 2."""
+    from odyssey_sim.cli import app as cli
+
+    cmd = ["run", "--vehicle", "remus100", "--no-rrd", "--duration", "2"]
+    metrics = str(tmp_path / "m.json")
+    assert cli.main([*cmd, "--controller", "transit-lqr", "--metrics", metrics]) == 0
+    capsys.readouterr()
+    assert cli.main([*cmd, "--controller", "split-zoh"]) == 2
+    err = capsys.readouterr().err.strip()
+    assert err.count("\n") == 0 and "azimuth unit" in err
+
+
+@pytest.mark.slow
+def test_view_loop_and_recording_scene(tmp_path):
+    from rerun.chunk import RrdReader
+    from test_fossen_vehicles import _FakeViewer
+
+    from odyssey_sim.closed_loop.runner import run_closed_loop
+    from odyssey_sim.io.recording.writer import save_recording
+    from odyssey_sim.registry import make_controller
+    from odyssey_sim.viewer import live
+
+    def ctrl():
+        return make_controller("transit-lqr", vehicle="remus100")
+
+    res = live.view(
+        ctrl(),
+        speed=live.MAX_SPEED,
+        duration=1.0,
+        launch=lambda m, d, **kw: _FakeViewer(m, d, **kw),
+    )
+    ref = run_closed_loop(ctrl(), "transit", duration=1.0)
+    np.testing.assert_array_equal(res.qpos[0:3], ref.trajectory.pos_mj[-1])
+    result = run_closed_loop(ctrl(), "transit", duration=2.0)
+    path = save_recording(result.trajectory, tmp_path / "run.rrd", model=result.model)
+    entities = {ch.entity_path for ch in RrdReader(path).store().stream().to_chunks()}
+    assert "/world/hull/geom/hull" in entities
+    assert "/world/hull/geom/fin_rudder" in entities
+
+
+def test_gymnasium_env_runs_remus():
+    """The env's action is the fin angles and the shaft speed; at cruise rpm with the fins at
+    zero REMUS 100 keeps going."""
+    import gymnasium as gym
+
+    from odyssey_sim import envs
+
+    env = gym.make(envs.env_id("remus100"), duration=2.0, control_period=0.5)
+    env.reset(seed=0)
+    assert env.unwrapped.scenario.name == "transit"
+    assert env.action_space.shape == (3,)
+    obs, reward, terminated, _, _ = env.step(np.array([0.0, 0.0, 1525.0]))
+    assert np.all(np.isfinite(obs)) and np.isfinite(reward) and not terminated
+    assert env.unwrapped.sim.control_states()["propeller"] > 0
+
+
+def test_check_case_exists():
+    from odyssey_sim.resources import baseline_dir
+    from odyssey_sim.studies.regression import CASES
+
+    assert "transit-lqr-remus100" in {c.name for c in CASES}
+    assert (baseline_dir() / "transit-lqr-remus100.json").is_file()

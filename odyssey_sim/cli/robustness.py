@@ -28,8 +28,10 @@ def add_parser(sub: Any) -> None:
     )
     p.add_argument(
         "--controllers",
-        default=",".join(common.controller_names()),
-        help="comma-separated controller names",
+        # transit-lqr steers a fin-and-propeller vehicle (REMUS 100), which the uncertainty
+        # model does not perturb
+        default=",".join(n for n in common.controller_names() if n != "transit-lqr"),
+        help="comma-separated controller names (default: every registered one but transit-lqr)",
     )
     p.add_argument(
         "--samples",

@@ -28,6 +28,7 @@ from __future__ import annotations
 
 from collections.abc import Mapping, Sequence
 
+import mujoco
 import numpy as np
 
 from odyssey_sim.conventions import FLIP
@@ -157,3 +158,79 @@ def linearize_mujoco_dofs(
     names = dofs + tuple(f"{d}dot" for d in dofs)
     thrusters = tuple(t.name for t in sim.vehicle.all_thrusters)
     return LinearModel(A=a, B=b, state_names=names, input_names=thrusters)
+
+
+# ---- a transit vehicle: linear model about straight, level cruise, the controls as inputs ------
+#: States of :func:`linearize_transit`: the body velocity, then roll, pitch, heading and depth.
+TRANSIT_STATES: tuple[str, ...] = ("u", "v", "w", "p", "q", "r", "phi", "theta", "psi", "Z")
+
+
+def transit_derivative(sim: Simulator, state: np.ndarray, controls: np.ndarray) -> np.ndarray:
+    """``d/dt`` of :data:`TRANSIT_STATES` at ``state`` with the control fins and propellers
+    (``VehicleSpec.controls`` order) at ``controls`` (their activations: angles in rad, shaft
+    speeds in rpm): the body accelerations from the hydrodynamic solve of every step, the
+    Euler-angle rates ``T(phi, theta) w`` and the depth rate ``(R(eta) v)_Z`` (Fossen 2021
+    eqs. 2.18, 2.28); ``X``, ``Y`` do not enter."""
+    nu = np.asarray(state[:6], float)
+    phi, theta, psi, depth = (float(c) for c in state[6:10])
+    sim.reset(pose=np.array([0.0, 0.0, depth, phi, theta, psi]), velocity=nu)
+    m, d = sim.model, sim.data
+    for actuator, value in zip(sim.vehicle.controls, controls, strict=True):
+        d.act[m.actuator_actadr[m.actuator(actuator.name).id]] = value
+    mujoco.mj_forward(m, d)
+    qacc = sim.hydro.solve(d, lock_assembly=True)[0]
+    rot = sim.rotation()
+    v_body = rot.T @ d.qvel[:3]
+    lin = FLIP @ (rot.T @ qacc[:3] - np.cross(d.qvel[3:6], v_body))
+    cf, sf, ct, st = np.cos(phi), np.sin(phi), np.cos(theta), np.sin(theta)
+    p, q, r = nu[3:]
+    euler_rates = (p + (sf * q + cf * r) * st / ct, cf * q - sf * r, (sf * q + cf * r) / ct)
+    depth_rate = -st * nu[0] + ct * sf * nu[1] + ct * cf * nu[2]
+    return np.concatenate((lin, FLIP @ qacc[3:6], euler_rates, [depth_rate]))
+
+
+def linearize_transit(
+    vehicle: VehicleSpec | str,
+    rpm: float,
+    *,
+    speed_guess: float = 1.0,
+    state_step: float = 1e-5,
+    input_step: float = 1e-4,
+) -> tuple[LinearModel, float]:
+    """``(A, B)`` of :data:`TRANSIT_STATES` about straight, level cruise at shaft speed ``rpm``
+    (every propeller) with the fins at zero, the fins' angles as inputs (their lag left out),
+    by central differences of :func:`transit_derivative`; and the cruise speed ``u_0`` (m/s,
+    where the surge acceleration vanishes, Newton's method from ``speed_guess``).
+
+    The cruise point is an equilibrium in surge; a published model's small roll and pitch
+    moments at cruise (propeller torque, thrust line) are not trimmed out (a design with
+    integral action absorbs them)."""
+    sim = Simulator(vehicle, compiled=False)
+    spec = sim.vehicle
+    n_fins = len(spec.control_fins)
+    base = np.array([0.0] * n_fins + [float(rpm)] * len(spec.propellers))
+    x0 = np.zeros(10)
+    u0 = float(speed_guess)
+    for _ in range(20):
+        x0[0] = u0
+        f0 = transit_derivative(sim, x0, base)[0]
+        x0[0] = u0 + 1e-4
+        slope = (transit_derivative(sim, x0, base)[0] - f0) / 1e-4
+        step = f0 / slope
+        u0 -= step
+        if abs(step) < 1e-10:
+            break
+    x0[0] = u0
+
+    def central(dx: np.ndarray, du: np.ndarray) -> np.ndarray:
+        return (
+            transit_derivative(sim, x0 + dx, base + du)
+            - transit_derivative(sim, x0 - dx, base - du)
+        ) / 2
+
+    a = np.column_stack([central(state_step * e, 0 * base) / state_step for e in np.eye(10)])
+    b = np.column_stack(
+        [central(np.zeros(10), input_step * e) / input_step for e in np.eye(len(base))[:n_fins]]
+    )
+    names = tuple(f.name for f in spec.control_fins)
+    return LinearModel(A=a, B=b, state_names=TRANSIT_STATES, input_names=names), u0

@@ -354,6 +354,16 @@ CASES: tuple[Case, ...] = (
         scenario="otter-hold",
         duration_s=60.0,
     ),
+    # REMUS 100 (Fossen's AUV: fins and one propeller, a transit vehicle)
+    _case(
+        "transit-lqr-remus100",
+        "transit-lqr",
+        "depth and heading LQR on the fins about the cruise trim, Fossen's REMUS 100 at 1525 "
+        "rpm, transit scenario",
+        options={"vehicle": "remus100"},
+        scenario="transit",
+        duration_s=60.0,
+    ),
 )
 
 _CASES_BY_NAME = {c.name: c for c in CASES}
