@@ -148,6 +148,27 @@ class DPAllocationConfig(ControllerConfig):
         low=0.0,
         high=math.pi,
     )
+    lag_phase_deg: float = option(
+        30.0,
+        "largest phase (deg) the thrusters' force lag T may cost at the vessel loop's "
+        "bandwidth: the input weight is raised until every pole is within tan(phase)/T "
+        "(LQR's 60 deg phase margin keeps 30 deg; 90 = no limit)",
+        low=0.0,
+        low_open=True,
+        high=90.0,
+    )
+    integral: bool = option(
+        False,
+        "integral action: LQR with the integral of each held DOF's error as a state, against "
+        "steady loads such as a current (off: the vessel LQR alone)",
+    )
+    integral_time: float | None = option(
+        None,
+        "integral time T_i (s): the integral state's Bryson maximum is the DOF's maximum held "
+        "for T_i (default 10/omega_n, Fossen's PID rule K_i = omega_n K_p / 10, omega_n the "
+        "slowest pole of the design without integral)",
+        **_POSITIVE,
+    )
 
 
 @dataclass(frozen=True)

@@ -14,11 +14,22 @@ matrix ``T_e`` (:mod:`odyssey_sim.linear.allocation`; for the paper's vehicle a 
 vessel with several units ``U = I``). LQR ``w = -K x`` minimising ``∫ xᵀQx + r wᵀw dt`` — an
 LQR rather than DP's PID because it needs no per-vehicle tuning and is the vessel controller
 the paper itself uses (its Fig. 2), so only the thruster handling differs between the designs.
-Default weights are Bryson's: ``Q_ii = 1/x_max²`` with 0.1 m for positions, 1° for angles,
-0.1 m/s (rad/s) for rates, and ``r = 1/F²``, ``F`` the sum of every thruster's limit (N);
-``bandwidth_scale = s`` divides ``r`` by ``s²`` (faster vessel loop). No integral action (the
-split-ZOH design has none either). ``vessel_bandwidth_rad_s`` is the largest closed-loop pole
-magnitude of this design (rad/s).
+Default weights are Bryson's, stated for a 2 m vehicle and Froude-scaled to the vehicle's
+length ``L`` (``s = L / 2 m``; :func:`bryson_maxima`): ``Q_ii = 1/x_max²`` with ``0.1 s`` m for
+positions, 1° for angles, ``0.1 √s`` m/s for speeds and ``0.1 / √s`` rad/s for angular rates;
+``R = Uᵀ diag(1/τ_max²) U`` with ``τ_max = F`` (N) for a force and ``F × s`` (N m, a 1 m arm at
+2 m) for a moment, ``F`` the sum of every thruster's limit — so a 76 m ship and a 2 m model get
+the same design in Froude-scaled units. ``bandwidth_scale = b`` divides ``R`` by ``b²`` (faster
+vessel loop). The thrusters' force lag ``T`` bounds the loop (``lag_phase_deg``, 30°): where a
+pole of that design is faster than ``tan(30°) / T``, ``R`` is raised (by bisection) until none is,
+so the unmodelled lag costs at most 30° of LQR's 60° phase margin — without it a lightly
+damped, fast DOF (Odyssey IV's roll, ``dofs=all``: a 132 rad/s pole against the 68 ms lag; the
+Otter's yaw) limit-cycles in saturation. Integral action is an option (``integral``, off by
+default, as the split-ZOH design has none; on for the surface vessels' own defaults, against
+their current): the LQR of ``[∫q; q; q̇]``, the integral weighted as each DOF's maximum held
+for ``T_i = 10 / ω_n`` (Fossen's PID rule ``K_i = ω_n K_p / 10``), its share of the wrench
+clipped to the actuators' reach (anti-windup). ``vessel_bandwidth_rad_s`` is the largest
+closed-loop pole magnitude of this design (rad/s).
 
 Allocation, every control step ``dt = 1/control_rate_hz``
 ---------------------------------------------------------
@@ -35,6 +46,7 @@ from __future__ import annotations
 
 import dataclasses
 import math
+from dataclasses import dataclass
 from typing import Any
 
 import numpy as np
@@ -67,17 +79,62 @@ from odyssey_sim.linear.lifted import (
 )
 from odyssey_sim.validation import weight_matrix
 
-#: Bryson maxima of the default vessel weights: position (m), angle (rad), rate.
+#: Bryson maxima of the default vessel weights at :data:`REFERENCE_LENGTH_M`: position (m),
+#: angle (rad), rate (m/s and rad/s).
 POSITION_MAX_M = 0.1
 ANGLE_MAX_RAD = math.radians(1.0)
 RATE_MAX = 0.1
+#: The length (m) the maxima above are stated for: 2 m, Odyssey IV's (the paper's vehicle, on
+#: which this controller is the baseline the split-ZOH designs are compared with), its twin's
+#: and the Otter's. Other lengths get them Froude-scaled: CSAD (2.578 m) by ``s = 1.29``, the
+#: 76.2 m supply vessel by 38.
+REFERENCE_LENGTH_M = 2.0
+#: The lever arm (m) at :data:`REFERENCE_LENGTH_M` that makes a moment cost what a force
+#: does in the input weight (a moment of ``F × 1 m`` weighs like a force ``F``).
+MOMENT_ARM_M = 1.0
 _ANGLES = ("phi", "theta", "psi")
 
 
-def bryson_q(dofs: tuple[str, ...]) -> np.ndarray:
-    """``diag(1/x_max²)`` over ``[q; q̇]`` of ``dofs`` (module docstring)."""
-    pos = [1.0 / (ANGLE_MAX_RAD if d in _ANGLES else POSITION_MAX_M) ** 2 for d in dofs]
-    return np.diag(pos + [1.0 / RATE_MAX**2] * len(dofs))
+@dataclass(frozen=True)
+class BrysonMaxima:
+    """The largest acceptable excursion of each kind of variable (Bryson's rule)."""
+
+    position: float  #: m
+    angle: float  #: rad
+    speed: float  #: m/s
+    angular_rate: float  #: rad/s
+    moment_arm: float  #: m: a moment's maximum is the force maximum times this
+
+
+def bryson_maxima(length: float = REFERENCE_LENGTH_M) -> BrysonMaxima:
+    """The default maxima Froude-scaled to a vehicle of ``length`` (m), ``s = L / L_ref``:
+    lengths ``x s``, speeds ``x sqrt(s)``, angular rates ``/ sqrt(s)``, angles unchanged
+    (Froude similarity: time ``x sqrt(s)``). At ``L_ref`` (Odyssey IV) ``s = 1`` exactly."""
+    s = float(length) / REFERENCE_LENGTH_M
+    root = math.sqrt(s)
+    return BrysonMaxima(
+        position=POSITION_MAX_M * s,
+        angle=ANGLE_MAX_RAD,
+        speed=RATE_MAX * root,
+        angular_rate=RATE_MAX / root,
+        moment_arm=MOMENT_ARM_M * s,
+    )
+
+
+def bryson_q(dofs: tuple[str, ...], length: float = REFERENCE_LENGTH_M) -> np.ndarray:
+    """``diag(1/x_max²)`` over ``[q; q̇]`` of ``dofs`` (module docstring), with the maxima of
+    :func:`bryson_maxima` at ``length`` (m)."""
+    b = bryson_maxima(length)
+    pos = [1.0 / (b.angle if d in _ANGLES else b.position) ** 2 for d in dofs]
+    rate = [1.0 / (b.angular_rate if d in _ANGLES else b.speed) ** 2 for d in dofs]
+    return np.diag(pos + rate)
+
+
+def bryson_r(dofs: tuple[str, ...], force: float, length: float = REFERENCE_LENGTH_M) -> np.ndarray:
+    """``diag(1/τ_max²)`` over the generalized force of ``dofs``: ``τ_max = F`` (N) for a
+    force, ``F × moment_arm`` (N m) for a moment (:func:`bryson_maxima` at ``length``)."""
+    arm = bryson_maxima(length).moment_arm
+    return np.diag([1.0 / (force * arm if d in _ANGLES else force) ** 2 for d in dofs])
 
 
 def servo_overrun(unit: Any) -> float:
@@ -128,6 +185,39 @@ def allocation_problem(
     )
 
 
+def _slow_to(
+    A: np.ndarray, B: np.ndarray, Q: np.ndarray, R: np.ndarray, design: LQRResult, cap: float
+) -> tuple[float, LQRResult]:
+    """``(β, design)``: the smallest ``β >= 1`` (to 0.1 %, by bisection on ``log β``) whose
+    LQR with input weight ``β R`` has every closed-loop pole within ``cap`` (rad/s); ``β = 1``
+    and ``design`` itself when it already has."""
+
+    def fastest(d: LQRResult) -> float:
+        return float(np.max(np.abs(d.poles)))
+
+    if fastest(design) <= cap:
+        return 1.0, design
+    lo, hi = 0.0, 1.0
+    best = lqr(A, B, Q, R * math.exp(hi))
+    while fastest(best) > cap:
+        lo, hi = hi, 2.0 * hi
+        if hi > 60.0:
+            raise InputError(
+                f"dp-allocation: no input weight brings the vessel loop within {cap:.3g} rad/s "
+                "(lag_phase_deg)",
+                "lag_phase_deg",
+            )
+        best = lqr(A, B, Q, R * math.exp(hi))
+    while hi - lo > 1e-3:
+        mid = 0.5 * (lo + hi)
+        trial = lqr(A, B, Q, R * math.exp(mid))
+        if fastest(trial) > cap:
+            lo = mid
+        else:
+            hi, best = mid, trial
+    return math.exp(hi), best
+
+
 class DPAllocation(Controller):
     """Vessel LQR + quasi-static thrust allocation (pseudo-inverse or constrained QP)."""
 
@@ -165,8 +255,10 @@ class DPAllocation(Controller):
         # U = I when the actuators span every held DOF: w is then the wrench itself
         self.basis = np.eye(T_e.shape[0]) if rank == T_e.shape[0] else u_[:, :rank]
         total = float(self.problem.unit_limits.sum() + self.problem.fixed_limits.sum())
-        self.Q = bryson_q(self.held_dofs) if c.Q is None else weight_matrix(c.Q, p, "Q")
-        R = np.eye(rank) / (total * scale) ** 2
+        length = self.vehicle.hull.length
+        self.Q = bryson_q(self.held_dofs, length) if c.Q is None else weight_matrix(c.Q, p, "Q")
+        # the input weight on w (tau = U w): tau's per-DOF weight seen through the basis
+        R = self.basis.T @ bryson_r(self.held_dofs, total * scale, length) @ self.basis
         B_w = self.model.force_input @ self.basis
         found = unstabilisable_dof(self.model, self.model.A, B_w, discrete=False)
         if found is not None:
@@ -179,9 +271,32 @@ class DPAllocation(Controller):
                 "dofs",
             )
         self.lqr: LQRResult = lqr(self.model.A, B_w, self.Q, R)
+        #: The factor (>= 1) the input weight was raised by to respect the thrust lag.
+        self.lag_factor = 1.0
+        lag = max((t.time_constant for t in self.vehicle.all_thrusters), default=0.0)
+        if lag > 0.0 and c.lag_phase_deg < 90.0:
+            # no input weight slows a mode below the plant's own (as R grows the poles go to
+            # the open-loop ones, mirrored): a passive hydrostatic pitch faster than the bound
+            # (CSAD's, the semi-submersible's roll) bounds nothing, it is the plant's
+            own = float(np.max(np.abs(np.linalg.eigvals(self.model.A))))
+            cap = max(math.tan(math.radians(c.lag_phase_deg)) / lag, own * (1.0 + 1e-9))
+            self.lag_factor, self.lqr = _slow_to(self.model.A, B_w, self.Q, R, self.lqr, cap)
         self.K = self.lqr.K
+        #: Gain on the integral state ``z = ∫ Uᵀ q dt`` (zero without integral action), and the
+        #: integral time (s) it was designed with (``None`` without).
+        self.K_i = np.zeros((rank, rank))
+        self.integral_time: float | None = None
+        if c.integral:
+            self.integral_time, self.lqr = self._integral_design(
+                B_w, R * self.lag_factor, c.integral_time
+            )
+            self.K_i, self.K = self.lqr.K[:, :rank], self.lqr.K[:, rank:]
         #: Largest closed-loop pole magnitude (rad/s): the vessel loop's bandwidth.
         self.vessel_bandwidth = float(np.max(np.abs(self.lqr.poles)))
+        #: Per held DOF, the largest generalized force the actuators can make (N or N m): the
+        #: bound of the integral action's share of the wrench (anti-windup).
+        self.reach = self._reach(T_e)
+        self._z = np.zeros(rank)
         #: Wrench-error normalisation of the QP: the actuators' reach per DOF.
         self.tau_scale = np.maximum(np.abs(T_e).max(axis=1) * total, 1e-9)
         self.weights = QPWeights()
@@ -194,7 +309,70 @@ class DPAllocation(Controller):
         self._dead: set[str] = set()
         self._stuck: dict[int, float] = {}
 
+    # ---- integral action ----
+    def _integral_design(
+        self, B_w: np.ndarray, R: np.ndarray, integral_time: float | None
+    ) -> tuple[float, LQRResult]:
+        """``(T_i, design)``: the LQR of ``[z; q; q̇]`` with ``ż = Uᵀ q`` — the position error
+        integrated along each wrench direction the actuators make (``U``, the basis of ``w``;
+        ``Uᵀ = I`` when they span every held DOF, and a DOF no actuator reaches gets no
+        integral: nothing could drive its integral to zero) — the integral weighted as the
+        Bryson maximum held for ``T_i`` (``Q_z = Uᵀ Q_qq U / T_i²``); default ``T_i = 10 /
+        ω_n``, ``ω_n`` the slowest pole magnitude of the design without integral (Fossen's PID
+        rule ``K_i = ω_n K_p / 10``: the integral acts a decade below the loop)."""
+        d = len(self.held_dofs)
+        U = self.basis
+        r = U.shape[1]
+        t_i = (
+            10.0 / float(np.min(np.abs(self.lqr.poles)))
+            if integral_time is None
+            else float(integral_time)
+        )
+        A_a = np.zeros((r + 2 * d, r + 2 * d))
+        A_a[:r, r : r + d] = U.T
+        A_a[r:, r:] = self.model.A
+        B_a = np.vstack([np.zeros((r, B_w.shape[1])), B_w])
+        Q_a = np.zeros((r + 2 * d, r + 2 * d))
+        Q_a[:r, :r] = U.T @ self.Q[:d, :d] @ U / t_i**2
+        Q_a[r:, r:] = self.Q
+        try:
+            return t_i, lqr(A_a, B_a, Q_a, R)
+        except InputError as exc:  # e.g. a held DOF the actuators barely reach
+            raise InputError(
+                f"integral: vehicle {self.vehicle.name!r} cannot integrate the error of dofs "
+                f"{','.join(self.held_dofs)} ({exc}); set integral=false",
+                "integral",
+            ) from None
+
+    def _reach(self, T_e: np.ndarray) -> np.ndarray:
+        """Per held DOF, ``Σ`` over the actuators of their largest contribution: a unit's
+        ``|(t^c, t^s)| f_max``, a fixed thruster's (or a differential channel's) ``|t| f_max``."""
+        p = self.problem
+        k = p.k
+        units = np.hypot(T_e[:, 0 : 2 * k : 2], T_e[:, 1 : 2 * k : 2]) @ p.unit_limits
+        fixed = np.abs(p.fixed_cols) @ p.fixed_limits
+        diff = sum(
+            (
+                np.hypot(cols[:, 0], cols[:, 1]) * p.unit_limits[ch.unit]
+                for ch, cols in zip(self.model.differential, self.differential_cols, strict=True)
+            ),
+            np.zeros(T_e.shape[0]),
+        )
+        return np.maximum(units + fixed + diff, 1e-12)
+
+    def _integrate(self, q: np.ndarray) -> None:
+        """``z += Uᵀ q dt``, then shrunk so that the integral's wrench ``-U K_i z`` stays within
+        :attr:`reach` on every DOF (the integrator cannot ask for more than the actuators
+        make: no wind-up while the allocation saturates)."""
+        self._z = self._z + (self.basis.T @ q) * self.update_period
+        over = float(np.max(np.abs(self.basis @ (self.K_i @ self._z)) / self.reach))
+        if over > 1.0:
+            self._z = self._z / over
+
+    # ---- end of the integral action ----
+
     def reset(self, measurement: Measurement) -> None:
+        self._z = np.zeros(self.basis.shape[1])
         self._thrusts = np.zeros(len(self.unit_names))
         self.problem = self.nominal_problem
         self._dead, self._stuck = set(), {}
@@ -251,8 +429,12 @@ class DPAllocation(Controller):
     # ---- end of the failure awareness ----
 
     def wrench(self, state: np.ndarray) -> np.ndarray:
-        """The vessel loop's generalized force ``τ = -U K x`` on the held DOFs."""
-        return self.basis @ -(self.K @ np.asarray(state, dtype=float))
+        """The vessel loop's generalized force ``τ = -U (K x + K_i z)`` on the held DOFs (``z``
+        the integral state, zero without integral action)."""
+        x = np.asarray(state, dtype=float)
+        if self.integral_time is None:
+            return self.basis @ -(self.K @ x)
+        return self.basis @ -(self.K @ x + self.K_i @ self._z)
 
     # ---- differential thrust within a unit ----
     def _step_problem(self, angles: np.ndarray) -> AllocationProblem:
@@ -304,7 +486,10 @@ class DPAllocation(Controller):
     # ---- end of the differential thrust ----
 
     def update(self, measurement: Measurement) -> PlantCommand:
-        tau = self.wrench(held_state(measurement, self.held_dofs))
+        state = held_state(measurement, self.held_dofs)
+        tau = self.wrench(state)
+        if self.integral_time is not None:
+            self._integrate(np.asarray(state[: len(self.held_dofs)], dtype=float))
         angles = np.array([measurement.unit_angles[n] for n in self.unit_names])
         k = len(self.unit_names)
         problem = self._step_problem(angles)
@@ -363,4 +548,5 @@ class DPAllocation(Controller):
             "vessel_bandwidth_rad_s": self.vessel_bandwidth,
             "vessel_poles": [[float(p.real), float(p.imag)] for p in self.lqr.poles],
             "wrench_basis_rank": int(self.basis.shape[1]),
+            "integral_time_s": self.integral_time,
         }

@@ -167,6 +167,12 @@ def controller_options(name: str) -> list[OptionSpec]:
 def make_controller(name: str, **options: object) -> Controller:
     """Build controller ``name`` with keyword ``options`` (the fields of its ``Config``).
 
+    When ``name`` is the ``vehicle``'s own default controller
+    (:attr:`~odyssey_sim.vehicles.spec.VehicleSpec.default_controller`), the vehicle's
+    ``default_controller_options`` come first and ``options`` override them: every command,
+    study and the Python API then build the same controller for it (e.g. the surface vessels'
+    ``dp-allocation`` with integral action against their current).
+
     Raises
     ------
     InputError
@@ -177,4 +183,11 @@ def make_controller(name: str, **options: object) -> Controller:
         not PD, a held-DOF set the design cannot hold (``dofs``), ...
     """
     cls = controller_class(name)
+    vehicle = options.get("vehicle")
+    if vehicle is not None:
+        from odyssey_sim.vehicles.catalog import get_vehicle
+
+        spec = get_vehicle(vehicle)  # resolved once (a module:function is called once)
+        own = dict(spec.default_controller_options) if spec.default_controller == name else {}
+        options = {**own, **options, "vehicle": spec}
     return cls(cls.make_config(**options))

@@ -103,7 +103,7 @@ def test_run_help_lists_names_and_defaults(capsys):
     for name in (*common.controller_names(), *list_scenarios()):
         assert name in text.replace("- ", "-"), name
     for default in (
-        "(default: split-zoh)",
+        "(default: the vehicle's, see `odyssey-sim vehicles`: split-zoh for odyssey4",
         "(default: the vehicle's",
         "(default: 0)",
         "(default: 0.002)",

@@ -129,8 +129,16 @@ def test_a_faster_drive_never_makes_dp_allocation_worse(vehicle):
         ctrl = make_controller("dp-allocation", vehicle=slowed(vehicle, factor))
         results.append(run_closed_loop(ctrl, scenario).metrics)
     for slower, faster in zip(results, results[1:], strict=False):
-        assert all(v is not None for v in faster["settling_time_s"].values()), faster
-        worst_slow = max(slower["settling_time_s"].values())
-        worst_fast = max(faster["settling_time_s"].values())
-        assert worst_fast <= 1.05 * worst_slow
+        # the integral errors of every DOF: robust where a settling time is not (Odyssey IV's
+        # theta holds at about its 0.1 deg band, so "settled" flips with a few per cent of the
+        # weights: docs/findings.md §14)
+        for dof, iae in slower["iae"].items():
+            assert faster["iae"][dof] <= 1.05 * iae, (dof, faster["iae"], slower["iae"])
         assert faster["thrust_effort_Ns"] <= 1.02 * slower["thrust_effort_Ns"]
+        if all(v is not None for v in slower["settling_time_s"].values()):
+            assert all(v is not None for v in faster["settling_time_s"].values()), faster
+            worst_slow = max(slower["settling_time_s"].values())
+            worst_fast = max(faster["settling_time_s"].values())
+            assert worst_fast <= 1.05 * worst_slow
+    if vehicle != "odyssey4":
+        assert all(v is not None for v in results[0]["settling_time_s"].values()), results[0]

@@ -180,15 +180,20 @@ def test_linearize_identified_equals_analytic():
 
 @pytest.mark.slow
 def test_default_controller_holds_x_and_psi_in_the_default_scenario():
-    """dp-allocation with the two fixed propellers: X and psi settle (sway is free)."""
+    """The vehicle's default controller (dp-allocation with integral action) with the two
+    fixed propellers: X and psi settle, with the dwell (sway is free)."""
     from odyssey_sim.closed_loop.runner import run_closed_loop
     from odyssey_sim.registry import make_controller
 
     v = get_vehicle("otter")
     assert v.held_dofs == ("X", "psi") and v.default_scenario == "otter-hold"
-    m = run_closed_loop(make_controller("dp-allocation", vehicle="otter"), "otter-hold").metrics
+    ctrl = make_controller(
+        v.default_controller, vehicle="otter", **dict(v.default_controller_options)
+    )
+    m = run_closed_loop(ctrl, "otter-hold").metrics
     assert not m["diverged"]
-    assert abs(m["final_error"]["X"]) < 0.05 and abs(m["final_error"]["psi"]) < 0.01
+    assert all(m["settling_time_s"][d] is not None for d in v.held_dofs)
+    assert abs(m["final_error"]["X"]) < 0.02 and abs(m["final_error"]["psi"]) < 0.0035
     assert m["peak_thrust_N"] <= 2 * OP.max_thrust() + 1e-9
 
 

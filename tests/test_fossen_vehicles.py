@@ -339,12 +339,11 @@ def test_submerged_hull_about_a_reference_point_puts_the_cb_exactly():
 
 # ---- every command works with them: linearize, view, recording, env, check --------------------
 def _dp_controller(name: str):
+    """The vehicle's default controller with its default options (what ``run`` builds)."""
     from odyssey_sim.registry import make_controller
-    from odyssey_sim.vehicles.supply import dp_controller_options
 
-    return make_controller(
-        "dp-allocation", vehicle=name, **dp_controller_options(get_vehicle(name).hull.length)
-    )
+    v = get_vehicle(name)
+    return make_controller(v.default_controller, vehicle=name, **dict(v.default_controller_options))
 
 
 @pytest.mark.parametrize("name", ["supply", "semisub"])

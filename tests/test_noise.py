@@ -24,7 +24,7 @@ def test_truth_prediction_matches_linear_monte_carlo(vehicle):
     sc = get_scenario("noisy")
     pred, bw, sens, h = noise.predict(c, "truth", sc, 5.0)
     assert tuple(pred) == c.held_dofs
-    Phi, Gamma, Gw, Kz, Kd, q, lifted = noise._design_loop(c, c.update_period)
+    Phi, Gamma, Gw, Kz, Kd, q, lifted, _ = noise._design_loop(c, c.update_period)
     n, nd = c.n, Kd.shape[1]
     S = noise._noise_map(c.held_dofs, q)
     rng = np.random.default_rng(5)
@@ -201,27 +201,42 @@ def test_default_disturbance_scales_with_the_vehicles_thrust():
     assert noise.default_disturbance(get_vehicle("csad")) == pytest.approx(0.15)
 
 
-@pytest.mark.parametrize("vehicle", ["supply", "csad"])
-def test_dp_allocation_prediction_is_the_continuous_design_loop(vehicle):
-    """The vessel loop of dp-allocation, sampled at its call period ``h`` with the
-    disturbance held per call, against the continuous Lyapunov equation of the same loop,
-    ``A_cl Σ + Σ A_clᵀ + B_w (σ² h) B_wᵀ = 0`` (a held white force of variance σ² over ``h``
-    has intensity σ² h): two computations that agree when ``h`` is far below the loop's
-    time constants (here h ω_max < 0.1), to a few per cent."""
+@pytest.mark.parametrize(
+    "vehicle, integral", [("supply", True), ("supply", False), ("csad", False), ("otter", True)]
+)
+def test_dp_allocation_prediction_is_the_continuous_design_loop(vehicle, integral):
+    """The vessel loop of dp-allocation (with its integral action where on), sampled at its
+    call period ``h`` with the disturbance held per call and the integrator stepped by Euler,
+    against the continuous Lyapunov equation of the same loop, ``A_cl Σ + Σ A_clᵀ + B_w (σ² h)
+    B_wᵀ = 0`` (a held white force of variance σ² over ``h`` has intensity σ² h; ``ż = q``):
+    two computations that agree when ``h`` is far below the loop's time constants (here
+    h ω_max < 0.1), to a few per cent."""
     from scipy.linalg import solve_continuous_lyapunov
 
-    c = make_controller("dp-allocation", vehicle=vehicle)
+    c = make_controller("dp-allocation", vehicle=vehicle, integral=integral)
+    assert (c.integral_time is not None) == integral
     sigma = 2.0
     pred, bw, _, h = noise.predict(c, "truth", get_scenario("default"), sigma)
     A, B = np.asarray(c.model.A), np.asarray(c.model.force_input)
-    G = np.asarray(c.basis) @ np.asarray(c.K)
-    A_cl = A - B @ G
-    assert h * np.max(np.abs(np.linalg.eigvals(A_cl))) < 0.1
+    U = np.asarray(c.basis)
+    A_cl = A - B @ U @ np.asarray(c.K)
     dofs = c.held_dofs
+    d, n = len(dofs), A.shape[0]
+    if integral:  # [x; z], z' = q
+        r = U.shape[1]
+        A_cl = np.block(
+            [[A_cl, -B @ U @ np.asarray(c.K_i)], [U.T @ np.eye(d, n), np.zeros((r, r))]]
+        )
+        B = np.vstack([B, np.zeros((r, B.shape[1]))])
+    assert h * np.max(np.abs(np.linalg.eigvals(A_cl))) < 0.1
     Bw = B[:, [dofs.index(d) for d in dofs if d in ("X", "Y", "Z")]]
     S = solve_continuous_lyapunov(A_cl, -(sigma**2) * h * Bw @ Bw.T)
     expect = np.sqrt(np.diag(S)[: len(dofs)])
-    np.testing.assert_allclose([pred[d] for d in dofs], expect, rtol=0.05)
+    excited = expect > 1e-9 * expect.max()  # the Otter's yaw: no noise or force reaches it
+    assert excited.sum() >= 1
+    np.testing.assert_allclose(
+        np.array([pred[d] for d in dofs])[excited], expect[excited], rtol=0.05
+    )
 
 
 def test_a_dof_the_noises_do_not_reach_has_no_ratio():

@@ -27,9 +27,10 @@ PAIRS = [(v, s) for v in vehicle_names() for s in list_scenarios()]
 def _controller(vehicle: str):
     # split-zoh: a cyclic design with steady unit rates and phases on every vehicle, so the
     # start's unit angles and rates are not trivially zero (a ship with fixed thrusters only
-    # has no unit to cycle: dp-allocation)
-    if not get_vehicle(vehicle).azimuth_units:
-        return make_controller("dp-allocation", vehicle=vehicle, allocation="pinv")
+    # has no unit to cycle, nor REMUS 100 with its fins: the vehicle's own controller)
+    spec = get_vehicle(vehicle)
+    if not spec.azimuth_units:
+        return make_controller(spec.default_controller, vehicle=vehicle)
     return make_controller("split-zoh", vehicle=vehicle)
 
 

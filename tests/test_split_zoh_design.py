@@ -116,7 +116,9 @@ def test_dp_allocation_designs_or_refuses_every_held_set(vehicle, dofs):
             make_controller("dp-allocation", vehicle=vehicle, dofs=dofs)
         assert info.value.parameter == "dofs"
         return
-    c = make_controller("dp-allocation", vehicle=vehicle, dofs=dofs)
+    # the vessel LQR itself (a surface vessel's own default adds integral action, whose
+    # refusal on a DOF its actuators barely reach is tested in tests/test_dp_scaling.py)
+    c = make_controller("dp-allocation", vehicle=vehicle, dofs=dofs, integral=False)
     A_cl = c.model.A - c.model.force_input @ c.basis @ c.K
     assert np.max(np.linalg.eigvals(A_cl).real) < 0.0
 

@@ -51,7 +51,12 @@ def add_parser(sub: Any) -> None:
         "estimator) under the scenario's sensor noise and a white body-force disturbance, then "
         "measure it on a long MuJoCo run with that disturbance. Exit 0.",
     )
-    p.add_argument("--controller", default="split-zoh", help="controller name")
+    p.add_argument(
+        "--controller",
+        help="controller name (default: the vehicle's, see `odyssey-sim vehicles`: split-zoh for "
+        "odyssey4, odyssey4-twin and csad, dp-allocation for supply, semisub and otter, "
+        "transit-lqr for remus100)",
+    )
     run_cli.add_vehicle_flag(p)
     p.add_argument(
         "--estimator", default="truth", choices=("truth", "kalman"), help="what the controller sees"
@@ -90,9 +95,14 @@ def handle(args: argparse.Namespace) -> int:
     from odyssey_sim.io.outputs import OutputSet
     from odyssey_sim.studies.noise import ROTATIONS, TRANSIENT_S, noise_study
 
-    common.check_controller(args.controller)
+    if args.controller is not None:
+        common.check_controller(args.controller)
     common.check_scenario(args.scenario)
     run_cli.load_user_code(args)
+    if args.controller is None:
+        from odyssey_sim.vehicles.catalog import get_vehicle
+
+        args.controller = get_vehicle(args.vehicle).default_controller
     options = {"lag_in_design": True} if args.lag_in_design else None
     # built (and its failures reported in flags) before the run
     controller: Any = run_cli.build_controller(args.controller, options or {}, args.vehicle)

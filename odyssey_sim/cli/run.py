@@ -375,8 +375,9 @@ def add_parser(sub: Any) -> None:
     )
     run.add_argument(
         "--controller",
-        default="split-zoh",
-        help=f"one of {', '.join(common.controller_names())}",
+        help=f"one of {', '.join(common.controller_names())} (default: the vehicle's, see "
+        "`odyssey-sim vehicles`: split-zoh for odyssey4, odyssey4-twin and csad, dp-allocation "
+        "with integral action for supply, semisub and otter, transit-lqr for remus100)",
     )
     add_vehicle_flag(run)
     run.add_argument(
@@ -492,8 +493,12 @@ def preflight(args: argparse.Namespace) -> tuple[Any, float, int]:
             "(raise --log-every)",
             "--log-every",
         )
-    common.check_controller(args.controller)
     options = controller_options(args)
+    if args.controller is None:  # the vehicle's own (its options: make_controller)
+        from odyssey_sim.vehicles.catalog import get_vehicle
+
+        args.controller = get_vehicle(args.vehicle).default_controller
+    common.check_controller(args.controller)
     controller = build_controller(args.controller, options, vehicle=args.vehicle)
     check_cycle_fits(options, duration)
     check_period(controller, args.timestep)

@@ -41,6 +41,11 @@ def handle(args: argparse.Namespace) -> int:
     for s in summaries:
         print(f"{s['name']}: {s['description']}")
         print(f"  mass {s['mass_kg']:g} kg, holds {', '.join(s['held_dofs'])}")  # type: ignore[arg-type]
+        opts = " ".join(f"{k}={v}" for k, v in s["default_controller_options"].items())  # type: ignore[union-attr]
+        print(
+            f"  default scenario {s['default_scenario']}, controller "
+            f"{s['default_controller']}{' ' + opts if opts else ''}"
+        )
         for u in s["azimuth_units"]:  # type: ignore[union-attr]
             names = ", ".join(t["name"] for t in u["thrusters"])
             limits = "/".join(f"{t['max_thrust_N']:g}" for t in u["thrusters"])

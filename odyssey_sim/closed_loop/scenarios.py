@@ -49,7 +49,9 @@ Registered scenarios (:data:`SCENARIOS`, look-up with :func:`get_scenario`)
     The start of a full-scale DP vessel (Fossen's ``supply`` and ``semisub``, held in ``X, Y,
     psi``): pose ``eta0 = [5 m, 3 m, 0, 0, 0, 10 deg]``, at rest, in a steady current
     ``(0.2, 0.1, 0) m/s`` **[G]** (a moderate tidal current, the scale of Fossen's DP
-    examples), no noise, 300 s (DP loops of a 6000 t ship have periods of a minute or more).
+    examples), no noise, 600 s (DP loops of a 6000 t ship have periods of a minute or more,
+    and the integral action that removes the current's offset a time constant of 1.5-2 min:
+    its settling must fit the run with the dwell, 10 % of it).
 ``otter-hold``
     The Otter USV's start (held in ``X`` and ``psi``: two fixed stern propellers give no
     sway force): pose ``eta0 = [1 m, 0.5 m, 0, 0, 0, 10 deg]``, at rest, in a steady current
@@ -539,10 +541,10 @@ _SCENARIO_LIST = (
     Scenario(
         "ship-dp",
         "full-scale DP: X0 = 5 m, Y0 = 3 m, psi0 = 10 deg, at rest, [G] current (0.2, 0.1) "
-        "m/s, 300 s",
+        "m/s, 600 s",
         (SHIP_DP_POSE[0], 0.0, 0.0, 0.0, 0.0, 0.0),
         current=(0.2, 0.1, 0.0),
-        duration_s=300.0,
+        duration_s=600.0,
         initial_pose=SHIP_DP_POSE,
     ),
     # the Otter USV (two fixed propellers: held in X and psi, free in sway)

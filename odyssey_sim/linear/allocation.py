@@ -16,7 +16,7 @@ Every control step ``dt``, about the current angles ``α⁰`` and thrusts ``f⁰
 
     τ(α⁰ + Δα, f) ≈ Σ_j f_j t_j(α⁰_j) + f⁰_j t'_j(α⁰_j) Δα_j + Σ_f t_f f_f   =  L y
 
-    minimise   ||S^{1/2} (L y - τ)||² + w_f ||f||² + w_a Σ_j (Δα_j - δ_j)²
+    minimise   ||S^{1/2} (L y - τ)||² + w_f Σ_i (f_i / f_max,i)² + w_a Σ_j (Δα_j - δ_j)²
     subject to |f_j| <= f_max,j,  |f_f| <= f_max,f,
                -ω_j dt <= Δα_j <= ω_j dt           (azimuth rate limit ω_j)
                α⁰_j + Δα_j outside every forbidden sector of unit j
@@ -144,11 +144,31 @@ def _turn(
 
 @dataclass(frozen=True)
 class QPWeights:
-    """``S`` (wrench slack, per unit of τ²), ``w_f`` (1/N²), ``w_a`` (1/rad²) of the QP."""
+    """``S`` (wrench slack, per unit of ``(τ / τ_scale)²``), ``w_f`` (per unit of
+    ``(f / f_max)²``, each thruster or unit relative to its own limit) and ``w_a`` (1/rad²) of
+    the QP: every term is dimensionless, so the same weights hold on a 2 m lab model and on a
+    6000 t ship. ``w_f = 0.1`` is ``1e-4`` of the slack weight (DP allocation's usual slack
+    weight far above the thrust weight): the wrench is delivered to within 0.02 % of the reach
+    (measured at demands of 7 % of it), and what is left to the thrust term is to resolve the
+    null space (several units able to make the same wrench) by least relative thrust. Much
+    weaker (``2.25e-3``, what the old absolute ``1e-3 / N²`` is on CSAD's 1.5 N units) and the
+    null space is barely resolved: the twin's two assemblies then chatter through zero thrust
+    (68 reversals in 30 s against 3, docs/findings.md §14); much stronger (``40``, the old
+    weight on Odyssey IV's 200 N assembly) and 2-4 % of the wrench is not delivered.
+    """
 
     slack: float = 1e3
-    thrust: float = 1e-3
+    thrust: float = 0.1
     turn: float = 1.0
+
+
+def thrust_weights(weight: float, limits: FloatArray) -> FloatArray:
+    """``w_f / f_max²`` per variable (1/N²); a variable whose limit is 0 (a dead thruster,
+    bounded to 0 anyway) gets ``w_f``."""
+    lim = np.asarray(limits, dtype=float)
+    out = np.full(lim.shape, float(weight))
+    np.divide(weight, lim * lim, out=out, where=lim > 0.0)
+    return out
 
 
 def constrained(
@@ -198,13 +218,23 @@ def constrained(
     s_half = math.sqrt(weights.slack) / scale
     rows_w = np.zeros((2 * k + m_f, 2 * k + m_f))
     w_diag = np.concatenate(
-        [np.full(k, weights.thrust), np.full(k, weights.turn), np.full(m_f, weights.thrust)]
+        [
+            thrust_weights(weights.thrust, problem.unit_limits),
+            np.full(k, weights.turn),
+            thrust_weights(weights.thrust, problem.fixed_limits),
+        ]
     )
     np.fill_diagonal(rows_w, np.sqrt(w_diag))
     target = np.concatenate([np.zeros(k), delta, np.zeros(m_f)]) * np.sqrt(w_diag)
     M = np.vstack([s_half[:, None] * L, rows_w])
     v = np.concatenate([s_half * tau, target])
-    y = solve_box_lsq(M, v, lb, ub, solver)
+    # solved in thrusts relative to their limits (y = D y_n): the same well-scaled QP on a
+    # 1.5 N lab model and a 800 kN ship (the solvers' tolerances are absolute: in newtons,
+    # osqp loses the solution at 1e3 x the limits and daqp at 1e5)
+    unit_d = np.where(problem.unit_limits > 0.0, problem.unit_limits, 1.0)
+    fixed_d = np.where(problem.fixed_limits > 0.0, problem.fixed_limits, 1.0)
+    D = np.concatenate([unit_d, np.ones(k), fixed_d])
+    y = D * solve_box_lsq(M * D, v, lb / D, ub / D, solver)
     return np.concatenate([y[:k], y[2 * k :]]), y[k : 2 * k]
 
 

@@ -178,11 +178,12 @@ class KalmanPrediction:
 
 
 def default_disturbance(vehicle: Any) -> float:
-    """The default disturbance std (N per axis): 1/60 of the vehicle's total actuator force (every thruster's limit summed, or the ideal wrench's
-    force limit when it has no thruster) — 5 N on Odyssey IV and its twin, 0.15 N on the
-    1:90 CSAD model, 40 kN on the supply vessel. Why scaled: the loop must be probed in
-    the same regime on every vehicle; 5 N on CSAD (9 N of thrust in all) saturates it, on the
-    6000 t supply vessel it moves nothing the sensors can see."""
+    """The default disturbance std (N per axis): 1/60 of the vehicle's total actuator force
+    (every thruster's limit summed, or the ideal wrench's force limit when it has no
+    thruster) — 5 N on Odyssey IV and its twin, 0.15 N on the 1:90 CSAD model, 40 kN on the
+    supply vessel. Why scaled: the loop must be probed in the same (linear) regime on every
+    vehicle; 5 N on CSAD is more than half of its 9 N of thrust in all and drives it 0.4 m
+    (docs/findings.md §11), on the 6000 t supply vessel it moves nothing the sensors see."""
     limits = [t.max_thrust for u in vehicle.azimuth_units for t in u.thrusters]
     limits += [t.max_thrust for t in vehicle.fixed_thrusters]
     total = float(sum(limits))
@@ -198,7 +199,9 @@ def _disturbed(dofs: tuple[str, ...]) -> tuple[str, ...]:
 
 
 def _design_loop(controller: Controller, period: float):
-    """``(Φ, Γ, Gw, K_z, K_d, q, lifted)`` of the controller's design loop at its instants."""
+    """``(Φ, Γ, Gw, K_z, K_d, q, lifted, E_n)`` of the controller's design loop at its instants;
+    ``E_n`` (q×6 or ``None``) is where the state noise enters the loop's state directly (the
+    integral of a measured position, :func:`_vessel_loop`), besides through the gain."""
     vehicle = controller.vehicle
     dofs = tuple(getattr(controller, "held_dofs", vehicle.held_dofs))
     lifted = lifted_model_of(controller)
@@ -216,32 +219,39 @@ def _design_loop(controller: Controller, period: float):
         q = Phi.shape[0]
         Gw = np.vstack([Gw6, np.zeros((q - Gw6.shape[0], Gw6.shape[1]))])
         K = np.asarray(controller.K)
-        return Phi, Gamma, Gw, K[:, :q], K[:, q:], q, True
+        return Phi, Gamma, Gw, K[:, :q], K[:, q:], q, True, None
     K = getattr(controller, "K", None)
-    vessel = _vessel_law(controller)
+    vessel = _vessel_loop(controller, period)
     if vessel is not None:
-        A, B_tau, G = vessel
-        Phi, Gamma = zoh(A, B_tau, period)
-        _, Gw = zoh(A, B_tau[:, [dofs.index(d) for d in _disturbed(dofs)]], period)
-        return Phi, Gamma, Gw, G, np.zeros((B_tau.shape[1], 0)), A.shape[0], False
+        Phi, Gamma, Gw, G, E_n = vessel
+        return Phi, Gamma, Gw, G, np.zeros((Gamma.shape[1], 0)), Phi.shape[0], False, E_n
     if K is None or np.asarray(K).shape != (2, 6) or dofs != VERTICAL_PLANE:
         raise InputError(
-            f"noise: no linear prediction for controller {controller.name!r} (needs a lifted "
-            "design or a plain 2x6 force gain on X, Z, theta)",
+            f"noise: --controller {controller.name} has no linear prediction (it needs a "
+            "lifted design, a vessel-loop LQR as dp-allocation's, or a plain 2x6 force gain on "
+            "X, Z, theta)",
             "controller",
         )
     m = hover_linear_model(vehicle, point=control_point(vehicle))
     Phi, Gamma = zoh(m.A, m.B, period)
     _, Gw = zoh(m.A, disturbance_input(vehicle), period)
-    return Phi, Gamma, Gw, np.asarray(K, dtype=float), np.zeros((2, 0)), 6, False
+    return Phi, Gamma, Gw, np.asarray(K, dtype=float), np.zeros((2, 0)), 6, False, None
 
 
-def _vessel_law(controller: Controller) -> tuple[np.ndarray, np.ndarray, np.ndarray] | None:
-    """``(A, B_τ, G)`` of a continuous vessel-loop design on the held model, ``ẋ = A x + B_τ τ``
-    with the generalized force ``τ = -G x`` (``G = U K``: the LQR gain on the wrench
-    coordinates ``w``, ``τ = U w``, as ``dp-allocation`` designs it), else ``None``. The
-    prediction is the design's: the allocation is taken to deliver ``τ`` exactly (no
-    saturation, no slew), which the measured run then tests."""
+def _vessel_loop(
+    controller: Controller, h: float
+) -> tuple[np.ndarray, np.ndarray, np.ndarray, np.ndarray, np.ndarray | None] | None:
+    """``(Φ, Γ, Gw, G, E_n)`` of a continuous vessel-loop design on the held model sampled at
+    its call period ``h``, else ``None``.
+
+    The design: ``ẋ = A x + B_τ τ`` (``x = [q; q̇]``), ``τ = -U (K x + K_i z)`` (``U K``: the LQR
+    gain on the wrench coordinates ``w``, ``τ = U w``, as ``dp-allocation`` designs it; ``K_i``
+    its integral gain, absent without integral action). ``τ`` and the disturbance are held
+    over each call (exact ZOH of ``A``); with integral action the state is ``[x; z]`` and the
+    controller's own integrator ``z ← z + h Uᵀ q̃`` (Euler, after the command, on the *measured*
+    position ``q̃ = q + n``: ``E_n`` carries that ``h n`` into ``z``). The prediction is the
+    design's: the allocation is taken to deliver ``τ`` exactly (no saturation, no slew, the
+    integral's anti-windup idle), which the measured run then tests."""
     model = getattr(controller, "model", None)
     basis = getattr(controller, "basis", None)
     K = getattr(controller, "K", None)
@@ -251,11 +261,26 @@ def _vessel_law(controller: Controller) -> tuple[np.ndarray, np.ndarray, np.ndar
     B_tau = getattr(model, "force_input", None)
     if A is None or B_tau is None:
         return None
-    G = np.asarray(basis, dtype=float) @ np.asarray(K, dtype=float)
+    U = np.asarray(basis, dtype=float)
     A, B_tau = np.asarray(A, dtype=float), np.asarray(B_tau, dtype=float)
+    G = U @ np.asarray(K, dtype=float)
     if G.shape != (B_tau.shape[1], A.shape[0]):
         return None
-    return A, B_tau, G
+    dofs = tuple(controller.held_dofs)
+    Phi, Gamma = zoh(A, B_tau, h)
+    _, Gw = zoh(A, B_tau[:, [dofs.index(d) for d in _disturbed(dofs)]], h)
+    if getattr(controller, "integral_time", None) is None:
+        return Phi, Gamma, Gw, G, None
+    d, n, r = len(dofs), A.shape[0], U.shape[1]
+    Phi_a = np.zeros((n + r, n + r))
+    Phi_a[:n, :n] = Phi
+    Phi_a[n:, :d] = h * U.T  # z[k+1] = z[k] + h Uᵀ q[k]
+    Phi_a[n:, n:] = np.eye(r)
+    pad = np.zeros((r, Gamma.shape[1]))
+    G_a = np.hstack([G, U @ np.asarray(controller.K_i, dtype=float)])
+    E_n = np.zeros((n + r, 6))
+    E_n[n:] = h * U.T @ _noise_map(dofs, n)[:d]
+    return Phi_a, np.vstack([Gamma, pad]), np.vstack([Gw, pad[:, : Gw.shape[1]]]), G_a, E_n
 
 
 def _dc_and_bandwidth(
@@ -317,7 +342,7 @@ def _predict(
     dofs = tuple(getattr(controller, "held_dofs", controller.vehicle.held_dofs))
     nq = len(dofs)
     h = _call_period(controller) if period is None else period
-    Phi, Gamma, Gw, Kz, Kd, q, lifted = _design_loop(controller, h)
+    Phi, Gamma, Gw, Kz, Kd, q, lifted, E_n = _design_loop(controller, h)
     if lifted:
         h = float(controller.cycle_s)
     nd = Kd.shape[1]
@@ -338,7 +363,7 @@ def _predict(
         W = disturbance_std**2 * np.eye(r)
         S = _noise_map(dofs, q)
         Nn = np.diag(np.asarray(scenario.noise_std, dtype=float) ** 2)
-        Bn = np.vstack([-Gamma @ Kz @ S, -ed @ Kz @ S])
+        Bn = np.vstack([-Gamma @ Kz @ S + (0.0 if E_n is None else E_n), -ed @ Kz @ S])
         Sigma = solve_discrete_lyapunov(A0, B0 @ W @ B0.T + Bn @ Nn @ Bn.T)
         std = np.sqrt(np.maximum(np.diag(Sigma)[:nq], 0.0))
         return dict(zip(dofs, map(float, std), strict=True)), bw, sens, h, None

@@ -109,8 +109,6 @@ from typing import Any
 
 from odyssey_sim.errors import InputError
 from odyssey_sim.resources import baseline_dir
-from odyssey_sim.vehicles.semisub import DEFAULT_SEMISUB_PARAMS
-from odyssey_sim.vehicles.supply import DEFAULT_SUPPLY_PARAMS, dp_controller_options
 
 __all__ = [
     "CASES",
@@ -329,28 +327,29 @@ CASES: tuple[Case, ...] = (
     _case(
         "dp-allocation-supply",
         "dp-allocation",
-        "vessel LQR (Froude-scaled weights) + pseudo-inverse allocation on Fossen's supply "
-        "vessel, ship-dp scenario",
-        options={"vehicle": "supply", **dp_controller_options(DEFAULT_SUPPLY_PARAMS.length)},
+        "the vehicle's default: vessel LQR with integral action + constrained QP allocation "
+        "on Fossen's supply vessel, ship-dp scenario",
+        options={"vehicle": "supply", "integral": True},
         scenario="ship-dp",
-        duration_s=300.0,
+        duration_s=600.0,
     ),
     _case(
         "dp-allocation-semisub",
         "dp-allocation",
-        "vessel LQR (Froude-scaled weights) + pseudo-inverse allocation on Fossen's "
-        "semi-submersible, ship-dp scenario",
-        options={"vehicle": "semisub", **dp_controller_options(DEFAULT_SEMISUB_PARAMS.length)},
+        "the vehicle's default: vessel LQR with integral action + constrained QP allocation "
+        "on Fossen's semi-submersible, ship-dp scenario",
+        options={"vehicle": "semisub", "integral": True},
         scenario="ship-dp",
-        duration_s=300.0,
+        duration_s=600.0,
     ),
     # ---- Fossen's Otter USV: two fixed propellers, held in X and psi (docs/vehicles.md) ----
     _case(
         "dp-allocation-otter",
         "dp-allocation",
-        "vessel LQR + constrained QP allocation on Fossen's Otter USV (differential thrust; "
-        "X and psi, free in sway), otter-hold scenario",
-        options={"vehicle": "otter"},
+        "the vehicle's default: vessel LQR with integral action + constrained QP allocation "
+        "on Fossen's Otter USV (differential thrust; X and psi, free in sway), otter-hold "
+        "scenario",
+        options={"vehicle": "otter", "integral": True},
         scenario="otter-hold",
         duration_s=60.0,
     ),

@@ -297,6 +297,9 @@ def otter(params: OtterParams = DEFAULT_OTTER_PARAMS) -> VehicleSpec:
         ideal_wrench=ideal,
         held_dofs=("X", "psi"),
         default_scenario="otter-hold",
+        # its scenario's current is a steady load: the DP controller with integral action
+        default_controller="dp-allocation",
+        default_controller_options=(("integral", True),),
         description="Maritime Robotics' Otter USV, L = 2 m, 80 kg with payload: Fossen's 6-DOF "
         "model with strip-theory cross-flow drag, two fixed propellers (Python Vehicle "
         "Simulator data)",

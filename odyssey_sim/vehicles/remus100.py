@@ -325,6 +325,8 @@ def remus100(params: Remus100Params = DEFAULT_REMUS100_PARAMS) -> VehicleSpec:
         propellers=(propeller,),
         held_dofs=("Z", "psi"),
         default_scenario="transit",
+        # it cannot hover: its own controller holds depth and heading in transit
+        default_controller="transit-lqr",
         description="REMUS 100 AUV, L = 1.6 m, 31 kg: Fossen's 6-DOF model with lift and "
         "drag, cross-flow drag, rudder, stern planes and one propeller (Python Vehicle "
         "Simulator data); a transit vehicle, it cannot hover",

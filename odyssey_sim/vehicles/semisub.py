@@ -192,6 +192,9 @@ def semisub(params: SemisubParams = DEFAULT_SEMISUB_PARAMS) -> VehicleSpec:
         ideal_wrench=ideal,
         held_dofs=("X", "Y", "psi"),
         default_scenario="ship-dp",
+        # its scenario's current is a steady load: the DP controller with integral action
+        default_controller="dp-allocation",
+        default_controller_options=(("integral", True),),
         description="Fossen's semi-submersible, 27 000 t: 6-DOF linear low-speed DP model about "
         "a point 19.6 m below the CG, tunnel thrusters and pontoon propellers (Python Vehicle "
         "Simulator data)",

@@ -173,27 +173,6 @@ class SupplyParams:
 
 DEFAULT_SUPPLY_PARAMS = SupplyParams()
 
-#: The length (m) the ``dp-allocation`` defaults were chosen at: CSAD, the 1:90 model
-#: (:mod:`odyssey_sim.vehicles.csad`, ``length``).
-MODEL_SCALE_LENGTH = 2.578
-
-
-def dp_controller_options(length: float) -> dict[str, object]:
-    """``dp-allocation`` options that hold station on a full-scale ship of ``length`` (m).
-
-    The controller's default Bryson maxima (0.1 m, 1 deg, 0.1 m/s, 0.1 rad/s;
-    ``odyssey_sim.controllers.dp_allocation``) were set for the 2.6 m lab model; here they are
-    Froude-scaled by ``s = L / 2.578`` [F]: positions ``x s``, speeds ``x sqrt(s)``, angles
-    and the yaw rate as they are (``x 1`` and ``/ sqrt(s)`` would make yaw slower still; the
-    rate maximum is shared). The allocation is the pseudo-inverse: the QP's thrust weight is
-    absolute (N^-2), so at mega-newton thrusts it outweighs the wrench error and the QP
-    allocates almost nothing (docs/vehicles.md).
-    """
-    s = length / MODEL_SCALE_LENGTH
-    pos, ang, rate = 0.1 * s, math.radians(1.0), 0.1 * math.sqrt(s)
-    q = (1 / pos**2, 1 / pos**2, 1 / ang**2, 1 / rate**2, 1 / rate**2, 1 / rate**2)
-    return {"allocation": "pinv", "Q": q}
-
 
 def supply_hull(params: SupplyParams = DEFAULT_SUPPLY_PARAMS) -> Hull:
     """The supply vessel's :class:`Hull`: the linear low-speed model (``coriolis=False``)."""
@@ -255,6 +234,9 @@ def supply(params: SupplyParams = DEFAULT_SUPPLY_PARAMS) -> VehicleSpec:
         ideal_wrench=ideal,
         held_dofs=("X", "Y", "psi"),
         default_scenario="ship-dp",
+        # its scenario's current is a steady load: the DP controller with integral action
+        default_controller="dp-allocation",
+        default_controller_options=(("integral", True),),
         description="Fossen's offshore supply vessel, L = 76.2 m, 6000 t: linear low-speed DP "
         "model, four tunnel thrusters and two main propellers (Python Vehicle Simulator data)",
         parameters=params,
@@ -264,7 +246,6 @@ def supply(params: SupplyParams = DEFAULT_SUPPLY_PARAMS) -> VehicleSpec:
 __all__ = [
     "DEFAULT_SUPPLY_PARAMS",
     "SupplyParams",
-    "dp_controller_options",
     "supply",
     "supply_hull",
 ]
