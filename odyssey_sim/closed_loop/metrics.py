@@ -47,8 +47,9 @@ Overshoot ``overshoot[i]`` (dimensionless)
     crosses). ``None`` when ``|x_i(t_0)| < floor_i`` (no meaningful offset to scale by, e.g. ``Z``
     and ``theta`` of the ``surge-only`` scenario) or when the column is non-finite.
 ``peak_thrust_N`` (N)
-    ``max_k |F(t_k)|`` with ``F`` the applied body force ``Trajectory.applied_force`` (N, 2),
-    ``|.|`` the Euclidean norm.
+    ``max_k |F(t_k)|`` with ``F`` the applied body force ``Trajectory.applied_force`` (N, 3),
+    ``|.|`` the Euclidean norm: the vector sum of every actuator's force on the hull, a
+    control fin's lift and drag and a propeller's thrust included (not the shaft torque).
 ``thrust_effort_Ns`` (N s)
     ``int |F| dt`` by the trapezoid rule over the samples (0 for a single sample).
 ``azimuth_travel_rad`` (rad)

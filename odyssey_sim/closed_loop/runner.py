@@ -37,8 +37,20 @@ copied per row and converted to paper coordinates in one vectorised pass at the 
 (:mod:`odyssey_sim.plant.state`, the same formulas the controllers' measurements use).
 Trajectory fields:
 
-* ``applied_force = sum_j thrust_actual_j · d_j(α) + ideal force`` (N, body x, y, z), with
-  ``d_j(α)`` thruster ``j``'s direction turned by its unit's angle;
+* ``applied_force = sum_j thrust_actual_j · d_j(α) + ideal force + sum_c F_c`` (N, body x,
+  y, z), with ``d_j(α)`` thruster ``j``'s direction turned by its unit's angle and ``F_c``
+  (``control_force_vector``) the force control fin or propeller ``c`` applied: a fin's lift
+  along its lift axis plus its drag against ``x``, a propeller's ``(1 - t) T`` along its
+  direction;
+* ``control_actual`` / ``control_force``: the control fins' angles and the propellers' shaft
+  speeds in force, and each one's lift or thrust along its axis. The plant computes these
+  forces every step from the state at the step's start (the flow at the hull's flow point and
+  the activations); they are evaluated again here, vectorised with the same formulas
+  (:meth:`~odyssey_sim.plant.hydrodynamics.Hydrodynamics.control_forces`), from the logged
+  state of the previous row (row 0: its own), so row ``j`` holds the force of the step that
+  ended there, like ``actuator_force``. This needs the full-rate log, which the runner always
+  keeps (``log_every`` thins only the returned trajectory), and both step implementations log
+  the same ``qpos``, ``qvel`` and activations bit for bit, so the fields do too;
 * ``azimuth``: the unit angles for runs that command physical thrusters; for an ideal-force
   run (no thrust command at all, some ideal-force command) the unwrapped
   ``atan2(u_V, u_U)`` of the *commanded* ideal force, evaluated only where
@@ -81,12 +93,13 @@ from odyssey_sim.closed_loop.faults import Fault, FaultSchedule
 from odyssey_sim.closed_loop.metrics import compute_metrics
 from odyssey_sim.closed_loop.scenarios import Scenario
 from odyssey_sim.closed_loop.trajectory import Trajectory
+from odyssey_sim.conventions import FLIP
 from odyssey_sim.errors import DivergenceError, InputError, UserCodeError
 from odyssey_sim.interfaces import Controller, Measurement, PlantCommand, UnitCommand
 from odyssey_sim.plant.compiled_step import FeedbackRun
 from odyssey_sim.plant.mjcf import IDEAL_ACTUATORS
 from odyssey_sim.plant.simulator import DEFAULT_TIMESTEP, Simulator, StepLog
-from odyssey_sim.plant.state import body_velocities, paper_states, poses
+from odyssey_sim.plant.state import body_velocities, hull_rotations, paper_states, poses
 from odyssey_sim.registry import make_controller
 from odyssey_sim.usercode import describe
 from odyssey_sim.vehicles.spec import VehicleSpec, rotate_about
@@ -668,12 +681,14 @@ def _notify(
     block = StepLog.__new__(StepLog)  # a view of rows sent:rows, re-based to row 0
     block.t, block.qpos = log.t[sent:rows], log.qpos[sent:rows]
     block.qvel, block.force = log.qvel[sent:rows], log.force[sent:rows]
+    block.act = log.act[sent:rows]
     block.every, block.rows, block.pending = log.every, rows - sent, 0
     commands = loop.commands or [(0, PlantCommand(), 0.0)]
     starts = [c[0] for c in commands]
     first = max(int(np.searchsorted(starts, sent, side="right")) - 1, 0)  # in force at row sent
     rebased = [(max(r - sent, 0), c, tc) for r, c, tc in commands[first:] if r < rows]
-    traj = _trajectory(loop.sim, block, rebased)
+    before = None if sent == 0 else (log.qpos[sent - 1], log.qvel[sent - 1], log.act[sent - 1])
+    traj = _trajectory(loop.sim, block, rebased, before=before)
     traj.meta = dict(meta)
     observer(traj)
     return rows
@@ -731,17 +746,51 @@ def _thrust_directions(vehicle: VehicleSpec, unit_angle: np.ndarray) -> np.ndarr
     return np.stack(out, axis=1) if out else np.zeros((n, 0, 3))
 
 
+def _control_forces(
+    sim: Simulator,
+    qpos: np.ndarray,
+    qvel: np.ndarray,
+    act: np.ndarray,
+    before: tuple[np.ndarray, np.ndarray, np.ndarray] | None = None,
+) -> tuple[np.ndarray, np.ndarray, np.ndarray]:
+    """Per log row, what the control fins and propellers applied during the step that ended
+    there: ``(activations (rows, c), force along each one's axis (rows, c), force vector
+    (rows, c, 3) Fossen body frame)`` (module docstring). The plant computed them from the
+    state at the step's start: the previous row of the full-rate log (``before`` for row 0 of a
+    block that starts later in the run; row 0 of a run uses its own state, which is also the
+    state at the start of the first step)."""
+    model, controls = sim.model, sim.vehicle.controls
+    rows = qpos.shape[0]
+    if not controls or rows == 0:
+        return np.zeros((rows, 0)), np.zeros((rows, 0)), np.zeros((rows, 0, 3))
+    first = (qpos[0], qvel[0], act[0]) if before is None else before
+    q0, v0, a0 = (
+        np.concatenate((row[None, :], arr[:-1]))
+        for row, arr in zip(first, (qpos, qvel, act), strict=True)
+    )
+    adr = [int(model.actuator_actadr[model.actuator(a.name).id]) for a in controls]
+    along, vector = sim.hydro.control_forces(hull_rotations(q0), v0, a0)
+    return a0[:, adr], along, vector @ FLIP
+
+
 def _trajectory(
     sim: Simulator,
     log: StepLog,
     commands: list[tuple[int, PlantCommand, float]],
     wrench: np.ndarray | None = None,
+    *,
+    before: tuple[np.ndarray, np.ndarray, np.ndarray] | None = None,
 ) -> Trajectory:
     """The logged run as a :class:`Trajectory`; ``wrench`` (rows, 6): the ideal wrench in
-    force per row when the commands were not recorded one by one (the compiled fast path)."""
+    force per row when the commands were not recorded one by one (the compiled fast path);
+    ``before``: the full-rate log's ``(qpos, qvel, act)`` row before ``log``'s first (a block
+    of rows later in the run, :func:`_control_forces`)."""
     vehicle, model = sim.vehicle, sim.model
     rows = log.rows
     t, qpos, qvel, force = log.t[:rows], log.qpos[:rows], log.qvel[:rows], log.force[:rows]
+    control_actual, control_force, control_vector = _control_forces(
+        sim, qpos, qvel, log.act[:rows], before
+    )
     cmd = _command_table(sim, commands, t)
     if wrench is not None:
         cmd["wrench"] = wrench
@@ -755,6 +804,8 @@ def _trajectory(
         wrench_actual = np.zeros((rows, 6))
     directions = _thrust_directions(vehicle, unit_angle)
     applied = np.einsum("nm,nmk->nk", thrust_actual, directions) + wrench_actual[:, :3]
+    if vehicle.controls:
+        applied = applied + control_vector.sum(axis=1)
     ideal_cmd = cmd["wrench"]
     ideal_run = not np.any(cmd["thrust"] != 0.0) and np.any(ideal_cmd != 0.0)
     if ideal_run:
@@ -785,6 +836,10 @@ def _trajectory(
         applied_force=applied,
         azimuth=azimuth,
         subinterval=cmd["subinterval"],
+        control_names=tuple(a.name for a in vehicle.controls),
+        control_actual=control_actual,
+        control_force=control_force,
+        control_force_vector=control_vector,
     )
 
 

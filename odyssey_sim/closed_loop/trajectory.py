@@ -41,11 +41,20 @@ class Trajectory:
     ideal_wrench_cmd : (N, 6) commanded ideal body wrench ``[X, Y, Z, K, M, N]`` (N, N m).
     ideal_wrench_actual : (N, 6) delivered ideal body wrench.
     applied_force : (N, 3) total actuator force actually applied, body ``(x, y, z)`` (N): every
-        thruster's delivered thrust along its current direction plus the ideal force.
+        thruster's delivered thrust along its current direction, the ideal force and every
+        control fin's and propeller's force (``control_force_vector`` summed).
     azimuth : (N, k) the direction of the control force that the metrics score for "azimuth
         action" (rad, unwrapped): the unit angles for physical thrusters; for a run on the
         ideal wrench one column, the unwrapped ``atan2(u_V, u_U)`` of the commanded force.
     subinterval : (N,) split-ZOH sub-interval index in force, -1 when not applicable.
+    control_names : the control fins, then the propellers (``VehicleSpec.controls``), in
+        column order of the three ``control_*`` arrays (empty for a vehicle without them).
+    control_actual : (N, c) each one's activation in force: a fin's angle (rad), a
+        propeller's shaft speed (rpm).
+    control_force : (N, c) each one's applied force along its axis (N): a fin's lift along its
+        lift axis, a propeller's hull thrust ``(1 - t) T`` along its direction.
+    control_force_vector : (N, c, 3) each one's whole applied force, body ``(x, y, z)`` (N):
+        the fin's lift plus its drag (against ``x``), the propeller's thrust.
     meta : free-form run description (controller, parameters, scenario, seed, ...).
     """
 
@@ -69,6 +78,11 @@ class Trajectory:
     azimuth: np.ndarray
     subinterval: np.ndarray
     meta: dict[str, object] = field(default_factory=dict)
+    # ---- control fins and propellers (empty columns for a vehicle without them) ----
+    control_names: tuple[str, ...] = ()
+    control_actual: np.ndarray | None = None
+    control_force: np.ndarray | None = None
+    control_force_vector: np.ndarray | None = None
     # ---- estimator output (empty for the truth estimator) ----
     #: Filter instants (K,) s; estimate (K, 6) paper state; its std (K, 6) from the covariance
     #: diagonal; innovation (K, 7) per channel component (names
@@ -77,6 +91,15 @@ class Trajectory:
     estimate: np.ndarray = field(default_factory=lambda: np.zeros((0, 6)))
     estimate_std: np.ndarray = field(default_factory=lambda: np.zeros((0, 6)))
     innovation: np.ndarray = field(default_factory=lambda: np.zeros((0, 7)))
+
+    def __post_init__(self) -> None:
+        n, c = int(np.shape(self.t)[0]), len(self.control_names)
+        if self.control_actual is None:
+            self.control_actual = np.zeros((n, c))
+        if self.control_force is None:
+            self.control_force = np.zeros((n, c))
+        if self.control_force_vector is None:
+            self.control_force_vector = np.zeros((n, c, 3))
 
     def __len__(self) -> int:
         return int(self.t.shape[0])
@@ -96,7 +119,7 @@ class Trajectory:
             for name in (
                 "t state pose nu pos_mj quat_mj unit_angle unit_angle_ref unit_rate thrust_cmd "
                 "thrust_actual ideal_wrench_cmd ideal_wrench_actual applied_force azimuth "
-                "subinterval"
+                "subinterval control_actual control_force control_force_vector"
             ).split()
         }
         return Trajectory(
@@ -105,6 +128,7 @@ class Trajectory:
             thruster_names=self.thruster_names,
             unit_thrusters=self.unit_thrusters,
             meta=dict(self.meta),
+            control_names=self.control_names,
             # the estimator's series are per filter instant, not per row: kept whole
             estimate_t=self.estimate_t,
             estimate=self.estimate,

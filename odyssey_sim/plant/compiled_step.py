@@ -207,6 +207,7 @@ CALL = np.dtype(
         ("log_qpos", _i8),
         ("log_qvel", _i8),
         ("log_force", _i8),
+        ("log_act", _i8),
         ("fb_on", _i8),
         ("fb_rows", _i8),
         ("fb_gain", _i8),
@@ -595,6 +596,7 @@ class CompiledStepper:
             k["log_rows"], k["log_pending"] = log.rows, log.pending
             k["log_t"], k["log_qpos"] = _address(log.t), _address(log.qpos)
             k["log_qvel"], k["log_force"] = _address(log.qvel), _address(log.force)
+            k["log_act"] = _address(log.act)
         if feedback is None:
             k["fb_on"] = 0
         else:

@@ -546,6 +546,60 @@ class Hydrodynamics:
             g[4] += torque * d[1]
             g[5] += torque * d[2]
 
+    def control_forces(
+        self, rot: np.ndarray, qvel: np.ndarray, act: np.ndarray
+    ) -> tuple[np.ndarray, np.ndarray]:
+        """The force each control fin and propeller applies (``VehicleSpec.controls`` order) at
+        ``n`` states: the formulas of :meth:`_add_controls`, row by row.
+
+        Parameters
+        ----------
+        rot : (n, 3, 3) hull rotation, MuJoCo world from body.
+        qvel : (n, nv) MuJoCo velocities (world linear, body angular first).
+        act : (n, na) the actuators' activations.
+
+        Returns
+        -------
+        along : (n, c) each fin's lift along its lift axis, each propeller's hull force
+            ``(1 - t) T`` along its direction (N).
+        vector : (n, c, 3) each one's whole force on the hull, MuJoCo body frame (N): a fin's
+            lift along its axis and its drag against ``x``, a propeller's thrust.
+        """
+        n = rot.shape[0]
+        c = len(self.control_fins) + len(self.propellers)
+        along, vector = np.zeros((n, c)), np.zeros((n, c, 3))
+        if c == 0 or n == 0:
+            return along, vector
+        rel = qvel[:, :3] - self.current_world_mj
+        v_r = rot[:, 0, :] * rel[:, 0:1] + rot[:, 1, :] * rel[:, 1:2] + rot[:, 2, :] * rel[:, 2:3]
+        w = qvel[:, 3:6]
+        r = self.flow_point_mj
+        ux = v_r[:, 0] + (w[:, 1] * r[2] - w[:, 2] * r[1])
+        uy = v_r[:, 1] + (w[:, 2] * r[0] - w[:, 0] * r[2])
+        uz = v_r[:, 2] + (w[:, 0] * r[1] - w[:, 1] * r[0])
+        speed = np.sqrt(ux * ux + uy * uy + uz * uz)
+        for k, (adr, _, axis, lift_gain, drag_gain) in enumerate(self.control_fins):
+            delta = act[:, adr]
+            vn = ux * axis[0] + uy * axis[1] + uz * axis[2]
+            u2 = ux * ux + vn * vn
+            lift = lift_gain * u2 * delta
+            drag = drag_gain * u2 * delta * delta
+            along[:, k] = lift
+            vector[:, k] = lift[:, None] * axis
+            vector[:, k, 0] -= drag
+        first = len(self.control_fins)
+        for k, (adr, _, d, (dia, kt0, kts, _kq0, _kqs, w1, t1, rd4, _, _)) in enumerate(
+            self.propellers
+        ):
+            n_s = act[:, adr] / 60.0
+            kt = kt0 * np.abs(n_s) * n_s + np.where(
+                n_s > 0.0, kts * ((w1 * speed / dia) * np.abs(n_s)), 0.0
+            )
+            thrust = t1 * (rd4 * kt)
+            along[:, first + k] = thrust
+            vector[:, first + k] = thrust[:, None] * d
+        return along, vector
+
     def _add_point_loads(self, rot: np.ndarray, g: np.ndarray) -> None:
         """The hull's world-fixed point loads (``Hull.loads``): ``R^T f`` at ``r``, added to
         ``g`` with its moment ``r x R^T f`` about the CG (MuJoCo frames)."""

@@ -129,8 +129,9 @@ def _check_model_matches(
 class StepLog:
     """Preallocated rows of raw MuJoCo state, filled by :meth:`Simulator.step`.
 
-    ``t`` (s), ``qpos``, ``qvel``, ``force`` (``actuator_force``) have ``capacity`` rows;
-    ``rows`` are used. A row is recorded every ``every`` physics steps (``pending`` counts the
+    ``t`` (s), ``qpos``, ``qvel``, ``force`` (``actuator_force``) and ``act`` (the actuators'
+    activations: lagged thrusts, fin angles, shaft speeds) have ``capacity`` rows; ``rows``
+    are used. A row is recorded every ``every`` physics steps (``pending`` counts the
     steps since the last one, across calls).
     """
 
@@ -139,6 +140,7 @@ class StepLog:
         self.qpos = np.empty((capacity, model.nq))
         self.qvel = np.empty((capacity, model.nv))
         self.force = np.empty((capacity, model.nu))
+        self.act = np.empty((capacity, model.na))
         self.every = int(every)
         self.rows = 0
         self.pending = 0
@@ -150,6 +152,7 @@ class StepLog:
         self.qpos[r] = data.qpos
         self.qvel[r] = data.qvel
         self.force[r] = data.actuator_force
+        self.act[r] = data.act
         self.rows = r + 1
         self.pending = 0
 

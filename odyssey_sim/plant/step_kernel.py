@@ -532,18 +532,21 @@ def added_mass_solve(c, v, rot, g, act, pas, bias, applied, b, a):
 
 
 @numba.njit(**_JIT)
-def log_row(v, k, qpos, qvel, force):
+def log_row(v, k, qpos, qvel, force, activation):
     r = k.log_rows
     f64(k.log_t, (r + 1,))[r] = k.t
     row_q = f64(k.log_qpos + 8 * v.nq * r, (v.nq,))
     row_v = f64(k.log_qvel + 8 * v.nv * r, (v.nv,))
     row_f = f64(k.log_force + 8 * v.nu * r, (v.nu,))
+    row_a = f64(k.log_act + 8 * v.na * r, (v.na,))
     for i in range(v.nq):
         row_q[i] = qpos[i]
     for i in range(v.nv):
         row_v[i] = qvel[i]
     for i in range(v.nu):
         row_f[i] = force[i]
+    for i in range(v.na):
+        row_a[i] = activation[i]
     k.log_rows = r + 1
 
 
@@ -597,7 +600,7 @@ def run(coefficients, views, call):
         if k.log_on:
             k.log_pending += 1
             if k.log_pending == k.log_every:
-                log_row(v, k, qpos, qvel, force)
+                log_row(v, k, qpos, qvel, force, activation)
                 k.log_pending = 0
     k.done = done
     return done

@@ -143,11 +143,14 @@ class LiveStream:
         model = load_model(vehicle, ideal_wrench=ideal_wrench)
         units = tuple(u.name for u in vehicle.azimuth_units)
         thrusters = tuple(t.name for t in vehicle.all_thrusters)
-        blueprint = series.recording_blueprint(vehicle.name, units)
+        blueprint = series.recording_blueprint(
+            vehicle.name, units, tuple(a.name for a in vehicle.controls)
+        )
         self.application_id = application_id
         self.rec = rr.RecordingStream(application_id, recording_id=uuid.uuid4())
+        controls = tuple(a.name for a in vehicle.controls)
         self.writer = RecordingWriter(
-            self.rec, model, units, thrusters, tuple(vehicle.held_dofs), max_rate_hz
+            self.rec, model, units, thrusters, tuple(vehicle.held_dofs), max_rate_hz, controls
         )
         if connect is not None:
             self.url = check_connect_url(connect)

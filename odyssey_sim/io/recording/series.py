@@ -16,6 +16,8 @@ Every entity is a ``Scalars`` column group under ``/plots`` on the timeline :dat
     /plots/ideal_force/cmd     [X, Y, Z] (N, held)      /plots/ideal_force/actual    (N)
     /plots/ideal_moment/cmd    [K, M, N] (N m, held)    /plots/ideal_moment/actual   (N m)
     /plots/applied_force       [F_x, F_y, F_z] (N, body frame, all actuators)
+    /plots/control_force       [one column per control fin and propeller] (N: a fin's lift,
+                               a propeller's thrust, along its axis; only with such actuators)
     /plots/split_zoh           [sub-interval index] (held; -1: not applicable)
     /plots/metrics             [running RMS of each held DOF] (m or deg)
     /plots/effort              [running int |F| dt (N s), running azimuth travel (rad)]
@@ -104,10 +106,15 @@ def held_dofs(traj: Trajectory) -> tuple[str, ...]:
 
 
 def series_specs(
-    unit_names: Sequence[str], thruster_names: Sequence[str], held: Sequence[str]
+    unit_names: Sequence[str],
+    thruster_names: Sequence[str],
+    held: Sequence[str],
+    control_names: Sequence[str] = (),
 ) -> tuple[Series, ...]:
     """Every ``/plots`` column group for this actuator layout (see the module docstring)."""
     thr = tuple(thruster_names)
+    ctl = tuple(control_names)
+    controls = (Series("control_force", tuple(f"{n} (N)" for n in ctl), _colors(len(ctl))),)
     rms_names = tuple(f"rms {d} ({'deg' if d in _ANGLES else 'm'})" for d in held)
     return (
         Series("position", ("X (m)", "Y (m)", "Z (m, down)"), (_RED, _GREEN, _BLUE)),
@@ -137,6 +144,7 @@ def series_specs(
         ),
         Series("ideal_moment/actual", ("K (N m)", "M (N m)", "N (N m)"), _colors(3)),
         Series("applied_force", ("F_x fwd (N)", "F_y stbd (N)", "F_z down (N)"), _colors(3)),
+        *(controls if ctl else ()),
         Series("split_zoh", ("sub-interval index",), (_PURPLE,), True),
         Series("metrics", rms_names, _colors(len(held))),
         Series("effort", ("thrust effort (N s)", "azimuth travel (rad)"), (_ORANGE, _PURPLE)),
@@ -256,6 +264,7 @@ def series_values(
         "ideal_moment/cmd": wrench_cmd[:, 3:],
         "ideal_moment/actual": wrench[:, 3:],
         "applied_force": np.asarray(traj.applied_force, dtype=float),
+        "control_force": np.asarray(traj.control_force, dtype=float).reshape(len(traj), -1),
         "split_zoh": np.asarray(traj.subinterval, dtype=float)[:, None],
         "metrics": running["rms"],
         "effort": np.column_stack([running["thrust_effort"], running["azimuth_travel"]]),
@@ -380,8 +389,11 @@ def send_setpoints(rec: rr.RecordingStream, t_start: float, t_end: float) -> Non
 
 
 # ---- blueprint ---------------------------------------------------------------------------------
-def recording_blueprint(vehicle: str = "vehicle", unit_names: Sequence[str] = ()) -> rrb.Blueprint:
-    """The stored layout: the 3-D view (named after ``vehicle``) beside tabs of time series."""
+def recording_blueprint(
+    vehicle: str = "vehicle", unit_names: Sequence[str] = (), control_names: Sequence[str] = ()
+) -> rrb.Blueprint:
+    """The stored layout: the 3-D view (named after ``vehicle``) beside tabs of time series
+    (the control fins' and propellers' forces when ``control_names`` has some)."""
 
     def ts(origin: str, name: str) -> rrb.TimeSeriesView:
         return rrb.TimeSeriesView(origin=f"/plots/{origin}", name=name)
@@ -404,6 +416,7 @@ def recording_blueprint(vehicle: str = "vehicle", unit_names: Sequence[str] = ()
             ts("ideal_force", "Ideal force (N)"),
             ts("ideal_moment", "Ideal moment (N m)"),
             ts("applied_force", "Applied body force (N)"),
+            *([ts("control_force", "Fin lift and propeller thrust (N)")] if control_names else []),
             name="Thrust",
         ),
         rrb.Vertical(

@@ -95,6 +95,7 @@ def check_trajectory(traj: Trajectory) -> None:
         "ideal_wrench_cmd": (n, 6),
         "ideal_wrench_actual": (n, 6),
         "applied_force": (n, 3),
+        "control_force": (n, len(traj.control_names)),
         "subinterval": (n,),
     }
     if np.shape(traj.t) != (n,):
@@ -123,6 +124,7 @@ class RecordingWriter:
     rec : the stream (its sinks decide where the data go).
     model : the compiled MuJoCo model of the run (geometry, sites, gears, hinges).
     unit_names, thruster_names : the trajectory's actuator columns.
+    control_names : its control fins and propellers (``Trajectory.control_names``).
     held : the held DOFs whose running RMS is plotted.
     max_rate_hz : highest rate of the smooth signals and poses (``None``: every sample).
     """
@@ -135,11 +137,12 @@ class RecordingWriter:
         thruster_names: tuple[str, ...],
         held: tuple[str, ...],
         max_rate_hz: float | None,
+        control_names: tuple[str, ...] = (),
     ) -> None:
         self.rec = rec
         self.model = model
         self.layout = scene.scene_layout(model, unit_names, thruster_names)
-        self.specs = series.series_specs(unit_names, thruster_names, held)
+        self.specs = series.series_specs(unit_names, thruster_names, held, control_names)
         self.unit_names = unit_names
         self.max_rate_hz = max_rate_hz
         self.carry: series.RunningTotals | None = None
@@ -239,7 +242,7 @@ def save_recording(
         timeline=series.TIMELINE,
     )
     blueprint = series.recording_blueprint(
-        str(traj.meta.get("vehicle", "vehicle")), traj.unit_names
+        str(traj.meta.get("vehicle", "vehicle")), traj.unit_names, traj.control_names
     )
 
     def write(file: Path) -> None:
@@ -247,7 +250,13 @@ def save_recording(
         done = False
         try:
             writer = RecordingWriter(
-                rec, model, tuple(traj.unit_names), tuple(traj.thruster_names), held, max_rate_hz
+                rec,
+                model,
+                tuple(traj.unit_names),
+                tuple(traj.thruster_names),
+                held,
+                max_rate_hz,
+                tuple(traj.control_names),
             )
             rec.save(file, default_blueprint=blueprint)
             writer.begin()
