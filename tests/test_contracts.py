@@ -36,17 +36,19 @@ def test_stability_radius_contract_on_a_normal_matrix():
 def test_linearize_json_for_every_vehicle(capsys):
     """``odyssey-sim linearize --json --vehicle V``: analytic vs MuJoCo-identified (A, B)
     within 1 % for every registered vehicle (the paper's model for Odyssey IV, the held DOFs
-    with the thrusters as inputs for the surface vessel)."""
+    with the thrusters as inputs for the surface vessel); REMUS 100, which cannot hover, about
+    its cruise trim, checked against the plant's fin-step response instead."""
     import json
 
     from odyssey_sim.cli import app as cli
     from odyssey_sim.vehicles.catalog import vehicle_names
 
     for name in vehicle_names():
-        if name == "remus100":  # no thruster, no hover: refused in one line naming the flag
-            assert cli.main(["linearize", "--json", "--vehicle", name]) == 2
-            err = capsys.readouterr().err.strip()
-            assert err.count("\n") == 0 and "--vehicle remus100" in err and "hover" in err
+        if name == "remus100":  # no analytic model about cruise (tests/test_linearize_cruise.py)
+            assert cli.main(["linearize", "--json", "--vehicle", name]) == 0
+            result = json.loads(capsys.readouterr().out)
+            assert result["about"] == "cruise" and result["analytic"] is None
+            assert max(c["max_rel_error"] for c in result["step_check"].values()) < 0.03
             continue
         assert cli.main(["linearize", "--json", "--vehicle", name]) == 0
         result = json.loads(capsys.readouterr().out)

@@ -234,3 +234,81 @@ def linearize_transit(
     )
     names = tuple(f.name for f in spec.control_fins)
     return LinearModel(A=a, B=b, state_names=TRANSIT_STATES, input_names=names), u0
+
+
+def transit_trim_residual(
+    vehicle: VehicleSpec | str, rpm: float, speed: float, simulator: Simulator | None = None
+) -> np.ndarray:
+    """``d/dt`` of :data:`TRANSIT_STATES` at the cruise point of :func:`linearize_transit`
+    (straight and level at ``speed``, fins at zero, propellers at ``rpm``): zero in surge by
+    construction; what is left is the moments the trim does not remove (the propeller
+    torque's roll, the thrust line's and the hull's pitch)."""
+    sim = simulator or Simulator(vehicle, compiled=False)
+    spec = sim.vehicle
+    x0 = np.zeros(10)
+    x0[0] = speed
+    base = np.array([0.0] * len(spec.control_fins) + [float(rpm)] * len(spec.propellers))
+    return transit_derivative(sim, x0, base)
+
+
+def transit_step_response(
+    vehicle: VehicleSpec | str,
+    model: LinearModel,
+    speed: float,
+    rpm: float,
+    fin: str,
+    angle: float,
+    duration: float = 2.0,
+) -> tuple[np.ndarray, np.ndarray, np.ndarray]:
+    """The plant's response to a step of one fin's command from the cruise trim, next to the
+    linear model's prediction: ``(t (n,), plant (n, 10), linear (n, 10))``, both deviations
+    of :data:`TRANSIT_STATES` from the same run without the step (which cancels the trim's
+    untrimmed drift, :func:`transit_trim_residual`, to first order).
+
+    Both plant runs start straight and level at ``speed`` with the shaft already at ``rpm``
+    (its activation set, no spin-up) and the fins at zero; the stepped one commands ``angle``
+    (rad) on ``fin`` from ``t = 0``. The fin reaches it through its servo lag; the linear model
+    (whose inputs are the fin angles, the lag left out) is driven by the fin angle the plant
+    actually had in each step (its logged activation), with the exact zero-order hold over
+    each physics step."""
+    from scipy.linalg import expm
+
+    from odyssey_sim.interfaces import PlantCommand
+    from odyssey_sim.plant.simulator import StepLog
+    from odyssey_sim.plant.state import body_velocities, poses
+
+    sim = Simulator(vehicle)
+    spec, m, d = sim.vehicle, sim.model, sim.data
+    names = [f.name for f in spec.control_fins]
+    if fin not in names:
+        raise ValueError(f"{spec.name!r} has no control fin {fin!r} (fins: {', '.join(names)})")
+    adr = [int(m.actuator_actadr[m.actuator(a.name).id]) for a in spec.controls]
+    n = int(round(duration / sim.dt))
+
+    def run(step: float) -> tuple[np.ndarray, np.ndarray]:
+        sim.reset(pose=np.zeros(6), velocity=np.array([speed, 0.0, 0.0, 0.0, 0.0, 0.0]))
+        for p in spec.propellers:
+            d.act[m.actuator_actadr[m.actuator(p.name).id]] = rpm
+        mujoco.mj_forward(m, d)
+        controls = {p.name: float(rpm) for p in spec.propellers}
+        controls[fin] = float(step)
+        sim.apply_command(PlantCommand(controls=controls))
+        log = StepLog(m, n + 1)
+        log.record(d)
+        sim.step(n, log)
+        eta = poses(log.qpos)
+        nu = body_velocities(log.qpos, log.qvel)
+        x = np.column_stack((nu, eta[:, 3:6], eta[:, 2]))
+        return x, log.act[:, adr[: len(names)]]
+
+    base, _ = run(0.0)
+    stepped, fins = run(angle)
+    p = model.A.shape[0]
+    aug = np.zeros((p + model.B.shape[1], p + model.B.shape[1]))
+    aug[:p, :p], aug[:p, p:] = model.A * sim.dt, model.B * sim.dt
+    e = expm(aug)
+    phi, gamma = e[:p, :p], e[:p, p:]
+    linear = np.zeros_like(stepped)
+    for j in range(1, n + 1):  # the step ending at row j applied the angles of row j - 1
+        linear[j] = phi @ linear[j - 1] + gamma @ fins[j - 1]
+    return np.arange(n + 1) * sim.dt, stepped - base, linear
