@@ -3,7 +3,8 @@
 ``--json`` prints a list with one object per vehicle (:meth:`VehicleSpec.summary
 <odyssey_sim.vehicles.spec.VehicleSpec.summary>`): ``name``, ``azimuth_units`` (each ``{name,
 thrusters: [...], rate_limit_rad_s, angle_range_rad|null, ...}``), ``fixed_thrusters`` (each
-``{name, ...}``), ``held_dofs``, ``mass_kg`` and more; without it, a table. Needs no MuJoCo.
+``{name, ...}``; every thruster with ``max_thrust_N`` ahead and ``max_thrust_astern_N``),
+``held_dofs``, ``mass_kg`` and more; without it, a table. Needs no MuJoCo.
 """
 
 from __future__ import annotations
@@ -31,6 +32,14 @@ def _range(value: object) -> str:
     return f"[{low:g}, {high:g}] rad"
 
 
+def _limits(thrusters: list[dict[str, Any]]) -> str:
+    """The thrusters' ahead and astern limits, ``"119.682 N ahead, 66.708 N astern"`` (one
+    ``/``-separated number per thruster)."""
+    ahead = "/".join(f"{t['max_thrust_N']:g}" for t in thrusters)
+    astern = "/".join(f"{t['max_thrust_astern_N']:g}" for t in thrusters)
+    return f"{ahead} N ahead, {astern} N astern"
+
+
 def handle(args: argparse.Namespace) -> int:
     from odyssey_sim.vehicles.catalog import get_vehicle, vehicle_names
 
@@ -48,13 +57,12 @@ def handle(args: argparse.Namespace) -> int:
         )
         for u in s["azimuth_units"]:  # type: ignore[union-attr]
             names = ", ".join(t["name"] for t in u["thrusters"])
-            limits = "/".join(f"{t['max_thrust_N']:g}" for t in u["thrusters"])
             print(
                 f"  unit {u['name']:<20} {len(u['thrusters'])} thruster(s) [{names}] "
-                f"max {limits} N, rate <= {u['rate_limit_rad_s']:.4g} rad/s, "
+                f"max {_limits(u['thrusters'])}, rate <= {u['rate_limit_rad_s']:.4g} rad/s, "
                 f"{_range(u['angle_range_rad'])}"
             )
         for t in s["fixed_thrusters"]:  # type: ignore[union-attr]
             d = ", ".join(f"{c:g}" for c in t["direction"])
-            print(f"  fixed {t['name']:<19} max {t['max_thrust_N']:g} N along ({d})")
+            print(f"  fixed {t['name']:<19} max {_limits([t])} along ({d})")
     return 0

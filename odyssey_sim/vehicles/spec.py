@@ -180,9 +180,12 @@ class Thruster:
     name : actuator name (unique in the vehicle).
     position : (m) body frame from the CG (fixed thruster) or from the unit's axis point.
     direction : thrust direction (unit vector; normalised here), at unit angle 0 for a unit's.
-    max_thrust : |command| limit (N, > 0); reversible propellers.
+    max_thrust : ahead limit (N, > 0): the command is clipped to ``f <= max_thrust``;
+        reversible propellers.
     time_constant : first-order force lag (s, >= 0; 0 = instantaneous).
     gain : delivered / commanded thrust in steady state (> 0).
+    max_thrust_astern : astern limit (N, > 0): the command is clipped to
+        ``f >= -max_thrust_astern``; ``None`` (default) the same as ``max_thrust`` (symmetric).
     """
 
     name: str
@@ -191,6 +194,7 @@ class Thruster:
     max_thrust: float
     time_constant: float = 0.0
     gain: float = 1.0
+    max_thrust_astern: float | None = None
 
     def __post_init__(self) -> None:
         _check_name(self.name, "thruster name")
@@ -203,6 +207,33 @@ class Thruster:
         positive_number(self.max_thrust, f"{self.name}.max_thrust")
         positive_number(self.time_constant, f"{self.name}.time_constant", allow_zero=True)
         positive_number(self.gain, f"{self.name}.gain")
+        if self.max_thrust_astern is not None:
+            what = f"{self.name}.max_thrust_astern"
+            try:
+                astern = positive_number(self.max_thrust_astern, what)
+            except InputError as exc:
+                raise InputError(
+                    f"{exc} (the astern limit in N, against max_thrust {self.max_thrust:g} N "
+                    "ahead; None for the same)",
+                    what,
+                ) from None
+            object.__setattr__(self, "max_thrust_astern", astern)
+
+    @property
+    def astern_limit(self) -> float:
+        """The astern limit (N, > 0): ``max_thrust_astern``, or ``max_thrust`` when symmetric."""
+        return self.max_thrust if self.max_thrust_astern is None else self.max_thrust_astern
+
+    @property
+    def thrust_scale(self) -> float:
+        """The larger of the ahead and astern limits (N): the thruster's size, by which
+        allocation weights and normalises its thrust."""
+        return max(self.max_thrust, self.astern_limit)
+
+    def limit_towards(self, sign: float) -> float:
+        """The limit (N) a thrust command moving towards ``sign`` meets: ``max_thrust`` for
+        ``sign > 0`` (ahead), the astern limit otherwise."""
+        return self.max_thrust if sign > 0.0 else self.astern_limit
 
 
 @dataclass(frozen=True)
@@ -257,8 +288,14 @@ class AzimuthUnit:
 
     @property
     def max_total_thrust(self) -> float:
-        """Sum of the unit's thrust limits (N)."""
+        """Sum of the unit's ahead thrust limits (N)."""
         return float(sum(t.max_thrust for t in self.thrusters))
+
+    @property
+    def max_total_astern(self) -> float:
+        """Sum of the unit's astern thrust limits (N, > 0): the bound of a negative unit
+        thrust."""
+        return float(sum(t.astern_limit for t in self.thrusters))
 
 
 @dataclass(frozen=True)
@@ -1070,6 +1107,7 @@ def _thruster_summary(t: Thruster) -> dict[str, object]:
         "position_m": list(t.position),
         "direction": list(t.direction),
         "max_thrust_N": t.max_thrust,
+        "max_thrust_astern_N": t.astern_limit,
         "time_constant_s": t.time_constant,
     }
 
