@@ -39,7 +39,7 @@ from dataclasses import dataclass, replace
 
 from odyssey_sim.errors import InputError
 from odyssey_sim.interfaces import PlantCommand, UnitCommand
-from odyssey_sim.vehicles.spec import Thruster, VehicleSpec, rotate_about
+from odyssey_sim.vehicles.spec import VehicleSpec, rotate_about
 
 __all__ = [
     "FAULT_KINDS",
@@ -249,9 +249,8 @@ def vehicle_after(
                     for p, q in zip(u.axis_point, rotate_about(u.axis, a, t.position), strict=True)
                 )
                 direction = tuple(float(c) for c in rotate_about(u.axis, a, t.direction))
-                fixed.append(
-                    Thruster(t.name, pos, direction, t.max_thrust, t.time_constant, t.gain)
-                )
+                # the same thruster (limits, lag, gain) fixed on the hull at the stuck angle
+                fixed.append(replace(t, position=pos, direction=direction))
             continue
         units.append(u if len(live) == len(u.thrusters) else replace(u, thrusters=live))
     fixed += [t for t in vehicle.fixed_thrusters if t.name not in dead]

@@ -26,9 +26,11 @@ relative to the hull (rad/s). For odyssey4's default the first six entries are t
 ``[X, Z, theta, Xdot, Zdot, thetadot]``, as before.
 
 Action (float64 Box with the vehicle's real limits; with ``normalize_actions`` a float32 Box in
-``[-1, 1]`` scaled linearly onto those limits), by ``action``:
+``[-1, 1]`` scaled linearly onto those limits, each side onto its own: ``[0, 1]`` onto
+``[0, high]`` and ``[-1, 0]`` onto ``[low, 0]``, so 0 stays 0), by ``action``:
 
-* ``"thrust"``: thrust of every thruster (N, ``±max_thrust``; the units' thrusters in unit
+* ``"thrust"``: thrust of every thruster (N, from ``-astern_limit`` to ``max_thrust``: a
+  thruster's ``max_thrust_astern``, or ``max_thrust`` when symmetric; the units' thrusters in unit
   order, then the fixed ones), then every unit's rate command (rad/s, ``±rate_limit``), then
   the commanded angle of every control fin (rad, ``±max_angle``) and shaft speed of every
   propeller (rpm, ``±max_rpm``; ``VehicleSpec.controls`` order, e.g. REMUS 100's rudder,
@@ -229,6 +231,7 @@ class OdysseyHoverEnv(gym.Env):
         self.R = np.diag(self._input_weights())
         units = self.vehicle.azimuth_units
         self._thrust_limits = [t.max_thrust for t in self.vehicle.all_thrusters]
+        self._astern_limits = [t.astern_limit for t in self.vehicle.all_thrusters]
         self._rate_limits = [u.rate_limit for u in units]
         #: limits of the control fins (rad) and propellers (rpm), VehicleSpec.controls order
         self._control_limits = [
@@ -236,17 +239,21 @@ class OdysseyHoverEnv(gym.Env):
         ]
         if self.action_kind == "ideal":
             f = self.vehicle.ideal_wrench.force_limit
-            high = [f, f]
+            high = low = [f, f]
         else:
             high = self._thrust_limits + self._rate_limits + self._control_limits
+            low = self._astern_limits + self._rate_limits + self._control_limits
             if self.action_kind == "thrust_angle":
                 high = high + [math.pi] * len(units)
+                low = low + [math.pi] * len(units)
         self._high = np.array(high, dtype=float)
+        #: the lower bounds, as positive numbers (the box is ``[-_low, _high]``)
+        self._low = np.array(low, dtype=float)
         if self.normalize_actions:
             ones = np.ones(len(high), dtype=np.float32)
             self.action_space = spaces.Box(-ones, ones, dtype=np.float32)
         else:
-            self.action_space = spaces.Box(-self._high, self._high.copy(), dtype=np.float64)
+            self.action_space = spaces.Box(-self._low, self._high.copy(), dtype=np.float64)
         n_obs = 2 * len(self.dofs) + (2 * len(units) if self.observe_units else 0)
         self.observation_space = spaces.Box(-np.inf, np.inf, shape=(n_obs,), dtype=np.float64)
         self.loop: ClosedLoop | None = None
@@ -394,8 +401,8 @@ class OdysseyHoverEnv(gym.Env):
         n = self._high.size
         a = np.array(finite_vector(action, "action", n))
         if self.normalize_actions:
-            a = a * self._high
-        return np.clip(a, -self._high, self._high)
+            a = np.where(a < 0.0, a * self._low, a * self._high)
+        return np.clip(a, -self._low, self._high)
 
     def command(self, action: np.ndarray) -> PlantCommand:
         """The :class:`PlantCommand` a physical action stands for (module docstring)."""
@@ -491,8 +498,9 @@ class OdysseyHoverEnv(gym.Env):
             elif uc.angle is not None:
                 raise InputError("action: the command has angle references; use 'thrust_angle'")
         thrust += [cmd.fixed.get(t.name, 0.0) for t in self.vehicle.fixed_thrusters]
-        limits = np.array(self._thrust_limits)
-        thrust_arr = np.clip(np.array(thrust, dtype=float), -limits, limits)
+        thrust_arr = np.clip(
+            np.array(thrust, dtype=float), -np.array(self._astern_limits), self._thrust_limits
+        )
         c_limits = np.array(self._control_limits)
         controls = np.array([cmd.controls.get(a.name, 0.0) for a in self.vehicle.controls])
         controls = np.clip(controls, -c_limits, c_limits)
@@ -508,7 +516,7 @@ class OdysseyHoverEnv(gym.Env):
 
     def _scaled(self, a: np.ndarray) -> np.ndarray:
         if self.normalize_actions:
-            return (a / self._high).astype(np.float32)
+            return np.where(a < 0.0, a / self._low, a / self._high).astype(np.float32)
         return a
 
     def body_force(self) -> np.ndarray:

@@ -127,11 +127,11 @@ def _lag(t_const: float, thrust_lag: bool) -> str:
 
 def _thruster_actuator(t: Thruster, thrust_lag: bool) -> str:
     gear = _vec(np.concatenate((_mj(t.direction), np.zeros(3))))
-    limit = _fmt(t.max_thrust)
+    ahead, astern = _fmt(t.max_thrust), _fmt(t.astern_limit)  # MuJoCo clips ctrl to them
     gain = f' gainprm="{_fmt(t.gain)}"' if t.gain != 1.0 else ""
     return (
         f'    <general name="{t.name}" class="thruster" site="{t.name}" gear="{gear}"\n'
-        f'             ctrlrange="-{limit} {limit}"{gain}{_lag(t.time_constant, thrust_lag)}/>'
+        f'             ctrlrange="-{astern} {ahead}"{gain}{_lag(t.time_constant, thrust_lag)}/>'
     )
 
 
