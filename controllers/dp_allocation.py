@@ -18,18 +18,19 @@ Default weights are Bryson's, stated for a 2 m vehicle and Froude-scaled to the 
 length ``L`` (``s = L / 2 m``; :func:`bryson_maxima`): ``Q_ii = 1/x_max²`` with ``0.1 s`` m for
 positions, 1° for angles, ``0.1 √s`` m/s for speeds and ``0.1 / √s`` rad/s for angular rates;
 ``R = Uᵀ diag(1/τ_max²) U`` with ``τ_max = F`` (N) for a force and ``F × s`` (N m, a 1 m arm at
-2 m) for a moment, ``F`` the sum of every thruster's limit — so a 76 m ship and a 2 m model get
-the same design in Froude-scaled units. ``bandwidth_scale = b`` divides ``R`` by ``b²`` (faster
-vessel loop). The thrusters' force lag ``T`` bounds the loop (``lag_phase_deg``, 30°): where a
-pole of that design is faster than ``tan(30°) / T``, ``R`` is raised (by bisection) until none is,
-so the unmodelled lag costs at most 30° of LQR's 60° phase margin — without it a lightly
-damped, fast DOF (Odyssey IV's roll, ``dofs=all``: a 132 rad/s pole against the 68 ms lag; the
-Otter's yaw) limit-cycles in saturation. Integral action is an option (``integral``, off by
-default, as the split-ZOH design has none; on for the surface vessels' own defaults, against
-their current): the LQR of ``[∫q; q; q̇]``, the integral weighted as each DOF's maximum held
-for ``T_i = 10 / ω_n`` (Fossen's PID rule ``K_i = ω_n K_p / 10``), its share of the wrench
-clipped to the actuators' reach (anti-windup). ``vessel_bandwidth_rad_s`` is the largest
-closed-loop pole magnitude of this design (rad/s).
+2 m) for a moment, ``F`` the sum of every thruster's limit (the larger of its ahead and astern
+limits) — so a 76 m ship and a 2 m model get the same design in Froude-scaled units.
+``bandwidth_scale = b`` divides ``R`` by ``b²`` (faster vessel loop). The thrusters' force lag
+``T`` bounds the loop (``lag_phase_deg``, 30°): where a pole of that design is faster than
+``tan(30°) / T``, ``R`` is raised (by bisection) until none is, so the unmodelled lag costs at
+most 30° of LQR's 60° phase margin — without it a lightly damped, fast DOF (Odyssey IV's roll,
+``dofs=all``: a 132 rad/s pole against the 68 ms lag; the Otter's yaw) limit-cycles in
+saturation. Integral action is an option (``integral``, off by default, as the split-ZOH design
+has none; on for the surface vessels' own defaults, against their current): the LQR of
+``[∫q; q; q̇]``, the integral weighted as each DOF's maximum held for ``T_i = 10 / ω_n``
+(Fossen's PID rule ``K_i = ω_n K_p / 10``), its share of the wrench clipped to the actuators'
+reach (anti-windup). ``vessel_bandwidth_rad_s`` is the largest closed-loop pole magnitude of
+this design (rad/s).
 
 Allocation, every control step ``dt = 1/control_rate_hz``
 ---------------------------------------------------------
@@ -166,11 +167,18 @@ def allocation_problem(
         else np.zeros((d, 0))
     )
     thr = {t.name: t for t in vehicle.all_thrusters}
+    unit_limits = np.array([u.max_total_thrust for u in vehicle.azimuth_units])
+    fixed_limits = np.array([thr[n].max_thrust for n in model.fixed_names])
+    unit_astern = np.array([u.max_total_astern for u in vehicle.azimuth_units])
+    fixed_astern = np.array([thr[n].astern_limit for n in model.fixed_names])
     return AllocationProblem(
         unit_cols=unit_cols,
         fixed_cols=fixed,
-        unit_limits=np.array([u.max_total_thrust for u in vehicle.azimuth_units]),
-        fixed_limits=np.array([thr[n].max_thrust for n in model.fixed_names]),
+        unit_limits=unit_limits,
+        fixed_limits=fixed_limits,
+        # None: symmetric, the ahead limits bound both signs
+        unit_astern_limits=None if np.array_equal(unit_astern, unit_limits) else unit_astern,
+        fixed_astern_limits=None if np.array_equal(fixed_astern, fixed_limits) else fixed_astern,
         rate_limits=np.array([u.rate_limit for u in vehicle.azimuth_units]),
         sectors=tuple(
             tuple((lo, hi) for name, lo, hi in sectors if name == u.name)
@@ -218,6 +226,14 @@ def _slow_to(
     return math.exp(hi), best
 
 
+def _room(thruster: Any, share: float, change: float, dead: bool = False) -> float:
+    """How far (N, >= 0) ``thruster``'s command ``share`` may move in the direction of
+    ``change`` before its limit of that sign (ahead for a positive, astern for a negative
+    direction; 0 for a dead thruster)."""
+    sign = math.copysign(1.0, change)
+    return max(0.0, (0.0 if dead else thruster.limit_towards(sign)) - share * sign)
+
+
 class DPAllocation(Controller):
     """Vessel LQR + quasi-static thrust allocation (pseudo-inverse or constrained QP)."""
 
@@ -254,7 +270,8 @@ class DPAllocation(Controller):
         rank = int(np.sum(sv > 1e-9 * sv.max()))
         # U = I when the actuators span every held DOF: w is then the wrench itself
         self.basis = np.eye(T_e.shape[0]) if rank == T_e.shape[0] else u_[:, :rank]
-        total = float(self.problem.unit_limits.sum() + self.problem.fixed_limits.sum())
+        # every thruster counted by its larger limit (ahead or astern)
+        total = float(self.problem.unit_scale.sum() + self.problem.fixed_scale.sum())
         length = self.vehicle.hull.length
         self.Q = bryson_q(self.held_dofs, length) if c.Q is None else weight_matrix(c.Q, p, "Q")
         # the input weight on w (tau = U w): tau's per-DOF weight seen through the basis
@@ -293,9 +310,10 @@ class DPAllocation(Controller):
             self.K_i, self.K = self.lqr.K[:, :rank], self.lqr.K[:, rank:]
         #: Largest closed-loop pole magnitude (rad/s): the vessel loop's bandwidth.
         self.vessel_bandwidth = float(np.max(np.abs(self.lqr.poles)))
-        #: Per held DOF, the largest generalized force the actuators can make (N or N m): the
-        #: bound of the integral action's share of the wrench (anti-windup).
-        self.reach = self._reach(T_e)
+        #: Per held DOF, the largest positive and negative generalized force the actuators
+        #: can make (N or N m, both > 0): the bounds of the integral action's share of the
+        #: wrench (anti-windup).
+        self.reach, self.reach_negative = self._reach(T_e)
         self._z = np.zeros(rank)
         #: Wrench-error normalisation of the QP: the actuators' reach per DOF.
         self.tau_scale = np.maximum(np.abs(T_e).max(axis=1) * total, 1e-9)
@@ -344,28 +362,43 @@ class DPAllocation(Controller):
                 "integral",
             ) from None
 
-    def _reach(self, T_e: np.ndarray) -> np.ndarray:
-        """Per held DOF, ``Σ`` over the actuators of their largest contribution: a unit's
-        ``|(t^c, t^s)| f_max``, a fixed thruster's (or a differential channel's) ``|t| f_max``."""
+    def _reach(self, T_e: np.ndarray) -> tuple[np.ndarray, np.ndarray]:
+        """Per held DOF, ``(positive, negative)``: ``Σ`` over the actuators of their largest
+        contribution of that sign. A unit turns to either sign: ``|(t^c, t^s)|`` times its
+        larger limit, and so a differential channel. A fixed thruster with column ``t``
+        pushes with ``f_max`` along its direction and ``f_ast`` against it: ``t f_max`` or
+        ``-t f_ast``, whichever has the sign (``|t| f_max`` both ways when symmetric)."""
         p = self.problem
         k = p.k
-        units = np.hypot(T_e[:, 0 : 2 * k : 2], T_e[:, 1 : 2 * k : 2]) @ p.unit_limits
-        fixed = np.abs(p.fixed_cols) @ p.fixed_limits
+        scale = p.unit_scale
+        units = np.hypot(T_e[:, 0 : 2 * k : 2], T_e[:, 1 : 2 * k : 2]) @ scale
         diff = sum(
             (
-                np.hypot(cols[:, 0], cols[:, 1]) * p.unit_limits[ch.unit]
+                np.hypot(cols[:, 0], cols[:, 1]) * scale[ch.unit]
                 for ch, cols in zip(self.model.differential, self.differential_cols, strict=True)
             ),
             np.zeros(T_e.shape[0]),
         )
-        return np.maximum(units + fixed + diff, 1e-12)
+        if p.fixed_astern_limits is None:
+            fixed = np.abs(p.fixed_cols) @ p.fixed_limits
+            both = np.maximum(units + fixed + diff, 1e-12)
+            return both, both
+        along, against = np.maximum(p.fixed_cols, 0.0), np.maximum(-p.fixed_cols, 0.0)
+        positive = along @ p.fixed_limits + against @ p.fixed_astern
+        negative = along @ p.fixed_astern + against @ p.fixed_limits
+        return (
+            np.maximum(units + positive + diff, 1e-12),
+            np.maximum(units + negative + diff, 1e-12),
+        )
 
     def _integrate(self, q: np.ndarray) -> None:
         """``z += Uᵀ q dt``, then shrunk so that the integral's wrench ``-U K_i z`` stays within
-        :attr:`reach` on every DOF (the integrator cannot ask for more than the actuators
-        make: no wind-up while the allocation saturates)."""
+        :attr:`reach` (:attr:`reach_negative` where it is negative) on every DOF (the
+        integrator cannot ask for more than the actuators make: no wind-up while the
+        allocation saturates)."""
         self._z = self._z + (self.basis.T @ q) * self.update_period
-        over = float(np.max(np.abs(self.basis @ (self.K_i @ self._z)) / self.reach))
+        w = -(self.basis @ (self.K_i @ self._z))
+        over = float(np.max(np.where(w >= 0.0, w / self.reach, -w / self.reach_negative)))
         if over > 1.0:
             self._z = self._z / over
 
@@ -399,30 +432,40 @@ class DPAllocation(Controller):
         else:
             self._dead.add(fault.actuator)
         unit_cols, limits = list(p.unit_cols), p.unit_limits.copy()
+        astern = None if p.unit_astern_limits is None else p.unit_astern_limits.copy()
         for j, u in enumerate(units):
-            live = sum(t_.max_thrust for t_ in u.thrusters if t_.name not in self._dead)
+            alive = [t_ for t_ in u.thrusters if t_.name not in self._dead]
+            live = sum(t_.max_thrust for t_ in alive)
             limits[j] = min(limits[j], live)
+            if astern is not None:
+                astern[j] = min(astern[j], sum(t_.astern_limit for t_ in alive))
             if live == 0.0:
                 unit_cols[j] = np.zeros_like(unit_cols[j])
         fixed_cols, fixed_limits = p.fixed_cols.copy(), p.fixed_limits.copy()
+        fixed_astern = None if p.fixed_astern_limits is None else p.fixed_astern_limits.copy()
         for i, name in enumerate(self.model.fixed_names):
             if name in self._dead:
                 fixed_cols[:, i] = 0.0
                 fixed_limits[i] = 0.0
+                if fixed_astern is not None:
+                    fixed_astern[i] = 0.0
         self.problem = dataclasses.replace(
             p,
             unit_cols=tuple(unit_cols),
             unit_limits=limits,
+            unit_astern_limits=astern,
             fixed_cols=fixed_cols,
             fixed_limits=fixed_limits,
+            fixed_astern_limits=fixed_astern,
         )
 
     def _split(self, unit: Any, total: float) -> tuple[float, ...]:
         """A unit's thrust shared by its thrusters (by the live ones, in proportion to their
-        limits, once told some are dead)."""
+        limits of the thrust's sign, once told some are dead)."""
         if not self._dead or not any(t_.name in self._dead for t_ in unit.thrusters):
             return equal_split(unit, total)
-        live = [0.0 if t_.name in self._dead else t_.max_thrust for t_ in unit.thrusters]
+        sign = 1.0 if total >= 0.0 else -1.0
+        live = [0.0 if t_.name in self._dead else t_.limit_towards(sign) for t_ in unit.thrusters]
         cap = sum(live)
         return tuple(0.0 if cap == 0.0 else total * m / cap for m in live)
 
@@ -440,20 +483,23 @@ class DPAllocation(Controller):
     def _step_problem(self, angles: np.ndarray) -> AllocationProblem:
         """The allocation problem of this step: the differential channels as fixed columns at
         their units' measured angles (their turn within the step neglected, as the trust
-        region bounds it), limited by their unit's total thrust."""
+        region bounds it), limited both ways by their unit's total (larger) thrust limit
+        (:meth:`_with_differential` keeps each thruster within its own)."""
         if not self.differential_cols:
             return self.problem
+        p = self.problem
         diff = self.model.differential
         cols = [
             c[:, 0] * math.cos(angles[ch.unit]) + c[:, 1] * math.sin(angles[ch.unit])
             for ch, c in zip(diff, self.differential_cols, strict=True)
         ]
+        bounds = [p.unit_scale[ch.unit] for ch in diff]
+        astern = p.fixed_astern_limits
         return dataclasses.replace(
-            self.problem,
-            fixed_cols=np.column_stack([self.problem.fixed_cols, *cols]),
-            fixed_limits=np.concatenate(
-                [self.problem.fixed_limits, [self.problem.unit_limits[ch.unit] for ch in diff]]
-            ),
+            p,
+            fixed_cols=np.column_stack([p.fixed_cols, *cols]),
+            fixed_limits=np.concatenate([p.fixed_limits, bounds]),
+            fixed_astern_limits=None if astern is None else np.concatenate([astern, bounds]),
         )
 
     def _with_differential(
@@ -461,7 +507,8 @@ class DPAllocation(Controller):
     ) -> dict[str, tuple[float, ...]]:
         """Each unit's thruster commands (N): ``shares`` (its level split) plus its
         differential levels (after the fixed ones in ``levels``), each shrunk so that every
-        thruster stays within its own limit (0 for a thruster known dead)."""
+        thruster stays within its own limit of the sign it moves to (0 for a thruster known
+        dead)."""
         units = self.vehicle.azimuth_units
         dead = self._dead
         first = len(self.unit_names) + len(self.model.fixed_names)
@@ -471,11 +518,7 @@ class DPAllocation(Controller):
             level = float(levels[first + c])
             base = out[unit.name]
             room = min(
-                max(
-                    0.0,
-                    (0.0 if t.name in dead else t.max_thrust) - s * math.copysign(1.0, v * level),
-                )
-                / abs(v)
+                _room(t, s, v * level, t.name in dead) / abs(v)
                 for s, v, t in zip(base, ch.split, unit.thrusters, strict=True)
                 if v != 0.0
             )
@@ -516,7 +559,7 @@ class DPAllocation(Controller):
                     refs[j] = angles[j]
                     levels[j] = mags[j] * math.cos(targets[j] - self._stuck[j])
                     continue
-                if mags[j] <= TURN_DEADBAND * self.problem.unit_limits[j]:
+                if mags[j] <= TURN_DEADBAND * self.problem.unit_scale[j]:
                     refs[j] = angles[j]  # a vanishing force has no direction: hold
                     continue
                 # the nearer of α* and α* + π (thrust reversed), unwrapped next to the unit
@@ -525,8 +568,7 @@ class DPAllocation(Controller):
                     d -= math.copysign(math.pi, d)
                     levels[j] = -levels[j]
                 refs[j] = angles[j] + d
-            limits = np.concatenate([problem.unit_limits, problem.fixed_limits])
-            levels = np.clip(levels, -limits, limits)
+            levels = problem.clip(levels)
             rates = np.zeros(k)
         self._thrusts = levels[:k].copy()
         units = {

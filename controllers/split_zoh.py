@@ -39,8 +39,8 @@ The plant is augmented with the delay state ``x_7[k+1] = u_n[k]`` and the eq. 8 
 (:func:`odyssey_sim.linear.design.thrust_change_penalty`, weights ``a`` on levels and ``b``
 on changes, 1/N²), and ``u[k] = -K [x[k]; x_7[k]]`` comes from
 :func:`odyssey_sim.linear.design.dlqr`. The controller tracks ``x_7`` itself (the last *commanded*
-level of the previous cycle, after clipping each level to ``±F_max``, ``F_max`` = the
-unit's total thrust).
+level of the previous cycle, after clipping each level to ``[-F_ast, F_max]``, ``F_max`` and
+``F_ast`` = the unit's total ahead and astern thrust, the same for symmetric thrusters).
 
 Timing: with ``update_period = Δt/n`` the runner calls :meth:`SplitZOH.update` at
 ``t_0 + j Δt/n``; call ``j`` applies ``u_{(j mod n) + 1}`` and, when ``j mod n = 0``, first
@@ -226,7 +226,8 @@ class SplitZOHDesign:
     Q : (p, p) state weight on ``[q; q̇]`` of the held DOFs; a, b : eq. 8 weights (1/N²).
     Phi, Gamma : the lifted cycle model (with the lag state when ``lag_in_design``).
     augmented : it with the delay states and the eq. 8 weights. lqr : the discrete LQR of it.
-    unit_limits : each unit's level clip (N). channel_limits : every channel's (N).
+    unit_limits : each unit's level clip (N). channel_limits : every channel's upper clip (N);
+    channel_astern_limits : its lower clip, as positive numbers (N; astern: ``u >= -limit``).
     exact_model_radius, lagged_model_radius : spectral radius of this gain on the exact
         rotating model without and with the thrust lag (``nan`` where it does not apply).
     """
@@ -256,6 +257,7 @@ class SplitZOHDesign:
     lqr: LQRResult
     unit_limits: np.ndarray
     channel_limits: np.ndarray
+    channel_astern_limits: np.ndarray
     exact_model_radius: float
     lagged_model_radius: float
 
@@ -307,32 +309,34 @@ class SplitZOHDesign:
         return float(np.max(np.abs(self.lqr.poles)))
 
     def levels(self, state: ArrayLike, delay: float | ArrayLike) -> np.ndarray:
-        """``u[k] = clip(-K [x; x_d], ±limits)`` (N): every channel of one cycle.
+        """``u[k] = clip(-K [x; x_d], -astern limits, limits)`` (N): every channel of one
+        cycle.
 
         ``state`` is the design state (with the lag state ``f`` when the design has one);
         ``delay`` each unit's last level of the previous cycle (a number for one unit).
         """
         x_aug = np.concatenate((np.asarray(state, dtype=float), np.atleast_1d(delay)))
-        u = np.clip(-(self.K @ x_aug), -self.channel_limits, self.channel_limits)
+        u = np.clip(-(self.K @ x_aug), -self.channel_astern_limits, self.channel_limits)
         if self.model.differential:
             self._limit_differential(u)
         return u
 
     def _limit_differential(self, u: np.ndarray) -> None:
         """Shrink each differential level (in place) so that every thruster of its unit stays
-        within its own limit on top of the (already clipped) common level."""
+        within its own limit (of the sign it moves to) on top of the (already clipped) common
+        level."""
         n, k = self.n, self.units
         for c, ch in enumerate(self.model.differential):
             unit = self.vehicle.azimuth_units[ch.unit]
-            limits = [t.max_thrust for t in unit.thrusters]
+            thrusters = unit.thrusters
             for i in range(n):
-                share = u[ch.unit * n + i] / len(limits)
+                share = u[ch.unit * n + i] / len(thrusters)
                 row = (k + c) * n + i
-                room = min(
-                    max(0.0, lim - share * math.copysign(1.0, v * u[row])) / abs(v)
-                    for v, lim in zip(ch.split, limits, strict=True)
-                    if v != 0.0
-                )
+                room = math.inf
+                for v, t in zip(ch.split, thrusters, strict=True):
+                    if v != 0.0:
+                        sign = math.copysign(1.0, v * u[row])
+                        room = min(room, max(0.0, t.limit_towards(sign) - share * sign) / abs(v))
                 u[row] = math.copysign(min(abs(u[row]), room), u[row])
 
     def thrusts(self, u: np.ndarray, j: int, i: int) -> tuple[float, ...]:
@@ -407,8 +411,10 @@ def design_split_zoh(config: SplitZOHConfig) -> SplitZOHDesign:
     phases = unit_phases(k, c.phases, c.stagger)
     if c.force_limit is None:
         unit_limits = np.array([u.max_total_thrust for u in units])
-    else:
+        unit_astern = np.array([u.max_total_astern for u in units])
+    else:  # the user's clip, both ways
         unit_limits = np.full(k, c.force_limit)
+        unit_astern = unit_limits
     omega = 2.0 * math.pi / cycle
     lags = [omega * u.thrusters[0].time_constant for u in units]
     phase_lags = tuple(lag if c.lag_compensation else 0.0 for lag in lags)
@@ -433,10 +439,15 @@ def design_split_zoh(config: SplitZOHConfig) -> SplitZOHDesign:
         Phi, Gamma, Q_design, a, b, blocks, n, form=c.penalty_form
     )
     lqr = dlqr(augmented.Phi, augmented.Gamma, augmented.Q, augmented.R, augmented.N)
-    fixed_limits = [_thruster(vehicle, name).max_thrust for name in model.fixed_names]
-    diff_limits = [unit_limits[ch.unit] for ch in model.differential]
+    fixed = [_thruster(vehicle, name) for name in model.fixed_names]
+    # a differential channel pushes a unit's thrusters apart, both ways: its clip is the unit's
+    # larger limit (each thruster's own is kept by _limit_differential)
+    diff_limits = [max(unit_limits[ch.unit], unit_astern[ch.unit]) for ch in model.differential]
     channel_limits = np.concatenate(
-        [np.repeat(unit_limits, n), np.repeat(diff_limits, n), fixed_limits]
+        [np.repeat(unit_limits, n), np.repeat(diff_limits, n), [t.max_thrust for t in fixed]]
+    )
+    channel_astern = np.concatenate(
+        [np.repeat(unit_astern, n), np.repeat(diff_limits, n), [t.astern_limit for t in fixed]]
     )
     exact, lagged = _radii_on_exact_models(
         model, az, n, c, Q, a, b, lqr, Phi.shape[0] - p, phase_lags[0], units, cycle, omega
@@ -467,6 +478,7 @@ def design_split_zoh(config: SplitZOHConfig) -> SplitZOHDesign:
         lqr=lqr,
         unit_limits=_readonly(unit_limits),
         channel_limits=_readonly(channel_limits),
+        channel_astern_limits=_readonly(channel_astern),
         exact_model_radius=exact,
         lagged_model_radius=lagged,
     )
@@ -617,8 +629,8 @@ class SplitZOH(Controller):
     sweep_amplitude : ``None`` (constant rate) or ᾱ (rad) for the sweep ``ᾱ cos(2πt/Δt)``.
     penalty_form : ``"literal"`` or ``"printed"`` eq. 8 matrices (same gain).
     vehicle : the vehicle of the design model.
-    force_limit : clip of each unit level (N), default each unit's total thrust (a fixed
-        thruster is clipped at its own limit).
+    force_limit : clip of each unit level (N, both ways), default each unit's total ahead and
+        astern thrust (a fixed thruster is clipped at its own limits).
     lag_compensation : **not in the paper** (default off). The thrusters' first-order force lag
         ``tau`` (the unit thrusters' ``time_constant``) delays each level by about ``tau``, while
         the thrust direction keeps turning at ``omega``: the force arrives ``omega tau`` (24° at
@@ -711,6 +723,10 @@ class SplitZOH(Controller):
     channel_limits = property(lambda self: self.design.channel_limits, doc="Channel clips (N).")
     force_limit = property(
         lambda self: float(self.design.unit_limits[0]), doc="First unit's clip (N): F_max."
+    )
+    force_limit_astern = property(
+        lambda self: float(self.design.channel_astern_limits[0]),
+        doc="First unit's astern clip (N, > 0): its level stays >= -F_ast.",
     )
     exact_model_radius = property(lambda self: self.design.exact_model_radius)
     lagged_model_radius = property(lambda self: self.design.lagged_model_radius)
@@ -905,6 +921,7 @@ class SplitZOH(Controller):
             "sweep_amplitude_rad": d.sweep_amplitude,
             "Q_diag": np.diag(d.Q).tolist(),
             "force_limit_N": self.force_limit,
+            "force_limit_astern_N": self.force_limit_astern,
             "closed_loop_pole_moduli": sorted(float(abs(p)) for p in d.lqr.poles),
             "exact_model_spectral_radius": d.exact_model_radius,
             "lagged_model_spectral_radius": d.lagged_model_radius,

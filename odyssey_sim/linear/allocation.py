@@ -17,10 +17,12 @@ Every control step ``dt``, about the current angles ``α⁰`` and thrusts ``f⁰
     τ(α⁰ + Δα, f) ≈ Σ_j f_j t_j(α⁰_j) + f⁰_j t'_j(α⁰_j) Δα_j + Σ_f t_f f_f   =  L y
 
     minimise   ||S^{1/2} (L y - τ)||² + w_f Σ_i (f_i / f_max,i)² + w_a Σ_j (Δα_j - δ_j)²
-    subject to |f_j| <= f_max,j,  |f_f| <= f_max,f,
+    subject to -f_ast,j <= f_j <= f_max,j,  -f_ast,f <= f_f <= f_max,f,
                -ω_j dt <= Δα_j <= ω_j dt           (azimuth rate limit ω_j)
                α⁰_j + Δα_j outside every forbidden sector of unit j
 
+``f_max`` is the ahead and ``f_ast`` the astern limit (the same for a symmetric thruster); the
+thrust weight and the QP's normalisation use the larger of the two, ``max(f_max, f_ast)``.
 The wrench error is a weighted slack (``S = s I``, large), so an unreachable ``τ`` gives the
 best reachable one instead of an infeasible problem. ``δ_j`` is the turn towards the
 pseudo-inverse direction (of ``α*`` and ``α* + π``, with the thrust's sign flipped, the one
@@ -63,8 +65,11 @@ TURN_DEADBAND = 0.01
 class AllocationProblem:
     """The actuators as the allocation sees them.
 
-    ``unit_cols[j]`` (d, 2): ``[t^c_j, t^s_j]``; ``fixed_cols`` (d, m_f); limits (N);
-    ``rate_limits`` (rad/s); ``sectors[j]`` the forbidden ``(lo, hi)`` angle sectors of unit j.
+    ``unit_cols[j]`` (d, 2): ``[t^c_j, t^s_j]``; ``fixed_cols`` (d, m_f); limits (N): the
+    ahead ones ``unit_limits``, ``fixed_limits`` (the bound of a positive thrust) and the astern
+    ones ``unit_astern_limits``, ``fixed_astern_limits`` (of a negative thrust, as positive
+    numbers; ``None`` = the ahead ones); ``rate_limits`` (rad/s); ``sectors[j]`` the forbidden
+    ``(lo, hi)`` angle sectors of unit j.
     """
 
     unit_cols: tuple[FloatArray, ...]
@@ -76,6 +81,38 @@ class AllocationProblem:
     #: Per unit, how far (rad) the delivered angle may run past the commanded one (the drive's
     #: servo lag); each forbidden sector is widened by it on both sides.
     sector_margins: FloatArray | None = None
+    unit_astern_limits: FloatArray | None = None
+    fixed_astern_limits: FloatArray | None = None
+
+    @property
+    def unit_astern(self) -> FloatArray:
+        """Each unit's astern limit (N, >= 0): ``-unit_astern[j] <= f_j``."""
+        return self.unit_limits if self.unit_astern_limits is None else self.unit_astern_limits
+
+    @property
+    def fixed_astern(self) -> FloatArray:
+        """Each fixed thruster's astern limit (N, >= 0): ``-fixed_astern[i] <= f_f,i``."""
+        return self.fixed_limits if self.fixed_astern_limits is None else self.fixed_astern_limits
+
+    @property
+    def unit_scale(self) -> FloatArray:
+        """Each unit's larger limit (N), ``max(ahead, astern)``: its thrust's normalisation."""
+        if self.unit_astern_limits is None:
+            return self.unit_limits
+        return np.maximum(self.unit_limits, self.unit_astern_limits)
+
+    @property
+    def fixed_scale(self) -> FloatArray:
+        """Each fixed thruster's larger limit (N), ``max(ahead, astern)``."""
+        if self.fixed_astern_limits is None:
+            return self.fixed_limits
+        return np.maximum(self.fixed_limits, self.fixed_astern_limits)
+
+    def clip(self, levels: FloatArray) -> FloatArray:
+        """``levels`` (units', then fixed thrusters', N) clipped to ``[-astern, ahead]``."""
+        low = np.concatenate([self.unit_astern, self.fixed_astern])
+        high = np.concatenate([self.unit_limits, self.fixed_limits])
+        return np.clip(levels, -low, high)
 
     def widened_sectors(self, j: int) -> tuple[tuple[float, float], ...]:
         """Unit ``j``'s forbidden sectors, each widened by its :attr:`sector_margins` entry."""
@@ -94,7 +131,8 @@ class AllocationProblem:
 
 def pseudo_inverse(problem: AllocationProblem, tau: FloatArray) -> tuple[FloatArray, FloatArray]:
     """``(f, α*)``: each unit's thrust magnitude and angle, then the fixed levels, of
-    ``z = T_e^+ τ`` (least-norm; no limits). Returns ``(levels (k + m_f,), angles (k,))``."""
+    ``z = T_e^+ τ`` (least-norm; no limits: :meth:`AllocationProblem.clip` bounds the
+    levels). Returns ``(levels (k + m_f,), angles (k,))``."""
     z = np.linalg.pinv(problem.extended) @ np.asarray(tau, dtype=float)
     k = problem.k
     fc, fs = z[0 : 2 * k : 2], z[1 : 2 * k : 2]
@@ -196,6 +234,7 @@ def constrained(
     d = tau.size
     scale = np.ones(d) if tau_scale is None else np.asarray(tau_scale, dtype=float)
     mags, targets = pseudo_inverse(problem, tau)
+    unit_scale, fixed_scale = problem.unit_scale, problem.fixed_scale
     L = np.zeros((d, 2 * k + m_f))
     lb = np.empty(2 * k + m_f)
     ub = np.empty(2 * k + m_f)
@@ -205,34 +244,34 @@ def constrained(
         c, s = math.cos(a0), math.sin(a0)
         L[:, j] = cols[:, 0] * c + cols[:, 1] * s
         L[:, k + j] = float(thrusts[j]) * (-cols[:, 0] * s + cols[:, 1] * c)
-        lb[j], ub[j] = -problem.unit_limits[j], problem.unit_limits[j]
+        lb[j], ub[j] = -problem.unit_astern[j], problem.unit_limits[j]
         reach = min(float(problem.rate_limits[j]) * dt, trust_region)
         sectors = problem.widened_sectors(j)
         lb[k + j], ub[k + j] = sector_bounds(a0, sectors, reach)
-        if mags[j] > TURN_DEADBAND * problem.unit_limits[j]:
+        if mags[j] > TURN_DEADBAND * unit_scale[j]:
             # the direction of a vanishing force is noise: a unit asked for (almost) nothing
             # holds its angle instead of chasing it
             delta[j], _ = _turn(a0, float(targets[j]), sectors)
     L[:, 2 * k :] = problem.fixed_cols
-    lb[2 * k :], ub[2 * k :] = -problem.fixed_limits, problem.fixed_limits
+    lb[2 * k :], ub[2 * k :] = -problem.fixed_astern, problem.fixed_limits
     s_half = math.sqrt(weights.slack) / scale
     rows_w = np.zeros((2 * k + m_f, 2 * k + m_f))
     w_diag = np.concatenate(
         [
-            thrust_weights(weights.thrust, problem.unit_limits),
+            thrust_weights(weights.thrust, unit_scale),
             np.full(k, weights.turn),
-            thrust_weights(weights.thrust, problem.fixed_limits),
+            thrust_weights(weights.thrust, fixed_scale),
         ]
     )
     np.fill_diagonal(rows_w, np.sqrt(w_diag))
     target = np.concatenate([np.zeros(k), delta, np.zeros(m_f)]) * np.sqrt(w_diag)
     M = np.vstack([s_half[:, None] * L, rows_w])
     v = np.concatenate([s_half * tau, target])
-    # solved in thrusts relative to their limits (y = D y_n): the same well-scaled QP on a
-    # 1.5 N lab model and a 800 kN ship (the solvers' tolerances are absolute: in newtons,
+    # solved in thrusts relative to their (larger) limits (y = D y_n): the same well-scaled QP
+    # on a 1.5 N lab model and a 800 kN ship (the solvers' tolerances are absolute: in newtons,
     # osqp loses the solution at 1e3 x the limits and daqp at 1e5)
-    unit_d = np.where(problem.unit_limits > 0.0, problem.unit_limits, 1.0)
-    fixed_d = np.where(problem.fixed_limits > 0.0, problem.fixed_limits, 1.0)
+    unit_d = np.where(unit_scale > 0.0, unit_scale, 1.0)
+    fixed_d = np.where(fixed_scale > 0.0, fixed_scale, 1.0)
     D = np.concatenate([unit_d, np.ones(k), fixed_d])
     y = D * solve_box_lsq(M * D, v, lb / D, ub / D, solver)
     return np.concatenate([y[:k], y[2 * k :]]), y[k : 2 * k]
