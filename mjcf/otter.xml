@@ -46,9 +46,9 @@
 
   <actuator>
     <general name="propeller_port" class="thruster" site="propeller_port" gear="1 0 0 0 0 0"
-             ctrlrange="-119.682 119.682" dyntype="filterexact" dynprm="0.1585038502" actearly="true"/>
+             ctrlrange="-66.708 119.682" dyntype="filterexact" dynprm="0.1585038502" actearly="true"/>
     <general name="propeller_starboard" class="thruster" site="propeller_starboard" gear="1 0 0 0 0 0"
-             ctrlrange="-119.682 119.682" dyntype="filterexact" dynprm="0.1585038502" actearly="true"/>
+             ctrlrange="-66.708 119.682" dyntype="filterexact" dynprm="0.1585038502" actearly="true"/>
   </actuator>
 
   <sensor>

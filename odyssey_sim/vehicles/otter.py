@@ -14,7 +14,8 @@ transforms of :func:`~odyssey_sim.vehicles.spec.hull_about_reference_point`, wit
 cross-flow strips (:class:`~odyssey_sim.vehicles.spec.CrossFlowStrips`) at CO's height and the
 payload a :class:`~odyssey_sim.vehicles.spec.PointLoad`.
 
-Two fixed stern propellers, thrust along ``x`` at ``y = -+0.395 m``: surge force and yaw
+Two fixed stern propellers, thrust along ``x`` at ``y = -+0.395 m``, each at most
+``k_pos n_max^2 = 119.7 N`` ahead and ``k_neg n_min^2 = 66.7 N`` astern: surge force and yaw
 moment only. The Otter is underactuated in sway (nothing pushes it sideways); its controllers
 hold ``X`` and ``psi`` (docs/vehicles.md).
 
@@ -98,6 +99,10 @@ class OtterParams:
     #: k_neg n_min^2 = 13.6 g / 2 per propeller [S] lines 137-140
     bollard_forward_kgf: float = 24.4
     bollard_astern_kgf: float = 13.6
+    #: thrust coefficients of one propeller, ahead / astern (N s^2 / rad^2, thrust k n |n|)
+    #: [S] lines 137-138 (positive / negative bollard, 0.02216 / 2 and 0.01289 / 2)
+    k_pos: float = 0.02216 / 2
+    k_neg: float = 0.01289 / 2
     #: added mass as fractions of the hull mass / of Ig's diagonal [S] lines 150-155
     added_mass_fractions: tuple[float, ...] = (0.1, 1.5, 1.0, 0.2, 0.8, 1.7)
     zeta_heave: float = 0.3  # [S] line 199
@@ -221,9 +226,24 @@ class OtterParams:
         k = 0.5 * self.cross_flow_rho * self.draft * self.cross_flow_cd() * dx
         return x, k
 
+    def n_max(self) -> float:
+        """Largest propeller speed ahead, ``sqrt(24.4 g / 2 / k_pos)`` (rad/s) [F] line 139."""
+        return math.sqrt(0.5 * self.bollard_forward_kgf * self.gravity / self.k_pos)
+
+    def n_min(self) -> float:
+        """Largest propeller speed astern, ``-sqrt(13.6 g / 2 / k_neg)`` (rad/s, < 0) [F]
+        line 140."""
+        return -math.sqrt(0.5 * self.bollard_astern_kgf * self.gravity / self.k_neg)
+
     def max_thrust(self) -> float:
-        """Forward bollard pull of one propeller, ``k_pos n_max^2`` (N) [F] line 139."""
-        return 0.5 * self.bollard_forward_kgf * self.gravity
+        """Ahead limit of one propeller, ``k_pos n_max^2`` (N, 119.7) [F] lines 139, 272 (the
+        thrust ``k_pos n |n|`` at the saturated ``n_max``, line 269): the forward bollard pull."""
+        return self.k_pos * self.n_max() ** 2
+
+    def max_thrust_astern(self) -> float:
+        """Astern limit of one propeller, ``k_neg n_min^2`` (N, 66.7) [F] lines 140, 274 (the
+        thrust ``k_neg n |n|`` at the saturated ``n_min``, line 269): the astern bollard pull."""
+        return self.k_neg * self.n_min() ** 2
 
     @property
     def thrust_time_constant(self) -> float:
@@ -276,6 +296,7 @@ def otter(params: OtterParams = DEFAULT_OTTER_PARAMS) -> VehicleSpec:
             position=from_reference_point((params.propeller_x, y, 0.0), r_g),
             direction=(1.0, 0.0, 0.0),
             max_thrust=params.max_thrust(),
+            max_thrust_astern=params.max_thrust_astern(),
             time_constant=params.thrust_time_constant,
         )
         for name, y in (
