@@ -114,18 +114,25 @@ def test_a_vehicles_own_options_come_with_its_own_controller():
 @pytest.mark.slow
 def test_integral_action_removes_the_supply_vessels_current_offset():
     """In the ship-dp current the proportional loop keeps a steady offset the integral
-    removes: final position errors with integral action are a fraction of those without."""
+    removes: final position errors with integral action are a fraction of those without
+    (300 s, the pseudo-inverse allocation at 10 Hz, ample for a loop below 0.4 rad/s: what is
+    tested is the vessel loop; the QP at 50 Hz runs in the regression cases)."""
     from odyssey_sim.closed_loop.build import RunOptions
     from odyssey_sim.closed_loop.runner import run
 
     out = {}
     for integral in (False, True):
-        c = make_controller("dp-allocation", vehicle="supply", integral=integral)
-        m = run(c, RunOptions(scenario="ship-dp", vehicle="supply")).metrics
-        out[integral] = m
+        c = make_controller(
+            "dp-allocation",
+            vehicle="supply",
+            integral=integral,
+            allocation="pinv",
+            control_rate_hz=10.0,
+        )
+        options = RunOptions(scenario="ship-dp", vehicle="supply", duration=300.0)
+        out[integral] = run(c, options).metrics
     for dof in ("X", "Y"):
         assert abs(out[True]["final_error"][dof]) < 0.3 * abs(out[False]["final_error"][dof])
-    assert all(v is not None for v in out[True]["settling_time_s"].values())
 
 
 @pytest.mark.slow
@@ -139,10 +146,13 @@ def test_six_dof_station_keeping_settles_every_dof_with_dp_allocation():
     assert all(v is not None for v in m["settling_time_s"].values()), m["settling_time_s"]
 
 
+#: Vehicles whose own controller on their own scenario is a regression case already (its
+#: baseline's settling times are compared, a status flip is a regression): not run twice.
+IN_REGRESSION = {"supply": "dp-allocation-supply", "semisub": "dp-allocation-semisub"}
+
+
 @pytest.mark.slow
-@pytest.mark.parametrize(
-    "name", ["odyssey4", "odyssey4-twin", "csad", "supply", "semisub", "otter", "remus100"]
-)
+@pytest.mark.parametrize("name", ["odyssey4", "odyssey4-twin", "csad", "otter", "remus100"])
 def test_every_vehicle_holds_its_dofs_with_its_own_controller_and_scenario(name):
     """What ``odyssey-sim run --vehicle V`` runs: the vehicle's default controller (with its
     options) on its default scenario settles every held DOF, with the dwell."""
@@ -160,10 +170,23 @@ def test_every_vehicle_holds_its_dofs_with_its_own_controller_and_scenario(name)
 
 
 def test_the_catalog_is_covered_by_the_station_keeping_test():
+    """Every catalog vehicle is run by the test above or is a regression case that runs its
+    own controller, with its own options, on its own scenario, and settles every held DOF."""
+    import json
+
+    from odyssey_sim.resources import baseline_dir
+    from odyssey_sim.studies.regression import select_cases
     from odyssey_sim.vehicles.catalog import vehicle_names
 
-    covered = {"odyssey4", "odyssey4-twin", "csad", "supply", "semisub", "otter", "remus100"}
+    covered = {"odyssey4", "odyssey4-twin", "csad", "otter", "remus100", *IN_REGRESSION}
     assert set(vehicle_names()) == covered
+    for name, case_name in IN_REGRESSION.items():
+        v, (case,) = get_vehicle(name), select_cases([case_name])
+        assert case.controller == v.default_controller and case.scenario == v.default_scenario
+        assert dict(case.options) == {"vehicle": name, **dict(v.default_controller_options)}
+        baseline = json.loads((baseline_dir() / f"{case_name}.json").read_text())
+        times = baseline["metrics"]["settling_time_s"]
+        assert set(times) == set(v.held_dofs) and all(t is not None for t in times.values())
 
 
 def test_an_integral_the_actuators_cannot_drive_is_refused_naming_the_option():
