@@ -449,3 +449,34 @@ def test_sigxfsz_is_ignored_only_while_a_command_runs():
         app._handle = real
     assert seen == [signal.SIG_IGN]
     assert signal.getsignal(signal.SIGXFSZ) == before
+
+
+def test_recording_folder_gone_when_the_recording_is_saved(tmp_path, monkeypatch, capsys):
+    """The race the timing test above can lose: the folder vanishes after the metrics are
+    staged and before the recording's own folder check, which then calls it bad input. The
+    folder passed that check before the run, so it was removed during it: exit 1, one line."""
+    from odyssey_sim.cli import app
+    from odyssey_sim.errors import InputError
+    from odyssey_sim.io import recording
+
+    out = tmp_path / "out"
+    out.mkdir()
+
+    def vanish(traj, path, **kw):
+        shutil.rmtree(out)
+        raise InputError(f"cannot write recording {path}: folder {out} does not exist")
+
+    monkeypatch.setattr(recording, "save_recording", vanish)
+    argv = [
+        "run",
+        "--duration",
+        "0.2",
+        "--rrd",
+        str(out / "r.rrd"),
+        "--metrics",
+        str(out / "m.json"),
+    ]
+    assert app.main(argv) == 1
+    err = capsys.readouterr().err
+    _one_line(err, "removed during the run", "nothing written")
+    assert list(tmp_path.iterdir()) == []

@@ -583,13 +583,24 @@ def _run(args, controller, duration, steps, outputs, rrd, metrics_file, live=Non
     if metrics_file is not None:
         metrics_file.write_json(metrics)
     if recording is not None and rrd is not None:
-        recording.save_recording(
-            result.trajectory,
-            rrd.staged,
-            model=result.model,
-            properties={"metrics": metrics},
-            max_rate_hz=args.record_hz,
-        )
+        try:
+            recording.save_recording(
+                result.trajectory,
+                rrd.staged,
+                model=result.model,
+                properties={"metrics": metrics},
+                max_rate_hz=args.record_hz,
+            )
+        except InputError:
+            # its folder was checked before the run: gone now, it was removed during it
+            if rrd.staged.parent.is_dir():
+                raise
+            from odyssey_sim.io.outputs import OutputError
+
+            raise OutputError(
+                f"cannot write --rrd {rrd.shown}: its folder was removed during the run; "
+                "nothing written"
+            ) from None
     outputs.commit()
     print(format_metrics_table([metrics]))
     if metrics_file is not None:
