@@ -423,12 +423,7 @@ def point_loads(c, rot, g):
         fx = rot[0] * f0w + rot[3] * f1w + rot[6] * f2w
         fy = rot[1] * f0w + rot[4] * f1w + rot[7] * f2w
         fz = rot[2] * f0w + rot[5] * f1w + rot[8] * f2w
-        g[0] += fx
-        g[1] += fy
-        g[2] += fz
-        g[3] += ry * fz - rz * fy
-        g[4] += rz * fx - rx * fz
-        g[5] += rx * fy - ry * fx
+        force_at(g, rx, ry, rz, fx, fy, fz)
 
 
 @numba.njit(**_JIT)
